@@ -1,0 +1,186 @@
+"""Baking a per-patch radiosity solution into a displayable vertex-coloured mesh.
+
+Conventions
+-----------
+* ``values`` are radiometric exitance B per patch, linear RGB (W / m^2 per
+  channel in scene units; any consistent linear unit works), float64.
+* A patch's corners become mesh vertices.  Corners are merged into one vertex
+  only when they are at the same position (quantised to 1e-9 of the bounding
+  box diagonal), belong to the same ``group`` (caller encodes object and
+  material) and their patch normals are within the crease angle; so colour
+  never bleeds across objects, materials or creases.
+* A vertex value is the area-weighted mean of its patches' values, clamped to
+  be non-negative afterwards.
+* Display colours are 8-bit sRGB, produced by :func:`to_display`.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+_QUANT = 1e-9  # position quantum, relative to the bounding-box diagonal
+MESH_EXTS = (".glb", ".gltf", ".ply")
+
+
+def _corner_clusters(key: np.ndarray, normals: np.ndarray, cos_max: float) -> np.ndarray:
+    """Greedy per-key clustering of unit normals; returns a label per item.
+
+    Each round, the first unassigned item of every key becomes a leader and
+    takes all unassigned items of its key whose normal is within the angle.
+    Rounds = the largest number of clusters at one position (small).
+    """
+    n = len(key)
+    label = np.full(n, -1, dtype=np.int64)
+    leader_of = np.full(int(key.max()) + 1 if n else 0, -1, dtype=np.int64)
+    while True:
+        idx = np.flatnonzero(label < 0)
+        if len(idx) == 0:
+            return label
+        ukeys, first = np.unique(key[idx], return_index=True)
+        leader_of[ukeys] = idx[first]
+        ld = leader_of[key[idx]]
+        take = (np.einsum("ij,ij->i", normals[idx], normals[ld]) >= cos_max) | (idx == ld)
+        label[idx[take]] = ld[take]
+
+
+def bake_vertices(corners, values, groups, normals, areas, crease_angle_deg=30.0):
+    """Turn patches into a mesh with per-vertex values.
+
+    corners (P,3,3), values (P,3), groups (P,) int, normals (P,3), areas (P,).
+    Returns ``(vertices (V,3) float64, faces (P,3) int64, vertex_values (V,3))``
+    where ``faces[p]`` are the vertices of patch p (same winding as corners).
+    """
+    corners = np.asarray(corners, dtype=np.float64).reshape(-1, 3, 3)
+    P = len(corners)
+    values = np.asarray(values, dtype=np.float64).reshape(P, 3)
+    groups = np.asarray(groups, dtype=np.int64).reshape(P)
+    nrm = np.asarray(normals, dtype=np.float64).reshape(P, 3)
+    nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+    areas = np.asarray(areas, dtype=np.float64).reshape(P)
+    if P == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3))
+
+    pos = corners.reshape(-1, 3)  # corner c = 3 p + i
+    lo = pos.min(axis=0)
+    diag = float(np.linalg.norm(pos.max(axis=0) - lo)) or 1.0
+    q = np.round((pos - lo) / (diag * _QUANT)).astype(np.int64)
+    keys = np.column_stack([q, np.repeat(groups, 3)])
+    _, key = np.unique(keys, axis=0, return_inverse=True)
+    key = key.reshape(-1)
+
+    cos_max = np.cos(np.radians(float(crease_angle_deg))) - 1e-12
+    label = _corner_clusters(key, np.repeat(nrm, 3, axis=0), cos_max)
+    leaders, vid = np.unique(label, return_inverse=True)
+    vid = vid.reshape(-1)
+    V = len(leaders)
+
+    w = np.repeat(np.maximum(areas, 0.0), 3)
+    cval = np.repeat(values, 3, axis=0)
+    wsum = np.bincount(vid, weights=w, minlength=V)
+    cnt = np.bincount(vid, minlength=V).astype(np.float64)
+    out = np.empty((V, 3))
+    for ch in range(3):
+        s_w = np.bincount(vid, weights=w * cval[:, ch], minlength=V)
+        s_u = np.bincount(vid, weights=cval[:, ch], minlength=V)
+        # fall back to a plain mean where all sharing patches have zero area
+        out[:, ch] = np.where(wsum > 0, s_w / np.where(wsum > 0, wsum, 1.0), s_u / cnt)
+    return pos[leaders].copy(), vid.reshape(P, 3).astype(np.int64), np.maximum(out, 0.0)
+
+
+def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
+    """Map linear radiometric RGB to 8-bit sRGB, element-wise.
+
+    1. exposure in stops:     x = values * 2**exposure   (NaN -> 0)
+    2. tone map:              "reinhard": y = x / (1 + x) for x >= 0
+                              "clamp":    y = clip(x, 0, 1)
+       (negative x -> 0 in both)
+    3. sRGB OETF:             s = 12.92 y                 if y <= 0.0031308
+                              s = 1.055 y**(1/2.4) - 0.055 otherwise
+    4. quantise:              round(255 s) as uint8.
+    Monotone non-decreasing in ``values``; 0 maps to 0.
+    """
+    x = np.asarray(values, dtype=np.float64) * 2.0 ** float(exposure)
+    x = np.clip(np.nan_to_num(x, nan=0.0), 0.0, 1e300)  # keep +inf finite
+    if tonemap == "reinhard":
+        y = x / (1.0 + x)
+    elif tonemap == "clamp":
+        y = np.minimum(x, 1.0)
+    else:
+        raise ValueError(f"unknown tonemap {tonemap!r}; use 'reinhard' or 'clamp'")
+    s = np.where(y <= 0.0031308, 12.92 * y, 1.055 * np.power(y, 1.0 / 2.4) - 0.055)
+    return np.round(np.clip(s, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8) -> list:
+    """Write the baked mesh; returns the list of written paths.
+
+    ``.glb`` / ``.gltf`` (buffers embedded): vertex colours as COLOR_0.
+    ``.ply``: RGBA vertex colours plus float32 vertex properties
+    ``B_r, B_g, B_b`` (the radiometric values).
+    Always also writes ``<stem>.npz`` (vertices float64, faces int64,
+    vertex_values float32, colors uint8) beside it; ``path`` may itself be
+    ``.npz`` to write only that.  Every file is written atomically (temp file
+    in the same folder, then ``os.replace``).
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in MESH_EXTS + (".npz",):
+        raise ValueError(
+            f"unsupported baked-mesh extension {path.suffix!r} for {path}; "
+            f"use one of {', '.join(MESH_EXTS + ('.npz',))}"
+        )
+    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    vals = np.asarray(vertex_values, dtype=np.float32).reshape(-1, 3)
+    cols = np.asarray(colors_u8, dtype=np.uint8).reshape(len(vertices), -1)
+    if cols.shape[1] == 3:
+        cols = np.column_stack([cols, np.full(len(cols), 255, np.uint8)])
+
+    written = []
+    if ext != ".npz":
+        mesh = trimesh.Trimesh(vertices, faces, vertex_colors=cols, process=False)
+        if ext == ".ply":
+            for ch, name in enumerate("rgb"):
+                mesh.vertex_attributes[f"B_{name}"] = vals[:, ch]
+            data = mesh.export(file_type="ply")
+        elif ext == ".glb":
+            data = mesh.export(file_type="glb")
+        else:
+            files = trimesh.exchange.gltf.export_gltf(
+                trimesh.Scene(mesh), embed_buffers=True
+            )
+            data = files["model.gltf"]
+        _atomic_write(path, data)
+        written.append(path)
+
+    npz_path = path.with_suffix(".npz")
+    buf = io.BytesIO()
+    np.savez(buf, vertices=vertices, faces=faces, vertex_values=vals, colors=cols)
+    _atomic_write(npz_path, buf.getvalue())
+    written.append(npz_path)
+    return written
+
+
+def load_baked_npz(path):
+    """Read ``(vertices, faces, vertex_values)`` from a baked ``.npz``
+    (given the ``.npz`` itself or the mesh path beside it)."""
+    with np.load(Path(path).with_suffix(".npz")) as z:
+        return z["vertices"], z["faces"], z["vertex_values"]

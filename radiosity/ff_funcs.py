@@ -1,0 +1,74 @@
+"""Warp ``@wp.func`` helpers for form-factor kernels (float32; no kernels here).
+
+Positions are in the scene's length unit, normals are unit vectors, areas are
+in length unit squared; every returned form factor is dimensionless.
+Occlusion is not handled here: callers multiply by their own visibility.
+
+* ``lambert_point_triangle`` -- differential area (point ``p``, normal ``n``)
+  to triangle, by Lambert's contour formula; returns ``|F|``.
+* ``point_to_point_kernel`` -- the Monte Carlo area-to-area estimator term
+  ``cos_i cos_j A_j / (pi r^2)``, zero when either side faces away.
+"""
+
+import warp as wp
+
+# Relative threshold on sin(angle between R_k and R_{k+1}): below it an edge's
+# plane through p is not numerically defined in float32 (p lies on the line of
+# the edge, or on a vertex, as for touching patches), and the edge's term is
+# taken as 0. This keeps results finite; see lambert_point_triangle.
+FF_EPS = wp.constant(1.0e-6)
+
+# Squared distances below this [length unit^2] count as coincident points.
+FF_R2_MIN = wp.constant(1.0e-30)
+
+_INV_PI = wp.constant(0.3183098861837907)
+_INV_2PI = wp.constant(0.15915494309189535)
+
+
+@wp.func
+def _lambert_edge(n: wp.vec3, ra: wp.vec3, rb: wp.vec3) -> float:
+    """gamma * n . (ra x rb)/|ra x rb| for one edge, 0 when degenerate."""
+    c = wp.cross(ra, rb)
+    cl = wp.length(c)
+    scale = wp.length(ra) * wp.length(rb)
+    t = float(0.0)
+    if cl > FF_EPS * scale:
+        gamma = wp.atan2(cl, wp.dot(ra, rb))
+        t = gamma * wp.dot(n, c) / cl
+    return t
+
+
+@wp.func
+def lambert_point_triangle(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> float:
+    """Point-to-triangle form factor ``|F_dA->tri|`` (Lambert's formula).
+
+    ``n`` must be unit length. The absolute value is returned, so the winding
+    of (a, b, c) does not matter; the caller must handle triangles that lie
+    behind the plane of (p, n), or straddle it (no clipping is done here).
+    Terms of edges whose line passes through ``p`` (``p`` on an edge or a
+    vertex) are taken as 0: finite, but a convention, not the one-sided limit.
+    """
+    ra = a - p
+    rb = b - p
+    rc = c - p
+    s = _lambert_edge(n, ra, rb) + _lambert_edge(n, rb, rc) + _lambert_edge(n, rc, ra)
+    return wp.abs(s) * _INV_2PI
+
+
+@wp.func
+def point_to_point_kernel(p_i: wp.vec3, n_i: wp.vec3, p_j: wp.vec3, n_j: wp.vec3, area_j: float) -> float:
+    """``cos_i cos_j area_j / (pi r^2)``, or 0 if back-facing or coincident.
+
+    ``n_i``, ``n_j`` are unit normals; ``r`` is the distance from ``p_i`` to
+    ``p_j``. Averaging this over uniform sample pairs estimates ``F_ij``.
+    """
+    d = p_j - p_i
+    r2 = wp.dot(d, d)
+    f = float(0.0)
+    if r2 > FF_R2_MIN:
+        # cos_i * cos_j / r^2 = (n_i . d)(-n_j . d) / r^4
+        ci = wp.dot(n_i, d)
+        cj = -wp.dot(n_j, d)
+        if ci > 0.0 and cj > 0.0:
+            f = ci * cj * area_j * _INV_PI / (r2 * r2)
+    return f

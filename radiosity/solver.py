@@ -1,0 +1,257 @@
+"""Host-side (numpy float64) solvers of the radiosity system ``B = E + rho * (F B)``.
+
+Conventions, for ``n`` patches and 3 colour channels solved independently:
+
+* ``F`` -- dense (n, n) form factors; ``F[i, j]`` is the fraction of power
+  leaving patch i that reaches patch j (each row sums to 1 in a closed scene).
+  Reciprocity: ``A_i F_ij = A_j F_ji``.
+* ``rho`` -- (n, 3) diffuse reflectance in [0, 1] [dimensionless].
+* ``E`` -- (n, 3) emitted exitance [W/m^2, or whatever unit the caller uses];
+  ``B`` comes back in the same unit.
+* ``areas`` -- (n,) patch areas [length unit^2], needed only for the
+  progressive solver (default: all 1) and for ``energy_balance``.
+
+Residual (every method but "progressive")::
+
+    residual = max_{i,c} |E + rho * (F B) - B| / max(max E, tiny)
+
+For "progressive" it is ``max_{i,c} |dB| / max(max E, tiny)`` with ``dB`` the
+unshot radiosity; the true residual above is then ``rho * F dB``, so it is
+at most ``max(rho)`` times this. ``converged`` means ``residual <= tol``.
+When ``rho * F`` has row sums at most ``q < 1`` (closed scene, ``rho <= q``),
+the error of ``B`` is at most ``residual * max E / (1 - q)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["Solution", "solve", "energy_balance", "reciprocity_error", "row_sum_error"]
+
+METHODS = ("direct", "jacobi", "gauss-seidel", "progressive")
+_TINY = np.finfo(np.float64).tiny
+_MAX_HISTORY = 10000  # residual_history keeps at most about this many entries
+
+
+@dataclass
+class Solution:
+    """Result of :func:`solve`.
+
+    Attributes
+    ----------
+    B : numpy.ndarray, shape (n, 3)
+        Radiosity [unit of ``E``].
+    iterations : int
+        Sweeps (jacobi, gauss-seidel), shots (progressive) or 1 (direct).
+    residual : float
+        Final residual as defined in the module docstring [dimensionless].
+    converged : bool
+        ``residual <= tol``.
+    method : str
+    residual_history : list of float
+        Residual after each iteration, subsampled to every k-th iteration
+        when ``max_iters`` exceeds 10000; the last entry is always the final one.
+    ambient : numpy.ndarray, shape (3,), or None
+        Progressive only: Cohen et al. (1988) ambient estimate for display of
+        intermediate results [unit of ``E``]; NOT included in ``B``.
+    """
+
+    B: np.ndarray
+    iterations: int
+    residual: float
+    converged: bool
+    method: str
+    residual_history: list = field(default_factory=list)
+    ambient: np.ndarray | None = None
+
+
+def _as_n3(x, n, name):
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 1:
+        a = np.repeat(a[:, None], 3, axis=1)
+    if a.shape != (n, 3):
+        raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
+    return a
+
+
+def solve(
+    F,
+    rho,
+    E,
+    method: str = "gauss-seidel",
+    tol: float = 1e-6,
+    max_iters: int = 10000,
+    areas=None,
+    row_provider: Callable[[int], np.ndarray] | None = None,
+    progress: Callable[[int, float], None] | None = None,
+) -> Solution:
+    """Solve ``B = E + rho * (F B)`` per RGB channel.
+
+    Parameters
+    ----------
+    F : array_like, shape (n, n), or None
+        Form factors ``F[i, j]`` from patch i to patch j. May be None only
+        for ``method="progressive"`` with a ``row_provider``.
+    rho : array_like, shape (n, 3) or (n,)
+        Diffuse reflectance [dimensionless].
+    E : array_like, shape (n, 3) or (n,)
+        Emitted exitance [caller's unit, e.g. W/m^2].
+    method : {"direct", "jacobi", "gauss-seidel", "progressive"}
+        "direct": ``numpy.linalg.solve`` of ``(I - diag(rho) F) B = E``.
+        "jacobi": ``B <- E + rho * (F B)``, vectorised.
+        "gauss-seidel": row-by-row sweeps using the newest values.
+        "progressive": Cohen's shooting; each step shoots the patch with the
+        most unshot power ``A_i * sum_c dB_i``, using only row i of F.
+    tol : float
+        Convergence threshold on the residual (module docstring).
+    max_iters : int
+        Iteration cap; hitting it gives ``converged=False``.
+    areas : array_like, shape (n,), optional
+        Patch areas [length^2]; used by "progressive" (default all 1).
+    row_provider : callable(i) -> ndarray (n,), optional
+        Returns row i of F on demand ("progressive" only); with it the solver
+        stores O(n) data besides whatever the provider holds.
+    progress : callable(iteration, residual), optional
+        Called every ``max(1, min(50, max_iters // 100))`` iterations and once
+        at the end.
+
+    Returns
+    -------
+    Solution
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if F is None and not (method == "progressive" and row_provider is not None):
+        raise ValueError("F may be None only for method='progressive' with a row_provider")
+    if F is not None:
+        F = np.asarray(F, dtype=np.float64)
+        if F.ndim != 2 or F.shape[0] != F.shape[1]:
+            raise ValueError(f"F must be square, got shape {F.shape}")
+    n = F.shape[0] if F is not None else np.asarray(E).shape[0]
+    rho = _as_n3(rho, n, "rho")
+    E = _as_n3(E, n, "E")
+    scale = max(float(E.max(initial=0.0)), _TINY)
+    every = max(1, min(50, max_iters // 100))
+    stride = max(1, math.ceil(max_iters / _MAX_HISTORY))
+
+    if method == "direct":
+        B = np.empty_like(E)
+        for ch in range(3):  # one (n, n) matrix at a time, to bound memory
+            B[:, ch] = np.linalg.solve(np.eye(n) - rho[:, ch, None] * F, E[:, ch])
+        res = float(np.abs(E + rho * (F @ B) - B).max(initial=0.0)) / scale
+        if progress:
+            progress(1, res)
+        return Solution(B, 1, res, res <= tol, method, [res])
+
+    if method == "progressive":
+        return _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale, every, stride)
+
+    B = E.copy()
+    R = E + rho * (F @ B) - B
+    res = float(np.abs(R).max(initial=0.0)) / scale
+    history: list[float] = []
+    it = 0
+    if method == "gauss-seidel":
+        diag = np.diagonal(F)[:, None]
+        denom = 1.0 - rho * diag
+    while res > tol and it < max_iters:
+        if method == "jacobi":
+            B += R
+        else:
+            for i in range(n):
+                # B_i = (E_i + rho_i (sum_{j != i} F_ij B_j)) / (1 - rho_i F_ii)
+                g = F[i] @ B - diag[i] * B[i]
+                B[i] = (E[i] + rho[i] * g) / denom[i]
+        it += 1
+        R = E + rho * (F @ B) - B
+        res = float(np.abs(R).max(initial=0.0)) / scale
+        if it % stride == 0:
+            history.append(res)
+        if progress and it % every == 0:
+            progress(it, res)
+    if not history or it % stride != 0:
+        history.append(res)
+    if progress:
+        progress(it, res)
+    return Solution(B, it, res, res <= tol, method, history)
+
+
+def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale, every, stride):
+    n = E.shape[0]
+    A = np.ones(n) if areas is None else np.asarray(areas, dtype=np.float64).reshape(n)
+    B = E.copy()
+    dB = E.copy()
+    history: list[float] = []
+    res = float(np.abs(dB).max(initial=0.0)) / scale
+    it = 0
+    while res > tol and it < max_iters:
+        i = int(np.argmax(A * dB.sum(axis=1)))
+        row = np.asarray(row_provider(i) if row_provider is not None else F[i], dtype=np.float64)
+        shot = dB[i].copy()
+        dB[i] = 0.0
+        # dB_j += rho_j * dB_i * F_ij * A_i / A_j   (F_ji by reciprocity)
+        delta = rho * (row * (A[i] / A))[:, None] * shot[None, :]
+        B += delta
+        dB += delta
+        it += 1
+        res = float(np.abs(dB).max(initial=0.0)) / scale
+        if it % stride == 0:
+            history.append(res)
+        if progress and it % every == 0:
+            progress(it, res)
+    if not history or it % stride != 0:
+        history.append(res)
+    if progress:
+        progress(it, res)
+    # Cohen et al. 1988: ambient = (sum A dB / sum A) / (1 - sum A rho / sum A)
+    At = A.sum()
+    R_ov = 1.0 / (1.0 - (A[:, None] * rho).sum(axis=0) / At)
+    ambient = (A[:, None] * dB).sum(axis=0) / At * R_ov
+    return Solution(B, it, res, res <= tol, "progressive", history, ambient)
+
+
+def energy_balance(F, rho, E, B, areas) -> dict:
+    """Compare emitted and absorbed power for a solution.
+
+    Parameters
+    ----------
+    F : array_like, shape (n, n)
+    rho, E, B : array_like, shape (n, 3)
+        Reflectance [-], emitted exitance and radiosity [caller's unit, W/m^2].
+    areas : array_like, shape (n,)
+        Patch areas [m^2, or the caller's length unit squared].
+
+    Returns
+    -------
+    dict
+        ``power_emitted`` (3,) = ``sum_i A_i E_i``; ``power_absorbed`` (3,) =
+        ``sum_i A_i (1 - rho_i) H_i`` with irradiance ``H = F B`` [unit of E
+        times area, e.g. W]; ``relative_error`` = ``max_c |emitted - absorbed|
+        / max(max emitted, tiny)``. For a closed, reciprocal F at the exact
+        solution the two powers are equal.
+    """
+    F = np.asarray(F, dtype=np.float64)
+    n = F.shape[0]
+    rho, E, B = (_as_n3(x, n, name) for x, name in ((rho, "rho"), (E, "E"), (B, "B")))
+    A = np.asarray(areas, dtype=np.float64).reshape(n, 1)
+    H = F @ B
+    emitted = (A * E).sum(axis=0)
+    absorbed = (A * (1.0 - rho) * H).sum(axis=0)
+    err = float(np.abs(emitted - absorbed).max()) / max(float(emitted.max()), _TINY)
+    return {"power_emitted": emitted, "power_absorbed": absorbed, "relative_error": err}
+
+
+def reciprocity_error(F, areas) -> float:
+    """``max_ij |A_i F_ij - A_j F_ji| / max_ij (A_i F_ij)`` [dimensionless]."""
+    F = np.asarray(F, dtype=np.float64)
+    AF = np.asarray(areas, dtype=np.float64).reshape(-1, 1) * F
+    return float(np.abs(AF - AF.T).max()) / max(float(AF.max()), _TINY)
+
+
+def row_sum_error(F) -> float:
+    """``max_i |sum_j F_ij - 1|`` [dimensionless]; 0 for a closed scene."""
+    return float(np.abs(np.asarray(F, dtype=np.float64).sum(axis=1) - 1.0).max())

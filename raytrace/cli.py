@@ -1,0 +1,175 @@
+"""The ``raytrace`` command: ``render``, ``info`` and ``verify`` (a thin layer over the Python API).
+
+``main(argv)`` can be called in-process; it returns the exit status instead of exiting:
+0 success, 1 verification disagreement, 2 a bad scene or bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+DEFAULT_SCENE = "cornell_box.toml"
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="raytrace", description="Whitted ray tracing of triangle-mesh scenes on NVIDIA Warp.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def scene_arg(sp):
+        sp.add_argument("scene", nargs="?", help=f"scene file (.toml); default: the shipped {DEFAULT_SCENE}")
+
+    r = sub.add_parser("render", help="render a scene to an image",
+                       description="Render a scene with Whitted ray tracing (Phong, shadows, mirrors, glass).")
+    scene_arg(r)
+    r.add_argument("-o", "--output", help="output image: .png (8-bit sRGB), .hdr, .npy or .exr (linear); "
+                                          "default: SCENE_NAME.png in the current folder")
+    r.add_argument("--hdr", metavar="OUT.hdr", help="also write the linear radiance to this .hdr/.npy/.exr file")
+    r.add_argument("--width", type=int, help="image width in pixels (default: the scene's, else 512)")
+    r.add_argument("--height", type=int, help="image height in pixels (default: the scene's, else 512)")
+    r.add_argument("--spp", type=int, help="samples per pixel, stratified jitter (default: the scene's, else 4)")
+    r.add_argument("--max-depth", type=int, help="deepest reflection/refraction bounce; 0 = local only (default 5)")
+    r.add_argument("--cutoff", type=float, help="skip secondary rays whose contribution is below this (default 1e-3)")
+    r.add_argument("--exposure", type=float, help="exposure in stops applied before display (default 0)")
+    r.add_argument("--seed", type=int, default=0, help="random seed of the pixel jitter (default 0)")
+    r.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present, else cpu)")
+    r.add_argument("--stats", metavar="STATS.json", help="write timings, ray counts and effects as JSON")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
+
+    i = sub.add_parser("info", help="describe a scene: objects, triangles, materials, lights, bounds")
+    scene_arg(i)
+    i.add_argument("--explain", action="store_true", help="also list every effect the renderer turns on or off, and why")
+
+    v = sub.add_parser("verify", help="cross-check our BVH against Embree on camera and random rays",
+                       description="Cast N rays (half through the camera, half random) through our BVH and "
+                                   "through Embree on the same triangles; exit 0 only when they agree.")
+    scene_arg(v)
+    v.add_argument("--rays", type=int, default=100000, help="number of rays (default 100000)")
+    v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    v.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from .schema import SceneError
+    try:
+        return {"render": _render, "info": _info, "verify": _verify}[args.command](args)
+    except SceneError as e:
+        print(f"raytrace: error: {e}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as e:
+        print(f"raytrace: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+        return 2
+
+
+def _scene_path(args) -> str:
+    from .scene import shipped_scene
+    return args.scene or shipped_scene(DEFAULT_SCENE)
+
+
+def _check_device(device):
+    if device == "cuda":
+        from .accel import init_warp
+        import warp as wp
+        init_warp()
+        if not wp.is_cuda_available():
+            raise ValueError("--device cuda: no CUDA device is available here (use --device cpu)")
+
+
+def _render(args) -> int:
+    import raytrace
+    from .film import save_image
+
+    path = _scene_path(args)
+    scene = raytrace.load_scene(path)
+    _check_device(args.device)
+    out = args.output or os.path.splitext(os.path.basename(path))[0] + ".png"
+    for target in filter(None, (out, args.hdr)):
+        ext = os.path.splitext(target)[1].lower()
+        if ext not in (".png", ".hdr", ".npy", ".exr"):
+            raise ValueError(f"{target}: unsupported image type '{ext}' (use .png, .hdr, .npy or .exr)")
+    res = raytrace.render(scene, width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
+                          cutoff=args.cutoff, device=args.device, seed=args.seed, progress=not args.quiet)
+    exposure = scene.render["exposure"] if args.exposure is None else args.exposure
+    save_image(out, res.image, exposure)
+    if args.hdr:
+        save_image(args.hdr, res.image, exposure)
+    s = res.stats
+    s["scene"], s["output"], s["exposure"] = path, out, exposure
+    if args.stats:
+        from .film import atomic_write
+
+        def write(p):
+            with open(p, "w") as fh:
+                json.dump(s, fh, indent=2)
+        atomic_write(args.stats, write)
+    if not args.quiet:
+        on = [k for k, v in s["effects"].items() if v["on"]]
+        mrays = (s["rays_per_s"] or 0) / 1e6
+        print(f"wrote {out}: {s['width']}x{s['height']}, {s['spp']} spp, {s['triangles']} triangles, "
+              f"{s['time_s']:.2f} s (trace {s['trace_s']:.2f} s, {mrays:.2f} Mrays/s on {s['device']}); "
+              f"effects on: {', '.join(on) or 'none'}", file=sys.stderr)
+    return 0
+
+
+def _info(args) -> int:
+    import raytrace
+    from . import effects
+
+    path = _scene_path(args)
+    sc = raytrace.load_scene(path)
+    print(f"scene: {path}")
+    lo, hi = sc.bounds
+    print(f"bounds: min {_fmt(lo)}  max {_fmt(hi)}  (diagonal {float(((hi - lo) ** 2).sum() ** 0.5):.6g})")
+    c = sc.camera
+    view = f"fov {c.fov_deg:g}°" if c.kind == "perspective" else f"view height {c.view_height:g}"
+    print(f"camera: {c.kind}, position {_fmt(c.position)}, look_at {_fmt(c.look_at)}, up {_fmt(c.up)}, {view}")
+    print(f"objects: {len(sc.objects)}, triangles: {sc.triangle_count}")
+    for o in sc.objects:
+        print(f"  {o.name:<16} {o.kind:<10} {len(o.faces):>8} triangles  material {sc.materials[o.material].name:<10}"
+              f" {'smooth' if o.smooth else 'flat'}")
+    print(f"materials: {len(sc.materials)}")
+    for m in sc.materials:
+        extras = [f"{k}={_fmt(getattr(m, k))}" for k in ("ks", "kr", "kt", "emission") if getattr(m, k).any()]
+        extras += [f"ior={m.ior:g}"] if m.kt.any() else []
+        print(f"  {m.name:<16} kd={_fmt(m.kd)} " + " ".join(extras))
+    print(f"lights: {len(sc.lights)}  ambient {_fmt(sc.ambient)}")
+    for L in sc.lights:
+        where = f"direction {_fmt(L.direction)}" if L.kind == "directional" else f"at {_fmt(L.position)}, {L.falloff} falloff"
+        cone = f", cone {L.inner_deg:g}°/{L.outer_deg:g}°" if L.kind == "spot" else ""
+        print(f"  {L.kind:<12} intensity {_fmt(L.intensity)} {where}{cone}")
+    if args.explain:
+        r = sc.render
+        print(f"effects (at spp={r['spp']}, max_depth={r['max_depth']}):")
+        for k, d in effects.plan(sc, r["spp"], r["max_depth"]).items():
+            print(f"  {k:<14} {'on ' if d.on else 'off'}  {d.reason}")
+    return 0
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+
+
+def _verify(args) -> int:
+    import raytrace
+    from .accel import Accel
+    from .verify import camera_and_random_rays, verify
+
+    if args.rays < 1:
+        raise ValueError("--rays must be at least 1")
+    path = _scene_path(args)
+    sc = raytrace.load_scene(path)
+    _check_device(args.device)
+    accel = Accel(sc, args.device)
+    o, d = camera_and_random_rays(sc, accel, args.rays, args.seed)
+    a = verify(sc, o, d, accel)
+    print(f"{path}: {sc.triangle_count} triangles")
+    print(a.summary())
+    print("agree" if a.ok else "DISAGREE")
+    return 0 if a.ok else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

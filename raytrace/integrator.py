@@ -1,0 +1,230 @@
+"""The Whitted integrator: one Warp kernel per combination of effects, one thread per pixel.
+
+For every sample of its pixel a thread runs Whitted's recursion as a bounded loop over an explicit
+stack of pending rays (origin, direction, RGB throughput, depth, kind): pop a ray, find its closest
+hit, add throughput × (emission + ambient + Σ unshadowed Phong), then push the reflected and the
+refracted ray when the depth allows and their throughput stays above the cut-off. With depth D at
+most D + 2 rays are ever pending, so the stack never overflows.
+
+:func:`make_render_kernel` specialises the kernel with ``wp.static`` flags: an effect that is off
+(shadow rays, reflection, refraction, smooth normals, jittered supersampling) is absent from the
+compiled code. Each variant is built once and cached (in memory here, on disk by Warp).
+"""
+from __future__ import annotations
+
+from dataclasses import astuple, dataclass
+
+import warp as wp
+
+from . import numerics
+from .camera import CameraParams, camera_ray
+from .intersect import Geometry, any_hit, closest_hit
+from .shading import Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
+
+RAY_PRIMARY = 0
+RAY_SHADOW = 1
+RAY_REFLECTION = 2
+RAY_REFRACTION = 3
+RAY_KINDS = ("primary", "shadow", "reflection", "refraction")
+
+
+@dataclass(frozen=True)
+class Effects:
+    """What the compiled kernel can do; each field off removes that code path."""
+    shadows: bool = True
+    reflection: bool = True
+    refraction: bool = True
+    smooth: bool = True
+    supersampling: bool = True
+
+
+@wp.struct
+class RenderSettings:
+    spp: int
+    max_depth: int
+    cutoff: float
+    seed: int
+    ambient: wp.vec3
+    background: wp.vec3
+    offset_scale: float   # scene extent: secondary-ray offsets are relative to max(|p|, this)
+    exposure_scale: float
+
+
+@wp.struct
+class RayStack:
+    """Per-thread scratch for pending rays; row = thread within the launch."""
+    origin: wp.array2d(dtype=wp.vec3)
+    direction: wp.array2d(dtype=wp.vec3)
+    weight: wp.array2d(dtype=wp.vec3)
+    depth: wp.array2d(dtype=wp.int32)
+    kind: wp.array2d(dtype=wp.int32)
+
+
+@wp.func
+def offset_origin(p: wp.vec3, n: wp.vec3, scale: float) -> wp.vec3:
+    """Move p off its surface along n by RAY_OFFSET_REL × max(|p|_inf, scene extent)."""
+    m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
+    return p + (wp.static(numerics.RAY_OFFSET_REL) * m) * n
+
+
+@wp.func
+def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
+    """Stratified jitter in the pixel: a jittered grid for square spp, else a jittered lattice."""
+    r = int(wp.floor(wp.sqrt(float(spp)) + 0.5))
+    jx = wp.randf(state)
+    jy = wp.randf(state)
+    if r * r == spp:
+        return wp.vec2((float(s % r) + jx) / float(r), (float(s / r) + jy) / float(r))
+    fy = float(s) * 0.6180339887 + jy / float(spp)
+    return wp.vec2((float(s) + jx) / float(spp), fy - wp.floor(fy))
+
+
+@wp.func
+def max3(v: wp.vec3) -> float:
+    return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+_cache: dict[tuple, object] = {}
+
+
+def make_render_kernel(effects: Effects):
+    """The render kernel specialised to ``effects`` (cached)."""
+    key = astuple(effects)
+    if key in _cache:
+        return _cache[key]
+    SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
+    SMOOTH, JITTER = effects.smooth, effects.supersampling
+
+    def render_kernel(g: Geometry, mats: Materials, lights: Lights, cam: CameraParams, st: RenderSettings,
+                      offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
+                      counts: wp.array2d(dtype=wp.int32)):
+        tid = wp.tid()
+        pix = offset + tid
+        if pix >= cam.width * cam.height:
+            return
+        px = pix % cam.width
+        py = pix / cam.width
+        state = wp.rand_init(st.seed, pix)
+        total = wp.vec3(0.0)
+        n_primary = int(0)
+        n_shadow = int(0)
+        n_reflect = int(0)
+        n_refract = int(0)
+        for s in range(st.spp):
+            jitter = wp.vec2(0.5, 0.5)
+            if wp.static(JITTER):
+                jitter = sample_offset(s, st.spp, state)
+            o, d = camera_ray(cam, float(px) + jitter[0], float(py) + jitter[1])
+            stack.origin[tid, 0] = o
+            stack.direction[tid, 0] = d
+            stack.weight[tid, 0] = wp.vec3(1.0)
+            stack.depth[tid, 0] = 0
+            stack.kind[tid, 0] = RAY_PRIMARY
+            sp = int(1)
+            radiance = wp.vec3(0.0)
+            while sp > 0:
+                sp -= 1
+                o = stack.origin[tid, sp]
+                d = stack.direction[tid, sp]
+                w = stack.weight[tid, sp]
+                depth = stack.depth[tid, sp]
+                kind = stack.kind[tid, sp]
+                if kind == RAY_PRIMARY:
+                    n_primary += 1
+                elif kind == RAY_REFLECTION:
+                    n_reflect += 1
+                else:
+                    n_refract += 1
+                h = closest_hit(g, o, d, 1.0e30)
+                if h.tri < 0:
+                    radiance += wp.cw_mul(w, st.background)
+                    continue
+                f = g.faces[h.tri]
+                v0 = g.vertices[f[0]]
+                v1 = g.vertices[f[1]]
+                v2 = g.vertices[f[2]]
+                p = o + h.t * d
+                ng = wp.cross(v1 - v0, v2 - v0)
+                ng = ng / wp.max(wp.length(ng), 1.0e-30)
+                entering = wp.dot(d, ng) < 0.0
+                if not entering:
+                    ng = -ng  # ng now faces the incoming ray
+                ns = ng
+                if wp.static(SMOOTH):
+                    if g.tri_smooth[h.tri] != 0:
+                        b0 = 1.0 - h.u - h.v
+                        nn = b0 * g.normals[f[0]] + h.u * g.normals[f[1]] + h.v * g.normals[f[2]]
+                        if wp.dot(nn, ng) < 0.0:
+                            nn = -nn
+                        if wp.length(nn) > 0.0 and wp.dot(nn, d) < 0.0:
+                            ns = wp.normalize(nn)
+                m = g.tri_material[h.tri]
+                view = -d
+                local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
+                kd = mats.kd[m]
+                ks = mats.ks[m]
+                if max3(kd) + max3(ks) > 0.0:
+                    p_out = offset_origin(p, ng, st.offset_scale)
+                    for li in range(lights.count):
+                        l, dist, scale = light_sample(lights, li, p)
+                        if wp.dot(ng, l) <= 0.0 or max3(scale) <= 0.0:
+                            continue
+                        contrib = phong(kd, ks, mats.shininess[m], ns, l, view)
+                        if max3(contrib) <= 0.0:
+                            continue
+                        if wp.static(SHADOWS):
+                            if lights.occludable[li] != 0:
+                                n_shadow += 1
+                                tmax = dist * (1.0 - wp.static(numerics.SHADOW_END_REL))
+                                if any_hit(g, p_out, l, tmax):
+                                    continue
+                        local += wp.cw_mul(scale, contrib)
+                radiance += wp.cw_mul(w, local)
+                if wp.static(REFLECT or REFRACT):
+                    if depth < st.max_depth:
+                        kr = mats.kr[m]
+                        kt = mats.kt[m]
+                        fres = float(0.0)
+                        eta = float(1.0)
+                        t_dir = wp.vec3(0.0)
+                        if wp.static(REFRACT):
+                            if max3(kt) > 0.0:
+                                eta = 1.0 / mats.ior[m]
+                                if not entering:
+                                    eta = mats.ior[m]
+                                fres = fresnel_dielectric(wp.dot(view, ns), eta)
+                                t_dir = refract(d, ns, eta)
+                                if wp.length(t_dir) == 0.0:
+                                    fres = 1.0
+                        w_r = wp.cw_mul(w, kr + fres * kt)
+                        w_t = wp.cw_mul(w, (1.0 - fres) * kt)
+                        if wp.static(REFLECT):
+                            if max3(w_r) > st.cutoff:
+                                stack.origin[tid, sp] = offset_origin(p, ng, st.offset_scale)
+                                stack.direction[tid, sp] = wp.normalize(reflect(d, ns))
+                                stack.weight[tid, sp] = w_r
+                                stack.depth[tid, sp] = depth + 1
+                                stack.kind[tid, sp] = RAY_REFLECTION
+                                sp += 1
+                        if wp.static(REFRACT):
+                            if max3(w_t) > st.cutoff and wp.dot(t_dir, ng) < 0.0:
+                                stack.origin[tid, sp] = offset_origin(p, -ng, st.offset_scale)
+                                stack.direction[tid, sp] = t_dir
+                                stack.weight[tid, sp] = w_t
+                                stack.depth[tid, sp] = depth + 1
+                                stack.kind[tid, sp] = RAY_REFRACTION
+                                sp += 1
+            total += radiance
+        c = total / float(st.spp)
+        if not (wp.isfinite(c[0]) and wp.isfinite(c[1]) and wp.isfinite(c[2])):
+            c = wp.vec3(0.0)  # NaN/Inf guard before the film
+        image[pix] = c
+        counts[pix, RAY_PRIMARY] = n_primary
+        counts[pix, RAY_SHADOW] = n_shadow
+        counts[pix, RAY_REFLECTION] = n_reflect
+        counts[pix, RAY_REFRACTION] = n_refract
+
+    name = "render_" + "".join(str(int(x)) for x in key)
+    kernel = wp.kernel(render_kernel, name=name, enable_backward=False, module="unique")
+    _cache[key] = kernel
+    return kernel

@@ -1,0 +1,151 @@
+"""Ray–triangle and ray–scene queries as Warp functions (no kernels, no host code).
+
+The triangle test is the watertight one of Woop, Benthin and Wald (JCGT 2013): the ray is sheared
+into a frame where it runs along +z, the three 2-D edge functions U, V, W are evaluated, and when
+any of them is exactly zero it is recomputed in float64 so that a ray through a shared edge or
+vertex is claimed by at least one of the neighbouring triangles. No back-face culling.
+
+Barycentrics follow Embree's convention: the hit point is (1 − u − v)·v0 + u·v1 + v·v2.
+
+Scene queries traverse a ``wp.Bvh`` built over *padded* triangle boxes (see
+:mod:`raytrace.numerics`), so the BVH's float32 slab test cannot cull a box the triangle test
+would have hit.
+"""
+import warp as wp
+
+
+@wp.struct
+class Geometry:
+    """Kernel view of the scene's triangles (re-centred world space, float32)."""
+    bvh: wp.uint64
+    vertices: wp.array(dtype=wp.vec3)
+    faces: wp.array(dtype=wp.vec3i)
+    normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
+    tri_material: wp.array(dtype=wp.int32)
+    tri_smooth: wp.array(dtype=wp.int32)  # 1 where the triangle's object is smoothly shaded
+
+
+@wp.struct
+class Hit:
+    t: float          # distance along the (unit) ray direction; tmax when nothing was hit
+    tri: wp.int32     # triangle id, -1 on a miss
+    u: float          # barycentric weight of v1
+    v: float          # barycentric weight of v2
+
+
+@wp.struct
+class ShearedRay:
+    """Per-ray constants of the watertight test."""
+    o: wp.vec3
+    kx: int
+    ky: int
+    kz: int
+    sx: float
+    sy: float
+    sz: float
+
+
+@wp.func
+def shear_ray(o: wp.vec3, d: wp.vec3) -> ShearedRay:
+    r = ShearedRay()
+    r.o = o
+    ax = wp.abs(d[0])
+    ay = wp.abs(d[1])
+    az = wp.abs(d[2])
+    kz = int(2)
+    if ax >= ay and ax >= az:
+        kz = 0
+    elif ay >= az:
+        kz = 1
+    kx = (kz + 1) % 3
+    ky = (kx + 1) % 3
+    if d[kz] < 0.0:
+        tmp = kx
+        kx = ky
+        ky = tmp
+    r.kx = kx
+    r.ky = ky
+    r.kz = kz
+    r.sx = d[kx] / d[kz]
+    r.sy = d[ky] / d[kz]
+    r.sz = 1.0 / d[kz]
+    return r
+
+
+@wp.func
+def edge64(ax: float, ay: float, bx: float, by: float) -> float:
+    """ax·by − ay·bx evaluated in float64 (the exact-zero fallback of the watertight test)."""
+    return float(wp.float64(ax) * wp.float64(by) - wp.float64(ay) * wp.float64(bx))
+
+
+@wp.func
+def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, tmax: float) -> wp.vec3:
+    """(t, u, v) of the hit, with t = -1 when the ray misses or the hit lies beyond tmax."""
+    a = p0 - r.o
+    b = p1 - r.o
+    c = p2 - r.o
+    axx = a[r.kx] - r.sx * a[r.kz]
+    ayy = a[r.ky] - r.sy * a[r.kz]
+    bxx = b[r.kx] - r.sx * b[r.kz]
+    byy = b[r.ky] - r.sy * b[r.kz]
+    cxx = c[r.kx] - r.sx * c[r.kz]
+    cyy = c[r.ky] - r.sy * c[r.kz]
+    eu = cxx * byy - cyy * bxx
+    ev = axx * cyy - ayy * cxx
+    ew = bxx * ayy - byy * axx
+    if eu == 0.0 or ev == 0.0 or ew == 0.0:
+        eu = edge64(cxx, cyy, bxx, byy)
+        ev = edge64(axx, ayy, cxx, cyy)
+        ew = edge64(bxx, byy, axx, ayy)
+    miss = wp.vec3(-1.0, 0.0, 0.0)
+    if (eu < 0.0 or ev < 0.0 or ew < 0.0) and (eu > 0.0 or ev > 0.0 or ew > 0.0):
+        return miss
+    det = eu + ev + ew
+    if det == 0.0:
+        return miss
+    az = r.sz * a[r.kz]
+    bz = r.sz * b[r.kz]
+    cz = r.sz * c[r.kz]
+    tt = eu * az + ev * bz + ew * cz
+    if det < 0.0:
+        if tt >= 0.0 or tt < tmax * det:
+            return miss
+    else:
+        if tt <= 0.0 or tt > tmax * det:
+            return miss
+    inv = 1.0 / det
+    return wp.vec3(tt * inv, ev * inv, ew * inv)
+
+
+@wp.func
+def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
+    """Nearest triangle along the unit-direction ray o + t·d, 0 < t ≤ tmax."""
+    h = Hit()
+    h.t = tmax
+    h.tri = -1
+    r = shear_ray(o, d)
+    query = wp.bvh_query_ray(g.bvh, o, d)
+    idx = int(0)
+    while wp.bvh_query_next(query, idx, h.t):
+        f = g.faces[idx]
+        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], h.t)
+        if res[0] > 0.0 and (res[0] < h.t or (res[0] == h.t and (h.tri < 0 or idx < h.tri))):
+            h.t = res[0]
+            h.tri = idx
+            h.u = res[1]
+            h.v = res[2]
+    return h
+
+
+@wp.func
+def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
+    """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
+    r = shear_ray(o, d)
+    query = wp.bvh_query_ray(g.bvh, o, d)
+    idx = int(0)
+    while wp.bvh_query_next(query, idx, tmax):
+        f = g.faces[idx]
+        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], tmax)
+        if res[0] > 0.0 and res[0] < tmax:
+            return True
+    return False

@@ -1,0 +1,73 @@
+"""Splitting one Warp launch into chunks over a thread pool.
+
+Warp's CPU launches run on one thread but release the GIL, so launching disjoint chunks of the
+same kernel from several Python threads uses every core. On CUDA one launch already fills the GPU.
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import warp as wp
+
+
+def worker_count() -> int:
+    """Threads to use on the CPU: every core this process may run on (override: WARPLIGHT_THREADS)."""
+    env = os.environ.get("WARPLIGHT_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def load_kernel(kernel, device: str) -> float:
+    """Build or load ``kernel``'s module for ``device`` now; returns the seconds it took.
+
+    CPU launches use a block size of 1, which is part of the module's hash: load that variant, or
+    the first launch would build a second one (and, from several threads, build it twice).
+    """
+    t0 = time.perf_counter()
+    kernel.module.load(wp.get_device(device), None if device.startswith("cuda") else 1)
+    return time.perf_counter() - t0
+
+
+def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = None, on_done=None):
+    """Launch ``kernel`` over ``n`` items in chunks; ``inputs_for(offset, count)`` gives the inputs.
+
+    ``on_done(done_items)`` is called after each chunk (for progress). Returns when all are done.
+    """
+    if n == 0:
+        return
+    load_kernel(kernel, device)
+    if device.startswith("cuda"):
+        wp.launch(kernel, dim=n, inputs=inputs_for(0, n), device=device)
+        wp.synchronize_device(device)
+        if on_done:
+            on_done(n)
+        return
+    workers = worker_count()
+    if chunk is None:
+        chunk = max(256, -(-n // (8 * workers)))
+    offsets = list(range(0, n, chunk))
+
+    def run(off):
+        count = min(chunk, n - off)
+        wp.launch(kernel, dim=count, inputs=inputs_for(off, count), device=device)
+        return count
+
+    if workers == 1 or len(offsets) == 1:
+        done = 0
+        for off in offsets:
+            done += run(off)
+            if on_done:
+                on_done(done)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        done = 0
+        for count in pool.map(run, offsets):
+            done += count
+            if on_done:
+                on_done(done)

@@ -1,0 +1,191 @@
+"""The render pipeline in one function: scene → kernel plan → camera rays → trace and shade → image.
+
+:func:`render` loads the scene, builds the BVH (:class:`raytrace.accel.Accel`), chooses the effects
+the scene needs (:mod:`raytrace.effects`), specialises the integrator kernel to them, runs it over
+the image in chunks on every CPU core (one launch on CUDA) and returns the linear radiance image
+with statistics.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from . import effects as effects_mod
+from . import numerics
+from .accel import Accel, init_warp
+from .camera import camera_params
+from .integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
+from .parallel import launch_chunked, load_kernel, worker_count
+from .progress import Progress
+from .scene import load_scene
+from .shading import LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
+
+
+@dataclass
+class RenderResult:
+    image: np.ndarray                 # (height, width, 3) float32 linear radiance
+    stats: dict = field(default_factory=dict)
+
+
+def _materials(scene, device) -> Materials:
+    m = Materials()
+    for k in ("ka", "kd", "ks", "kr", "kt", "emission"):
+        setattr(m, k, wp.array(np.array([getattr(x, k) for x in scene.materials], np.float32), dtype=wp.vec3, device=device))
+    m.shininess = wp.array(np.array([x.shininess for x in scene.materials], np.float32), dtype=float, device=device)
+    m.ior = wp.array(np.array([x.ior for x in scene.materials], np.float32), dtype=float, device=device)
+    return m
+
+
+def _lights(scene, center, device, occludable) -> Lights:
+    kinds = {"point": LIGHT_POINT, "spot": LIGHT_SPOT, "directional": LIGHT_DIRECTIONAL}
+    ls = scene.lights
+    n = max(len(ls), 1)  # Warp arrays may not be empty on every device; count gates the loop
+
+    def arr(vals, dtype, np_dtype, fill):
+        a = np.array(vals if vals else [fill], dtype=np_dtype)
+        return wp.array(a, dtype=dtype, device=device)
+
+    L = Lights()
+    L.count = len(ls)
+    L.kind = arr([kinds[x.kind] for x in ls], wp.int32, np.int32, 0)
+    L.position = arr([x.position - center for x in ls], wp.vec3, np.float32, [0, 0, 0])
+    L.direction = arr([x.direction for x in ls], wp.vec3, np.float32, [0, -1, 0])
+    L.intensity = arr([x.intensity for x in ls], wp.vec3, np.float32, [0, 0, 0])
+    L.inverse_square = arr([int(x.falloff == "inverse_square") for x in ls], wp.int32, np.int32, 0)
+    L.cos_inner = arr([np.cos(np.radians(x.inner_deg)) for x in ls], float, np.float32, -1)
+    L.cos_outer = arr([np.cos(np.radians(x.outer_deg)) for x in ls], float, np.float32, -1)
+    L.occludable = arr([int(o) for o in occludable], wp.int32, np.int32, 0)
+    assert n >= 1
+    return L
+
+
+def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
+           max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
+           seed: int = 0, force: dict | None = None, progress: bool = False, accel: Accel | None = None):
+    """Render ``scene`` with the Whitted integrator.
+
+    Parameters
+    ----------
+    scene : Scene | str | dict
+        Anything :func:`raytrace.load_scene` takes.
+    width, height, spp, max_depth, cutoff : optional
+        Image size in pixels, samples per pixel (stratified jitter when > 1), the deepest bounce
+        of reflection/refraction (0 = local illumination only) and the throughput below which a
+        secondary ray is not traced. Defaults: the scene's ``[render]`` table, else 512, 512, 4,
+        5 and ``numerics.DEFAULT_CUTOFF``.
+    device : "cpu" | "cuda" | None
+        Where the kernels run; None picks CUDA when available.
+    force : dict effect → bool, optional
+        Turn an effect on or off regardless of the plan (see :mod:`raytrace.effects`).
+    progress : bool
+        Print progress to stderr.
+
+    Returns
+    -------
+    RenderResult
+        ``image`` (height, width, 3) float32 linear radiance and ``stats`` (a JSON-ready dict).
+    """
+    t_start = time.perf_counter()
+    init_warp()
+    scene = load_scene(scene)
+    r = scene.render
+    width = int(width or r["width"])
+    height = int(height or r["height"])
+    spp = int(spp or r["spp"])
+    max_depth = int(r["max_depth"] if max_depth is None else max_depth)
+    cutoff = float(r.get("cutoff", numerics.DEFAULT_CUTOFF) if cutoff is None else cutoff)
+    if width < 1 or height < 1 or spp < 1 or max_depth < 0:
+        raise ValueError("width, height and spp must be ≥ 1 and max_depth ≥ 0")
+
+    t0 = time.perf_counter()
+    accel = accel or Accel(scene, device)
+    device = accel.device
+    build_s = time.perf_counter() - t0
+
+    decisions = effects_mod.plan(scene, spp, max_depth)
+    for k, v in (force or {}).items():
+        if k not in decisions:
+            raise ValueError(f"unknown effect '{k}' (effects: {', '.join(decisions)})")
+        decisions[k] = effects_mod.Decision(bool(v), f"forced {'on' if v else 'off'}")
+    kernel = make_render_kernel(effects_mod.to_effects(decisions))
+
+    compile_s = load_kernel(kernel, device)
+
+    st = RenderSettings()
+    st.spp, st.max_depth, st.cutoff, st.seed = spp, max_depth, cutoff, seed
+    st.ambient = wp.vec3(*scene.ambient.astype(np.float32))
+    st.background = wp.vec3(*scene.background.astype(np.float32))
+    st.offset_scale = accel.extent
+    st.exposure_scale = 1.0
+    mats = _materials(scene, device)
+    lights = _lights(scene, accel.center, device, [True] * len(scene.lights))
+    cam = camera_params(scene.camera, width, height, accel.center)
+
+    npix = width * height
+    image = wp.zeros(npix, dtype=wp.vec3, device=device)
+    counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
+    depth_slots = max_depth + 2
+    on_cpu = not device.startswith("cuda")
+    chunk = max(64, -(-npix // (16 * worker_count()))) if on_cpu else npix
+    stacks = _StackPool(chunk, depth_slots, device)
+
+    bar = Progress("render", npix, enabled=progress)
+
+    def inputs(off, cnt):
+        return [accel.geometry, mats, lights, cam, st, off, stacks.get(), image, counts]
+
+    t0 = time.perf_counter()
+    launch_chunked(kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)
+    wp.synchronize_device(device)
+    trace_s = time.perf_counter() - t0
+    bar.close()
+
+    img = image.numpy().reshape(height, width, 3)
+    rays = counts.numpy().sum(axis=0, dtype=np.int64)
+    ray_counts = {k: int(rays[i]) for i, k in enumerate(RAY_KINDS)}
+    total = sum(ray_counts.values())
+    stats = {
+        "time_s": time.perf_counter() - t_start,
+        "compile_s": compile_s,
+        "build_s": build_s,
+        "trace_s": trace_s,
+        "width": width, "height": height, "spp": spp, "max_depth": max_depth, "cutoff": cutoff,
+        "device": device,
+        "threads": worker_count() if on_cpu else 1,
+        "triangles": scene.triangle_count,
+        "rays": ray_counts,
+        "rays_total": total,
+        "rays_per_s": total / trace_s if trace_s > 0 else None,
+        "effects": {k: {"on": v.on, "reason": v.reason} for k, v in decisions.items()},
+    }
+    return RenderResult(img, stats)
+
+
+class _StackPool:
+    """One ray-stack scratch per concurrently running chunk, handed out and returned."""
+
+    def __init__(self, rows: int, slots: int, device: str):
+        import queue
+        self.rows, self.slots, self.device = rows, slots, device
+        self.free = queue.SimpleQueue()
+        self.local = __import__("threading").local()
+
+    def _new(self) -> RayStack:
+        s = RayStack()
+        shape, d = (self.rows, self.slots), self.device
+        s.origin = wp.zeros(shape, dtype=wp.vec3, device=d)
+        s.direction = wp.zeros(shape, dtype=wp.vec3, device=d)
+        s.weight = wp.zeros(shape, dtype=wp.vec3, device=d)
+        s.depth = wp.zeros(shape, dtype=wp.int32, device=d)
+        s.kind = wp.zeros(shape, dtype=wp.int32, device=d)
+        return s
+
+    def get(self) -> RayStack:
+        # one scratch per worker thread: chunks on the same thread run one after another
+        s = getattr(self.local, "stack", None)
+        if s is None:
+            s = self.local.stack = self._new()
+        return s

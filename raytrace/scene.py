@@ -1,0 +1,265 @@
+"""The scene model: plain data, validated once at load.
+
+A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-format.md``)::
+
+    ambient = [0.05, 0.05, 0.05]        # I_a, the ambient light
+    [render]   width/height/spp/max_depth/cutoff/exposure defaults for this scene
+    [camera]   type, position, look_at, up, fov (perspective) or view_height (orthographic)
+    [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission
+    [[lights]] type = point | spot | directional, intensity, position/direction, ...
+    [[objects]] name, type, material, smooth, transforms, + the type's parameters
+
+:func:`load_scene` returns a :class:`Scene`; every problem is a one-line :class:`SceneError`.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import shapes
+from .schema import SceneError, Table
+
+DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0}
+
+
+@dataclass
+class Material:
+    """Phong coefficients per RGB channel (each in [0, 1]) plus mirror, glass and emission.
+
+    ``kr`` is a mirror coating; ``kt`` the transparent fraction, split between reflection and
+    refraction by the exact Fresnel equations at index ``ior``; ``emission`` is radiance.
+    """
+    name: str
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    shininess: float
+    kr: np.ndarray
+    kt: np.ndarray
+    ior: float
+    emission: np.ndarray
+
+
+@dataclass
+class Light:
+    """A light. ``intensity`` is RGB; ``falloff`` is ``inverse_square`` (I/d²) or ``none``."""
+    kind: str  # point | spot | directional
+    intensity: np.ndarray
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    direction: np.ndarray = field(default_factory=lambda: np.array([0.0, -1.0, 0.0]))
+    falloff: str = "inverse_square"
+    inner_deg: float = 180.0
+    outer_deg: float = 180.0
+
+
+@dataclass
+class Camera:
+    kind: str  # perspective | orthographic
+    position: np.ndarray
+    look_at: np.ndarray
+    up: np.ndarray
+    fov_deg: float = 40.0       # vertical field of view (perspective)
+    view_height: float = 2.0    # height of the view in scene units (orthographic)
+
+
+@dataclass
+class Object:
+    name: str
+    kind: str
+    vertices: np.ndarray  # (V, 3) float64, world space
+    faces: np.ndarray     # (F, 3) int64, into this object's vertices
+    normals: np.ndarray   # (V, 3) float64 unit vertex normals
+    material: int         # index into Scene.materials
+    smooth: bool
+
+
+@dataclass
+class Scene:
+    source: str
+    camera: Camera
+    materials: list[Material]
+    lights: list[Light]
+    objects: list[Object]
+    ambient: np.ndarray
+    background: np.ndarray
+    render: dict
+
+    # -- flattened triangle list (object order), the one every kernel and query indexes ---------
+    def flat(self):
+        """Vertices (V,3), faces (T,3), normals (V,3), per-triangle material and object ids."""
+        if not hasattr(self, "_flat"):
+            verts, faces, norms, mats, objs, base = [], [], [], [], [], 0
+            for i, o in enumerate(self.objects):
+                verts.append(o.vertices)
+                norms.append(o.normals)
+                faces.append(o.faces + base)
+                mats.append(np.full(len(o.faces), o.material, np.int32))
+                objs.append(np.full(len(o.faces), i, np.int32))
+                base += len(o.vertices)
+            self._flat = (np.concatenate(verts), np.concatenate(faces), np.concatenate(norms),
+                          np.concatenate(mats), np.concatenate(objs))
+        return self._flat
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(len(o.faces) for o in self.objects)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        v = self.flat()[0]
+        return np.stack([v.min(axis=0), v.max(axis=0)])
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(T, 3, 3) float64 corner positions, in triangle-id order."""
+        v, f = self.flat()[:2]
+        return v[f]
+
+
+def load_scene(scene, base_dir: str | None = None) -> Scene:
+    """Load and validate a scene from a TOML path or a dict.
+
+    Parameters
+    ----------
+    scene : str | os.PathLike | dict | Scene
+        A path to a ``.toml`` file, or the same data as a dict (mesh files in a dict are resolved
+        against ``base_dir``, default the current directory). A :class:`Scene` is returned as is.
+
+    Raises
+    ------
+    SceneError
+        One line naming the file and the key, for any problem with the scene.
+    """
+    if isinstance(scene, Scene):
+        return scene
+    if isinstance(scene, dict):
+        return _parse(scene, "<dict>", base_dir)
+    path = os.fspath(scene)
+    if not os.path.isfile(path):
+        raise SceneError(f"{path}: no such scene file")
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{path}: not valid TOML: {e}") from None
+    return _parse(data, path, os.path.dirname(os.path.abspath(path)))
+
+
+def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
+    top = Table(source, "", data)
+    render = dict(DEFAULT_RENDER)
+    r = top.table("render")
+    if r is not None:
+        for k, kind in (("width", int), ("height", int), ("spp", int), ("max_depth", int)):
+            if r.has(k):
+                render[k] = r.number(k, lo=0 if k == "max_depth" else 1, hi=1 << 15, integer=True)
+        if r.has("cutoff"):
+            render["cutoff"] = r.number("cutoff", lo=0, hi=1)
+        if r.has("exposure"):
+            render["exposure"] = r.number("exposure", lo=-64, hi=64)
+        r.finish()
+    camera = _camera(top.table("camera", required=True))
+    materials, names = [], {}
+    mats = top.table("materials", required=True)
+    for name in list(mats.data):
+        names[name] = len(materials)
+        materials.append(_material(name, mats.table(name)))
+    mats.finish()
+    lights = [_light(t) for t in top.tables("lights")]
+    objects = [_object(i, t, names, base_dir) for i, t in enumerate(top.tables("objects"))]
+    if not objects:
+        top.fail("the scene has no objects", "objects")
+    used = set()
+    for o in objects:
+        if o.name in used:
+            top.fail(f"two objects are named '{o.name}'", "objects")
+        used.add(o.name)
+    ambient = top.colour("ambient", 0.0, hi=math.inf)
+    background = top.colour("background", 0.0, hi=math.inf)
+    top.finish()
+    return Scene(source, camera, materials, lights, objects, ambient, background, render)
+
+
+def _camera(t: Table) -> Camera:
+    kind = t.string("type", "perspective", choices=("perspective", "orthographic"))
+    cam = Camera(kind, t.vector("position", required=True), t.vector("look_at", required=True),
+                 t.vector("up", default=[0, 1, 0]))
+    if kind == "perspective":
+        cam.fov_deg = t.number("fov", 40.0, lo=0, hi=179, lo_open=True)
+    else:
+        cam.view_height = t.number("view_height", 2.0, lo=0, lo_open=True)
+    forward = cam.look_at - cam.position
+    if np.linalg.norm(forward) == 0:
+        t.fail("look_at equals position", "look_at")
+    if np.linalg.norm(np.cross(forward, cam.up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(cam.up):
+        t.fail("up is parallel to the viewing direction", "up")
+    t.finish()
+    return cam
+
+
+def _material(name: str, t: Table) -> Material:
+    kd = t.colour("kd", 0.0)
+    m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=t.colour("ks", 0.0),
+                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
+                 kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
+                 emission=t.colour("emission", 0.0, hi=math.inf))
+    t.finish()
+    return m
+
+
+def _light(t: Table) -> Light:
+    kind = t.string("type", required=True, choices=("point", "spot", "directional"))
+    light = Light(kind, t.colour("intensity", required=True, hi=math.inf))
+    if kind == "directional":
+        light.direction = _unit(t, "direction", required=True)
+    else:
+        light.position = t.vector("position", required=True)
+        light.falloff = t.string("falloff", "inverse_square", choices=("inverse_square", "none"))
+    if kind == "spot":
+        if t.has("look_at"):
+            d = t.vector("look_at") - light.position
+            if np.linalg.norm(d) == 0:
+                t.fail("look_at equals position", "look_at")
+            light.direction = d / np.linalg.norm(d)
+        else:
+            light.direction = _unit(t, "direction", required=True)
+        light.outer_deg = t.number("outer_angle", 30.0, lo=0, hi=180, lo_open=True)
+        light.inner_deg = t.number("inner_angle", light.outer_deg, lo=0, hi=light.outer_deg)
+    t.finish()
+    return light
+
+
+def _unit(t: Table, k: str, required=False) -> np.ndarray:
+    v = t.vector(k, required=required)
+    if np.linalg.norm(v) == 0:
+        t.fail("direction is zero", k)
+    return v / np.linalg.norm(v)
+
+
+def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
+    name = t.string("name", f"object{i}")
+    kind = t.string("type", required=True, choices=shapes.PRIMITIVES)
+    mat = t.string("material", required=True)
+    if mat not in materials:
+        t.fail(f"unknown material '{mat}'", "material")
+    smooth = t.boolean("smooth", kind in shapes.SMOOTH_BY_DEFAULT)
+    vertices, faces, normals = shapes.build_geometry(t, kind, base_dir)
+    m = shapes.transform_matrix(t)
+    vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
+    if not np.all(np.isfinite(vertices)):
+        t.fail("the transforms give non-finite vertices", "transforms")
+    t.finish()
+    return Object(name, kind, vertices, faces, normals, materials[mat], smooth)
+
+
+def shipped_scene(name: str) -> str:
+    """Path of a scene shipped in ``scenes/`` (from a source checkout or the installed package)."""
+    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes", name)
+    if os.path.isfile(here):
+        return here
+    from importlib import resources
+    return str(resources.files("warplight_scenes") / name)

@@ -1,0 +1,107 @@
+"""Pixel values a hand calculation predicts (shared/reference/oracles.md)."""
+import numpy as np
+import pytest
+
+import raytrace
+from conftest import DEVICES, pixel_camera
+
+KA, KD, KS, IA, I = 0.2, 0.5, 0.3, 0.1, 2.0
+
+
+def one_pixel(scene, **kw):
+    return raytrace.render(scene, width=1, height=1, spp=1, **kw).image[0, 0]
+
+
+def phong_sphere(falloff, d):
+    return {
+        "camera": pixel_camera(z=10.0), "ambient": IA,
+        "materials": {"m": {"ka": KA, "kd": KD, "ks": KS, "shininess": 16}},
+        "lights": [{"type": "point", "position": [0, 0, d], "intensity": I, "falloff": falloff}],
+        # trimesh's UV sphere has a vertex at each pole: the camera ray hits the +z pole exactly
+        "objects": [{"type": "uv_sphere", "radius": 1.0, "material": "m", "smooth": True}],
+    }
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_phong_at_nearest_point_of_lit_sphere(device):
+    # n·l = 1 and r·v = 1 at the pole: I_a·k_a + I·(k_d + k_s), no falloff
+    got = one_pixel(phong_sphere("none", 3.0), device=device)
+    np.testing.assert_allclose(got, IA * KA + I * (KD + KS), rtol=1e-5)
+
+
+def test_phong_inverse_square_falloff():
+    # the same point with I/d², d = 3 − 1 = 2 from the light to the surface
+    got = one_pixel(phong_sphere("inverse_square", 3.0))
+    np.testing.assert_allclose(got, IA * KA + I / 4.0 * (KD + KS), rtol=1e-5)
+
+
+def test_point_in_shadow_reads_only_ambient():
+    scene = {
+        "camera": pixel_camera(), "ambient": [0.1, 0.2, 0.3],
+        "materials": {"floor": {"kd": [0.5, 0.6, 0.7], "ka": [0.4, 0.5, 0.6]}, "blocker": {"kd": 0.5}},
+        "lights": [{"type": "point", "position": [2, 0, 2], "intensity": 10}],
+        "objects": [
+            {"type": "quad", "size": [10, 10], "material": "floor"},
+            # a small square halfway to the light, away from the camera's ray
+            {"type": "quad", "size": [0.4, 0.4], "material": "blocker",
+             "transforms": [{"rotate": [0, 1, 0], "degrees": 45}, {"translate": [1, 0, 1]}]},
+        ],
+    }
+    np.testing.assert_allclose(one_pixel(scene), [0.04, 0.10, 0.18], rtol=1e-6)
+    # without the blocker the same pixel is lit: the shadow ray is what made it dark
+    del scene["objects"][1]
+    assert one_pixel(scene)[0] > 0.04 + 0.1
+
+
+def test_mirror_returns_kr_times_the_colour_it_faces():
+    E = np.array([0.9, 0.5, 0.25])
+    scene = {
+        "camera": pixel_camera(z=5.0),
+        "materials": {"mirror": {"kr": [0.8, 0.7, 0.6]}, "lamp": {"emission": E.tolist()}},
+        "objects": [
+            {"type": "quad", "size": [4, 4], "material": "mirror"},
+            # behind the camera, facing the mirror: seen only in the reflection
+            {"type": "quad", "size": [4, 4], "material": "lamp", "transforms": [{"translate": [0, 0, 10]}]},
+        ],
+    }
+    np.testing.assert_allclose(one_pixel(scene, max_depth=1), E * [0.8, 0.7, 0.6], rtol=1e-6)
+    np.testing.assert_allclose(one_pixel(scene, max_depth=0), 0.0, atol=0)  # no bounce allowed
+
+
+@pytest.mark.parametrize("depth", [1, 2, 4, 10])
+def test_glass_slab_at_normal_incidence(depth):
+    """Transmission T·T·Σ F^(2k) (incoherent inter-reflections) up to the depth limit."""
+    n, E = 1.5, 0.8
+    F = ((n - 1) / (n + 1)) ** 2
+    scene = {
+        "camera": pixel_camera(z=5.0),
+        "materials": {"glass": {"kt": 1.0, "ior": n}, "lamp": {"emission": E}},
+        "objects": [
+            {"type": "box", "size": [4, 4, 1], "material": "glass"},
+            {"type": "quad", "size": [8, 8], "material": "lamp", "transforms": [{"translate": [0, 0, -5]}]},
+        ],
+    }
+    # paths reaching the lamp: 2 refractions + 2k internal reflections, then the lamp at depth 2 + 2k
+    k_max = (depth - 2) // 2
+    expected = 0.0 if depth < 2 else E * (1 - F) ** 2 * sum(F ** (2 * k) for k in range(k_max + 1))
+    got = one_pixel(scene, max_depth=depth, cutoff=0.0)
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-7)
+
+
+def test_total_internal_reflection_traps_light():
+    # a ray inside glass hitting the face beyond the critical angle reflects fully
+    from raytrace.shading import fresnel_dielectric  # noqa: F401  (the kernel function under test)
+    import warp as wp
+
+    @wp.kernel
+    def k(out: wp.array(dtype=float)):
+        out[0] = fresnel_dielectric(wp.cos(wp.radians(60.0)), 1.5)   # glass → air, 60° > 41.8°
+        out[1] = fresnel_dielectric(1.0, 1.0 / 1.5)                  # air → glass, normal
+        out[2] = fresnel_dielectric(wp.cos(wp.radians(40.0)), 1.5)   # just below critical
+
+    out = wp.zeros(3, dtype=float, device="cpu")
+    wp.launch(k, dim=1, inputs=[out], device="cpu")
+    f = out.numpy()
+    assert f[0] == 1.0
+    assert f[1] == pytest.approx(0.04, rel=1e-5)
+    assert 0.04 < f[2] < 1.0
