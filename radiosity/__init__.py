@@ -1,0 +1,11 @@
+"""warplight's patch radiosity: form factors with visibility on the ray tracer's BVH, and solvers.
+
+Public API: :func:`solve`, :func:`form_factors`.
+"""
+import warp as _wp
+
+_wp.config.log_level = _wp.LOG_WARNING
+
+from .pipeline import RadiositySolution, form_factors, solve  # noqa: E402
+
+__all__ = ["RadiositySolution", "form_factors", "solve"]

@@ -52,6 +52,7 @@ class Accel:
         local = verts - self.center
         self.tri_object = objs
         smooth = np.array([o.smooth for o in scene.objects], dtype=np.int32)[objs]
+        baked = np.array([o.vertex_emission is not None for o in scene.objects], dtype=np.int32)[objs]
         lowers, uppers = padded_boxes(local[faces], self.extent)
         d = self.device
         self._arrays = dict(
@@ -60,13 +61,15 @@ class Accel:
             normals=wp.array(normals.astype(np.float32), dtype=wp.vec3, device=d),
             tri_material=wp.array(mats, dtype=wp.int32, device=d),
             tri_smooth=wp.array(smooth, dtype=wp.int32, device=d),
+            tri_baked=wp.array(baked, dtype=wp.int32, device=d),
+            vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
             lowers=wp.array(lowers, dtype=wp.vec3, device=d),
             uppers=wp.array(uppers, dtype=wp.vec3, device=d),
         )
         self.bvh = wp.Bvh(self._arrays["lowers"], self._arrays["uppers"], constructor="sah")
         g = Geometry()
         g.bvh = self.bvh.id
-        for k in ("vertices", "faces", "normals", "tri_material", "tri_smooth"):
+        for k in ("vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
 

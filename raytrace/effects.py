@@ -49,6 +49,9 @@ def plan(scene, spp: int, max_depth: int) -> dict[str, Decision]:
     d["smooth"] = (Decision(True, "smooth objects: " + ", ".join(smooth[:5]) + (" …" if len(smooth) > 5 else ""))
                    if smooth else Decision(False, "every object is flat-shaded"))
     d["supersampling"] = Decision(spp > 1, f"spp = {spp}")
+    baked = [o.name for o in scene.objects if o.vertex_emission is not None]
+    d["baked"] = (Decision(True, "baked radiosity meshes: " + ", ".join(baked)) if baked
+                  else Decision(False, "no object carries baked radiosity"))
     return d
 
 

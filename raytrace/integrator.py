@@ -36,6 +36,7 @@ class Effects:
     refraction: bool = True
     smooth: bool = True
     supersampling: bool = True
+    baked: bool = False
 
 
 @wp.struct
@@ -93,7 +94,7 @@ def make_render_kernel(effects: Effects):
     if key in _cache:
         return _cache[key]
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
-    SMOOTH, JITTER = effects.smooth, effects.supersampling
+    SMOOTH, JITTER, BAKED = effects.smooth, effects.supersampling, effects.baked
 
     def render_kernel(g: Geometry, mats: Materials, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -140,6 +141,12 @@ def make_render_kernel(effects: Effects):
                     radiance += wp.cw_mul(w, st.background)
                     continue
                 f = g.faces[h.tri]
+                if wp.static(BAKED):
+                    if g.tri_baked[h.tri] != 0:  # a radiosity bake: Gouraud-interpolated radiance
+                        b0 = 1.0 - h.u - h.v
+                        le = b0 * g.vertex_emission[f[0]] + h.u * g.vertex_emission[f[1]] + h.v * g.vertex_emission[f[2]]
+                        radiance += wp.cw_mul(w, le)
+                        continue
                 v0 = g.vertices[f[0]]
                 v1 = g.vertices[f[1]]
                 v2 = g.vertices[f[2]]

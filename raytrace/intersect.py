@@ -23,6 +23,8 @@ class Geometry:
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
     tri_material: wp.array(dtype=wp.int32)
     tri_smooth: wp.array(dtype=wp.int32)  # 1 where the triangle's object is smoothly shaded
+    tri_baked: wp.array(dtype=wp.int32)   # 1 where the triangle's object carries baked radiance
+    vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
 
 
 @wp.struct

@@ -75,6 +75,7 @@ class Object:
     normals: np.ndarray   # (V, 3) float64 unit vertex normals
     material: int         # index into Scene.materials
     smooth: bool
+    vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
 
 
 @dataclass
@@ -92,17 +93,24 @@ class Scene:
     def flat(self):
         """Vertices (V,3), faces (T,3), normals (V,3), per-triangle material and object ids."""
         if not hasattr(self, "_flat"):
-            verts, faces, norms, mats, objs, base = [], [], [], [], [], 0
+            verts, faces, norms, mats, objs, emis, base = [], [], [], [], [], [], 0
             for i, o in enumerate(self.objects):
                 verts.append(o.vertices)
                 norms.append(o.normals)
+                emis.append(o.vertex_emission if o.vertex_emission is not None else np.zeros_like(o.vertices))
                 faces.append(o.faces + base)
                 mats.append(np.full(len(o.faces), o.material, np.int32))
                 objs.append(np.full(len(o.faces), i, np.int32))
                 base += len(o.vertices)
             self._flat = (np.concatenate(verts), np.concatenate(faces), np.concatenate(norms),
                           np.concatenate(mats), np.concatenate(objs))
+            self._vertex_emission = np.concatenate(emis)
         return self._flat
+
+    def vertex_emission(self) -> np.ndarray:
+        """(V, 3) per-vertex radiance of baked objects (zeros elsewhere), aligned with flat()[0]."""
+        self.flat()
+        return self._vertex_emission
 
     @property
     def triangle_count(self) -> int:
@@ -247,13 +255,17 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if mat not in materials:
         t.fail(f"unknown material '{mat}'", "material")
     smooth = t.boolean("smooth", kind in shapes.SMOOTH_BY_DEFAULT)
+    baked = t.boolean("baked", False)
+    if baked and not (kind == "mesh" and t.has("file")):
+        t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
     vertices, faces, normals = shapes.build_geometry(t, kind, base_dir)
+    emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     m = shapes.transform_matrix(t)
     vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
     if not np.all(np.isfinite(vertices)):
         t.fail("the transforms give non-finite vertices", "transforms")
     t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth)
+    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission)
 
 
 def shipped_scene(name: str) -> str:

@@ -105,6 +105,20 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     return mesh
 
 
+def baked_radiance(t: Table, base_dir: str | None, n_vertices: int) -> np.ndarray:
+    """Per-vertex radiance of a baked mesh: the ``.npz`` that ``radiosity bake`` writes beside it."""
+    name = t.string("file")
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    npz = os.path.splitext(path)[0] + ".npz"
+    if not os.path.isfile(npz):
+        t.fail(f"baked mesh needs its radiance file '{npz}' (written by 'radiosity bake')", "baked")
+    with np.load(npz) as z:
+        values = np.asarray(z["vertex_values"], np.float64)
+    if values.shape != (n_vertices, 3) or not np.all(np.isfinite(values)):
+        t.fail(f"'{npz}' does not match the mesh's {n_vertices} vertices", "baked")
+    return np.maximum(values, 0.0)
+
+
 def _polygons(t: Table) -> trimesh.Trimesh:
     polys = t.raw("polygons", required=True)
     if not isinstance(polys, list) or not polys:

@@ -1,0 +1,151 @@
+"""Form-factor kernels: one thread per (i, j) patch pair, visibility by shadow rays on the BVH.
+
+* ``analytic_kernel``: for each sample point p_k on patch i, Lambert's point-to-polygon form factor
+  to patch j clipped to the half-space in front of patch i (exact and finite for touching patches),
+  times the visibility of one shadow ray from p_k to the sample point q_k of patch j; averaged over k.
+* ``montecarlo_kernel``: A_j · mean_k cos_i·cos_j/(π·r²)·V(p_k, q_k) — the area-to-area estimator,
+  which blows up for touching patches (r → 0); kept as the second method and for comparison.
+
+A receiver that faces away from p contributes 0 (one-sided patches).
+"""
+import warp as wp
+
+from raytrace import numerics
+from raytrace.integrator import offset_origin
+from raytrace.intersect import Geometry, any_hit
+
+from .ff_funcs import lambert_point_triangle, point_to_point_kernel
+
+
+@wp.func
+def cut(u: wp.vec3, v: wp.vec3, du: float, dv: float) -> wp.vec3:
+    """The point of segment u→v on the plane where the signed distance goes du → dv."""
+    return u + (du / (du - dv)) * (v - u)
+
+
+@wp.func
+def lambert_clipped(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> float:
+    """Point-to-triangle form factor of the part of (a, b, c) in front of the plane (p, n)."""
+    da = wp.dot(a - p, n)
+    db = wp.dot(b - p, n)
+    dc = wp.dot(c - p, n)
+    if da >= 0.0 and db >= 0.0 and dc >= 0.0:
+        return lambert_point_triangle(p, n, a, b, c)
+    if da <= 0.0 and db <= 0.0 and dc <= 0.0:
+        return 0.0
+    # rotate (a, b, c) cyclically so that v0 is the odd one out (alone on its side)
+    v0 = a
+    v1 = b
+    v2 = c
+    d0 = da
+    d1 = db
+    d2 = dc
+    positives = int(da > 0.0) + int(db > 0.0) + int(dc > 0.0)
+    if positives == 1:
+        if db > 0.0:
+            v0 = b
+            v1 = c
+            v2 = a
+            d0 = db
+            d1 = dc
+            d2 = da
+        elif dc > 0.0:
+            v0 = c
+            v1 = a
+            v2 = b
+            d0 = dc
+            d1 = da
+            d2 = db
+        return lambert_point_triangle(p, n, v0, cut(v0, v1, d0, d1), cut(v2, v0, d2, d0))
+    # two in front: v0 is the one behind
+    if db <= 0.0:
+        v0 = b
+        v1 = c
+        v2 = a
+        d0 = db
+        d1 = dc
+        d2 = da
+    elif dc <= 0.0:
+        v0 = c
+        v1 = a
+        v2 = b
+        d0 = dc
+        d1 = da
+        d2 = db
+    c01 = cut(v0, v1, d0, d1)
+    c20 = cut(v2, v0, d2, d0)
+    return lambert_point_triangle(p, n, c01, v1, v2) + lambert_point_triangle(p, n, c01, v2, c20)
+
+
+@wp.func
+def visible(g: Geometry, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, scale: float) -> float:
+    """1 when the segment between the two surface points is unobstructed, else 0."""
+    po = offset_origin(p, n_p, scale)
+    qo = offset_origin(q, n_q, scale)
+    d = qo - po
+    dist = wp.length(d)
+    if dist <= 0.0:
+        return 1.0
+    if any_hit(g, po, d / dist, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+        return 0.0
+    return 1.0
+
+
+@wp.kernel
+def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                    points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
+                    use_visibility: int, F: wp.array(dtype=float)):
+    pair = first_pair + wp.tid()
+    if pair >= n * n:
+        return
+    i = pair / n
+    j = pair % n
+    F[pair] = 0.0
+    if i == j:
+        return
+    a = corners[j, 0]
+    b = corners[j, 1]
+    c = corners[j, 2]
+    ni = normals[i]
+    nj = normals[j]
+    s = points.shape[1]
+    total = float(0.0)
+    for k in range(s):
+        p = points[i, k]
+        if wp.dot(p - a, nj) <= 0.0:
+            continue  # p is behind the receiver
+        f = lambert_clipped(p, ni, a, b, c)
+        if f <= 0.0:
+            continue
+        if use_visibility != 0:
+            f = f * visible(g, p, ni, points[j, k], nj, scale)
+        total += f
+    F[pair] = total / float(s)
+
+
+@wp.kernel
+def montecarlo_kernel(g: Geometry, normals: wp.array(dtype=wp.vec3), areas: wp.array(dtype=float),
+                      points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
+                      use_visibility: int, F: wp.array(dtype=float)):
+    pair = first_pair + wp.tid()
+    if pair >= n * n:
+        return
+    i = pair / n
+    j = pair % n
+    F[pair] = 0.0
+    if i == j:
+        return
+    ni = normals[i]
+    nj = normals[j]
+    s = points.shape[1]
+    total = float(0.0)
+    for k in range(s):
+        p = points[i, k]
+        q = points[j, (k * 7 + 3) % s]   # decorrelate the pairing of the two point sets
+        f = point_to_point_kernel(p, ni, q, nj, areas[j])
+        if f <= 0.0:
+            continue
+        if use_visibility != 0:
+            f = f * visible(g, p, ni, q, nj, scale)
+        total += f
+    F[pair] = total / float(s)

@@ -1,0 +1,109 @@
+"""Patches of a scene and their dense form-factor matrix (host side).
+
+``scene_patches`` cuts every object's triangles into patches (``radiosity.patches.subdivide``) and
+records for each patch its object, material and original (scene-wide) triangle.
+``compute_form_factors`` launches the kernels of :mod:`radiosity.ff_kernels` over all (i, j) pairs,
+in chunks on every CPU core, with visibility rays against the ray tracer's BVH of the same scene.
+F[i, j] is the fraction of the energy leaving patch i that arrives at patch j.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from raytrace.accel import Accel
+from raytrace.parallel import launch_chunked
+from raytrace.progress import Progress
+
+from . import patches as patches_mod
+from .ff_kernels import analytic_kernel, montecarlo_kernel
+
+METHODS = ("analytic", "montecarlo")
+
+
+@dataclass
+class ScenePatches:
+    corners: np.ndarray    # (P, 3, 3) world space
+    area: np.ndarray       # (P,)
+    normal: np.ndarray     # (P, 3)
+    centroid: np.ndarray   # (P, 3)
+    object: np.ndarray     # (P,) object index
+    material: np.ndarray   # (P,) material index
+    triangle: np.ndarray   # (P,) scene triangle id the patch was cut from
+    max_area: float
+
+    @property
+    def count(self) -> int:
+        return len(self.area)
+
+
+def scene_patches(scene, max_patch_area: float | None = None) -> ScenePatches:
+    """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
+
+    Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices.
+    """
+    verts = scene.flat()[0]
+    max_area = max_patch_area or patches_mod.default_max_area(verts)
+    parts, base = [], 0
+    for oi, o in enumerate(scene.objects):
+        p = patches_mod.subdivide(o.vertices, o.faces, max_area=max_area)
+        parts.append((p, oi, o.material, base))
+        base += len(o.faces)
+    cat = lambda f: np.concatenate([f(p, oi, m, b) for p, oi, m, b in parts])  # noqa: E731
+    return ScenePatches(
+        corners=cat(lambda p, *_: p.corners), area=cat(lambda p, *_: p.area),
+        normal=cat(lambda p, *_: p.normal), centroid=cat(lambda p, *_: p.centroid),
+        object=cat(lambda p, oi, m, b: np.full(p.count, oi)), material=cat(lambda p, oi, m, b: np.full(p.count, m)),
+        triangle=cat(lambda p, oi, m, b: p.parent_face + b), max_area=float(max_area))
+
+
+def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
+    """(P, samples, 3) stratified points on each patch."""
+    tmp = patches_mod.Patches(corners=pt.corners, parent_face=pt.triangle, area=pt.area, normal=pt.normal,
+                              centroid=pt.centroid, dropped_faces=0)
+    return tmp.sample_points(samples, np.random.default_rng(seed))
+
+
+def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samples: int = 4,
+                         accel: Accel | None = None, visibility: bool = True, progress: bool = False,
+                         seed: int = 0) -> np.ndarray:
+    """Dense (P, P) float64 form factors between the patches of ``scene``.
+
+    Parameters
+    ----------
+    method : "analytic" | "montecarlo"
+        Point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo.
+    samples : int
+        Sample points per patch (and visibility rays per pair).
+    visibility : bool
+        Trace shadow rays between the sample points (off: the unoccluded form factor).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
+    if samples < 1:
+        raise ValueError("samples must be at least 1")
+    accel = accel or Accel(scene)
+    dev = accel.device
+    n = pt.count
+    pts = sample_points(pt, samples, seed)
+    local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
+    corners = local(pt.corners)
+    normals = wp.array(pt.normal.astype(np.float32), dtype=wp.vec3, device=dev)
+    points = local(pts)
+    areas = wp.array(pt.area.astype(np.float32), dtype=float, device=dev)
+    F = wp.zeros(n * n, dtype=float, device=dev)
+    vis = int(visibility)
+    bar = Progress("form factors", n * n, enabled=progress)
+    if method == "analytic":
+        def inputs(off, cnt):
+            return [accel.geometry, corners, normals, points, accel.extent, n, off, vis, F]
+        kernel = analytic_kernel
+    else:
+        def inputs(off, cnt):
+            return [accel.geometry, normals, areas, points, accel.extent, n, off, vis, F]
+        kernel = montecarlo_kernel
+    launch_chunked(kernel, n * n, inputs, dev, chunk=max(4096, min(n * n // 64 + 1, 1 << 20)), on_done=bar.update)
+    bar.close()
+    return F.numpy().astype(np.float64).reshape(n, n)

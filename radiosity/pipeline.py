@@ -1,0 +1,144 @@
+"""The radiosity pipeline: scene → patches → form factors → B = E + ρ·F·B → statistics.
+
+Units: a material's ``emission`` is radiance L; a Lambertian emitter's exitance is E = π·L, and the
+radiosity B (exitance, per RGB channel) is what the solver returns. The radiance a camera sees on a
+Lambertian patch is B/π. Reflectance ρ is the material's diffuse colour ``kd``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from raytrace.accel import Accel
+from raytrace.scene import load_scene
+
+from . import solver as solver_mod
+from .form_factors import ScenePatches, compute_form_factors, scene_patches
+
+SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
+
+
+@dataclass
+class RadiositySolution:
+    patches: ScenePatches
+    B: np.ndarray                 # (P, 3) radiosity (exitance) per patch
+    rho: np.ndarray               # (P, 3)
+    E: np.ndarray                 # (P, 3) emitted exitance π·L
+    F: np.ndarray | None          # (P, P) form factors
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def radiance(self) -> np.ndarray:
+        """(P, 3) radiance B/π of each (Lambertian) patch."""
+        return self.B / np.pi
+
+
+def form_factors(scene, max_patch_area=None, method="analytic", samples=4, device=None, progress=False,
+                 seed=0, accel=None):
+    """The patches of ``scene`` and their dense (P, P) form-factor matrix, with timing.
+
+    Returns ``(patches, F, seconds)``.
+    """
+    scene = load_scene(scene)
+    accel = accel or Accel(scene, device)
+    pt = scene_patches(scene, max_patch_area)
+    t0 = time.perf_counter()
+    F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
+    return pt, F, time.perf_counter() - t0
+
+
+def reciprocity_total(F, areas) -> float:
+    """Σ|A_i·F_ij − A_j·F_ji| / Σ A_i·F_ij: the share of exchanged energy that violates reciprocity."""
+    G = areas[:, None] * F
+    return float(np.abs(G - G.T).sum() / max(G.sum(), 1e-300))
+
+
+def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
+    """Fraction of cosine-distributed rays from patch centroids that leave the scene (0: closed)."""
+    from raytrace.accel import trace
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, pt.count, rays)
+    n = pt.normal[idx]
+    d = rng.normal(size=(rays, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.where(((d * n).sum(1) < 0)[:, None], -d, d) + n * 1e-3
+    o = pt.centroid[idx] + n * 1e-5 * accel.extent
+    return float((trace(scene, o, d, accel=accel)["triangle"] < 0).mean())
+
+
+def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, solver="gauss-seidel",
+          tol=1e-4, max_iters=10000, device=None, progress=False, seed=0) -> RadiositySolution:
+    """Solve the radiosity of ``scene``.
+
+    Parameters
+    ----------
+    max_patch_area : float, optional
+        Largest patch (scene units²); default relative to the scene size.
+    form_factor_method : "analytic" | "montecarlo"
+    samples : int
+        Sample points per patch and visibility rays per patch pair.
+    solver : "direct" | "jacobi" | "gauss-seidel" | "progressive"
+    tol, max_iters
+        Convergence tolerance on the relative residual (see :mod:`radiosity.solver`) and the cap.
+
+    Returns
+    -------
+    RadiositySolution
+        With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
+        reciprocity_error, row_sum_error (None unless the scene is closed), power_emitted,
+        power_absorbed, objects (per object name: area and mean B).
+    """
+    t_start = time.perf_counter()
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver '{solver}' (use {', '.join(SOLVERS)})")
+    scene = load_scene(scene)
+    accel = Accel(scene, device)
+    pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
+                               seed=seed, accel=accel)
+    mats = scene.materials
+    rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
+    E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
+    if not E.any():
+        raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
+    t0 = time.perf_counter()
+    cb = None
+    if progress:
+        import sys
+
+        def cb(it, res):
+            sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
+    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area, progress=cb)
+    solve_s = time.perf_counter() - t0
+    eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
+    # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
+    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - F.sum(axis=1), 0, None)[:, None]).sum(axis=0)
+    emitted = np.asarray(eb["power_emitted"])
+    absorbed = np.asarray(eb["power_absorbed"])
+    balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
+    esc = escape_fraction(scene, accel, pt)
+    objects = {}
+    for oi, o in enumerate(scene.objects):
+        m = pt.object == oi
+        a = pt.area[m]
+        objects[o.name] = {"area": float(a.sum()),
+                           "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}
+    stats = {
+        "patches": pt.count, "max_patch_area": pt.max_area,
+        "form_factors": form_factor_method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
+        "form_factor_s": ff_s, "solve_s": solve_s,
+        "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),
+        "reciprocity_error": solver_mod.reciprocity_error(F, pt.area),
+        "reciprocity_error_total": reciprocity_total(F, pt.area),
+        "escape_fraction": esc, "closed": esc == 0.0,
+        "row_sum_error": solver_mod.row_sum_error(F) if esc == 0.0 else None,
+        "power_emitted": emitted.tolist(),
+        "power_absorbed": absorbed.tolist(),
+        "power_escaped": escaped.tolist(),
+        "energy_relative_error": balance_err,
+        "device": accel.device,
+        "objects": objects,
+    }
+    stats["total_s"] = time.perf_counter() - t_start
+    return RadiositySolution(pt, sol.B, rho, E, F, stats)
