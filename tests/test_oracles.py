@@ -105,3 +105,30 @@ def test_total_internal_reflection_traps_light():
     assert f[0] == 1.0
     assert f[1] == pytest.approx(0.04, rel=1e-5)
     assert 0.04 < f[2] < 1.0
+
+
+def lit_quad(light):
+    return {"camera": pixel_camera(), "ambient": 0.1,
+            "materials": {"m": {"kd": 0.5, "ka": 0.2}},
+            "lights": [light], "objects": [{"type": "quad", "size": [4, 4], "material": "m"}]}
+
+
+def test_directional_light_follows_lambert_cosine():
+    d = np.array([1.0, 0.0, -1.0]) / np.sqrt(2)   # 45° from the normal
+    got = one_pixel(lit_quad({"type": "directional", "direction": d.tolist(), "intensity": 2.0}))
+    np.testing.assert_allclose(got, 0.1 * 0.2 + 2.0 * 0.5 * np.cos(np.pi / 4), rtol=1e-5)
+
+
+@pytest.mark.parametrize("axis_deg,expect_lit", [(0.0, 1.0), (25.0, 0.5), (40.0, 0.0)])
+def test_spot_light_cone(axis_deg, expect_lit):
+    # spot 2 above the origin, its axis tilted by axis_deg away from the lit point: inner 20°, outer 30°
+    a = np.radians(axis_deg)
+    spot = {"type": "spot", "position": [0, 0, 2], "direction": [np.sin(a), 0, -np.cos(a)], "intensity": 8.0,
+            "inner_angle": 20, "outer_angle": 30}
+    got = one_pixel(lit_quad(spot))[0]
+    full = 8.0 / 4.0 * 0.5   # I/d² · k_d, n·l = 1
+    c_in, c_out, c = np.cos(np.radians(20)), np.cos(np.radians(30)), np.cos(a)
+    x = np.clip((c - c_out) / (c_in - c_out), 0, 1)
+    smooth = x * x * (3 - 2 * x)
+    assert got == pytest.approx(0.02 + full * smooth, rel=1e-5)
+    assert (smooth == 1.0) == (expect_lit == 1.0) and (smooth == 0.0) == (expect_lit == 0.0)
