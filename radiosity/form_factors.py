@@ -39,18 +39,23 @@ class ScenePatches:
         return len(self.area)
 
 
-def scene_patches(scene, max_patch_area: float | None = None) -> ScenePatches:
+def scene_patches(scene, max_patch_area: float | None = None, objects=None) -> ScenePatches:
     """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
 
-    Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices.
+    Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices. ``objects``
+    (indices) limits the patches to those objects; the others still block visibility.
     """
     verts = scene.flat()[0]
     max_area = max_patch_area or patches_mod.default_max_area(verts)
     parts, base = [], 0
+    keep = set(range(len(scene.objects)) if objects is None else objects)
     for oi, o in enumerate(scene.objects):
-        p = patches_mod.subdivide(o.vertices, o.faces, max_area=max_area)
-        parts.append((p, oi, o.material, base))
+        if oi in keep:
+            p = patches_mod.subdivide(o.vertices, o.faces, max_area=max_area)
+            parts.append((p, oi, o.material, base))
         base += len(o.faces)
+    if not parts:
+        raise ValueError("no surfaces to cut into patches")
     cat = lambda f: np.concatenate([f(p, oi, m, b) for p, oi, m, b in parts])  # noqa: E731
     return ScenePatches(
         corners=cat(lambda p, *_: p.corners), area=cat(lambda p, *_: p.area),

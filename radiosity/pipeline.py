@@ -36,14 +36,14 @@ class RadiositySolution:
 
 
 def form_factors(scene, max_patch_area=None, method="analytic", samples=4, device=None, progress=False,
-                 seed=0, accel=None):
+                 seed=0, accel=None, objects=None):
     """The patches of ``scene`` and their dense (P, P) form-factor matrix, with timing.
 
     Returns ``(patches, F, seconds)``.
     """
     scene = load_scene(scene)
     accel = accel or Accel(scene, device)
-    pt = scene_patches(scene, max_patch_area)
+    pt = scene_patches(scene, max_patch_area, objects)
     t0 = time.perf_counter()
     F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
     return pt, F, time.perf_counter() - t0
@@ -69,7 +69,7 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
 
 
 def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, solver="gauss-seidel",
-          tol=1e-4, max_iters=10000, device=None, progress=False, seed=0) -> RadiositySolution:
+          tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None) -> RadiositySolution:
     """Solve the radiosity of ``scene``.
 
     Parameters
@@ -82,6 +82,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     solver : "direct" | "jacobi" | "gauss-seidel" | "progressive"
     tol, max_iters
         Convergence tolerance on the relative residual (see :mod:`radiosity.solver`) and the cap.
+    objects : list of int, optional
+        Only these objects take part in the exchange (the rest still block light).
 
     Returns
     -------
@@ -96,7 +98,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     scene = load_scene(scene)
     accel = Accel(scene, device)
     pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
-                               seed=seed, accel=accel)
+                               seed=seed, accel=accel, objects=objects)
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
@@ -121,6 +123,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     objects = {}
     for oi, o in enumerate(scene.objects):
         m = pt.object == oi
+        if not m.any():
+            continue
         a = pt.area[m]
         objects[o.name] = {"area": float(a.sum()),
                            "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}

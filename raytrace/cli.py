@@ -35,11 +35,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="random seed of the pixel jitter (default 0)")
     r.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present, else cpu)")
     r.add_argument("--stats", metavar="STATS.json", help="write timings, ray counts and effects as JSON")
+    effect_arg(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
 
     i = sub.add_parser("info", help="describe a scene: objects, triangles, materials, lights, bounds")
     scene_arg(i)
     i.add_argument("--explain", action="store_true", help="also list every effect the renderer turns on or off, and why")
+    i.add_argument("--spp", type=int, help="samples per pixel to plan for (default: the scene's)")
+    i.add_argument("--max-depth", type=int, help="bounce depth to plan for (default: the scene's)")
+    effect_arg(i)
 
     v = sub.add_parser("verify", help="cross-check our BVH against Embree on camera and random rays",
                        description="Cast N rays (half through the camera, half random) through our BVH and "
@@ -49,6 +53,23 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     v.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
     return p
+
+
+def effect_arg(sp):
+    from .effects import EFFECTS
+    sp.add_argument("--effect", action="append", default=[], metavar="NAME=on|off",
+                    help="force an effect on or off (repeatable): " + ", ".join(EFFECTS))
+
+
+def parse_effects(items) -> dict:
+    from .effects import EFFECTS
+    out = {}
+    for item in items:
+        name, _, val = item.partition("=")
+        if name not in EFFECTS or val not in ("on", "off"):
+            raise ValueError(f"--effect {item}: expected NAME=on|off with NAME one of {', '.join(EFFECTS)}")
+        out[name] = val == "on"
+    return out
 
 
 def main(argv=None) -> int:
@@ -91,7 +112,8 @@ def _render(args) -> int:
         if ext not in (".png", ".hdr", ".npy", ".exr"):
             raise ValueError(f"{target}: unsupported image type '{ext}' (use .png, .hdr, .npy or .exr)")
     res = raytrace.render(scene, width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
-                          cutoff=args.cutoff, device=args.device, seed=args.seed, progress=not args.quiet)
+                          cutoff=args.cutoff, device=args.device, seed=args.seed, progress=not args.quiet,
+                          force=parse_effects(args.effect))
     exposure = scene.render["exposure"] if args.exposure is None else args.exposure
     save_image(out, res.image, exposure)
     if args.hdr:
@@ -106,7 +128,7 @@ def _render(args) -> int:
                 json.dump(s, fh, indent=2)
         atomic_write(args.stats, write)
     if not args.quiet:
-        on = [k for k, v in s["effects"].items() if v["on"]]
+        on = [k for k, v in s["effects"].items() if isinstance(v, dict) and v.get("on")]
         mrays = (s["rays_per_s"] or 0) / 1e6
         print(f"wrote {out}: {s['width']}x{s['height']}, {s['spp']} spp, {s['triangles']} triangles, "
               f"{s['time_s']:.2f} s (trace {s['trace_s']:.2f} s, {mrays:.2f} Mrays/s on {s['device']}); "
@@ -140,11 +162,17 @@ def _info(args) -> int:
         where = f"direction {_fmt(L.direction)}" if L.kind == "directional" else f"at {_fmt(L.position)}, {L.falloff} falloff"
         cone = f", cone {L.inner_deg:g}°/{L.outer_deg:g}°" if L.kind == "spot" else ""
         print(f"  {L.kind:<12} intensity {_fmt(L.intensity)} {where}{cone}")
-    if args.explain:
+    if args.explain or args.effect:
         r = sc.render
-        print(f"effects (at spp={r['spp']}, max_depth={r['max_depth']}):")
-        for k, d in effects.plan(sc, r["spp"], r["max_depth"]).items():
-            print(f"  {k:<14} {'on ' if d.on else 'off'}  {d.reason}")
+        spp = args.spp or r["spp"]
+        depth = r["max_depth"] if args.max_depth is None else args.max_depth
+        cutoff = r.get("cutoff", 1e-3)
+        p = effects.plan(sc, spp, depth, cutoff, parse_effects(args.effect))
+        print(f"effects (at spp={spp}, max_depth={depth}, cutoff={cutoff:g}):")
+        for line in p.lines():
+            print(line)
+        for w in p.warnings:
+            print(f"warning: {w}", file=sys.stderr)
     return 0
 
 

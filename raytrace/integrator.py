@@ -141,12 +141,6 @@ def make_render_kernel(effects: Effects):
                     radiance += wp.cw_mul(w, st.background)
                     continue
                 f = g.faces[h.tri]
-                if wp.static(BAKED):
-                    if g.tri_baked[h.tri] != 0:  # a radiosity bake: Gouraud-interpolated radiance
-                        b0 = 1.0 - h.u - h.v
-                        le = b0 * g.vertex_emission[f[0]] + h.u * g.vertex_emission[f[1]] + h.v * g.vertex_emission[f[2]]
-                        radiance += wp.cw_mul(w, le)
-                        continue
                 v0 = g.vertices[f[0]]
                 v1 = g.vertices[f[1]]
                 v2 = g.vertices[f[2]]
@@ -167,7 +161,17 @@ def make_render_kernel(effects: Effects):
                             ns = wp.normalize(nn)
                 m = g.tri_material[h.tri]
                 view = -d
-                local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
+                baked = False
+                if wp.static(BAKED):
+                    baked = g.tri_baked[h.tri] != 0
+                local = wp.vec3(0.0)
+                if baked:
+                    # a radiosity bake: its Gouraud-interpolated radiance replaces emission and
+                    # ambient (it holds both); direct light from point/spot/directional lights adds
+                    b0 = 1.0 - h.u - h.v
+                    local = b0 * g.vertex_emission[f[0]] + h.u * g.vertex_emission[f[1]] + h.v * g.vertex_emission[f[2]]
+                else:
+                    local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
                 kd = mats.kd[m]
                 ks = mats.ks[m]
                 if max3(kd) + max3(ks) > 0.0:
@@ -187,6 +191,8 @@ def make_render_kernel(effects: Effects):
                                     continue
                         local += wp.cw_mul(scale, contrib)
                 radiance += wp.cw_mul(w, local)
+                if baked:
+                    continue
                 if wp.static(REFLECT or REFRACT):
                     if depth < st.max_depth:
                         kr = mats.kr[m]

@@ -7,6 +7,7 @@ with statistics.
 """
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -105,29 +106,37 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     device = accel.device
     build_s = time.perf_counter() - t0
 
-    decisions = effects_mod.plan(scene, spp, max_depth)
-    for k, v in (force or {}).items():
-        if k not in decisions:
-            raise ValueError(f"unknown effect '{k}' (effects: {', '.join(decisions)})")
-        decisions[k] = effects_mod.Decision(bool(v), f"forced {'on' if v else 'off'}")
-    kernel = make_render_kernel(effects_mod.to_effects(decisions))
+    plan = effects_mod.plan(scene, spp, max_depth, cutoff, force)
+    for w in plan.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    radiosity_stats = None
+    if plan.decisions["radiosity"].on:
+        from .radiosity_pass import with_radiosity
+        scene, radiosity_stats = with_radiosity(scene, device=accel.device, progress=progress)
+        accel = Accel(scene, accel.device)
+        forced = {k: v.on for k, v in plan.decisions.items() if v.forced and k != "radiosity"}
+        plan2 = effects_mod.plan(scene, spp, max_depth, cutoff, forced)
+        plan2.decisions["radiosity"] = plan.decisions["radiosity"]
+        plan2.warnings = plan.warnings
+        plan = plan2
+    kernel = make_render_kernel(plan.effects())
 
     compile_s = load_kernel(kernel, device)
 
     st = RenderSettings()
-    st.spp, st.max_depth, st.cutoff, st.seed = spp, max_depth, cutoff, seed
+    st.spp, st.max_depth, st.cutoff, st.seed = spp, plan.depth, cutoff, seed
     st.ambient = wp.vec3(*scene.ambient.astype(np.float32))
     st.background = wp.vec3(*scene.background.astype(np.float32))
     st.offset_scale = accel.extent
     st.exposure_scale = 1.0
     mats = _materials(scene, device)
-    lights = _lights(scene, accel.center, device, [True] * len(scene.lights))
+    lights = _lights(scene, accel.center, device, plan.occludable)
     cam = camera_params(scene.camera, width, height, accel.center)
 
     npix = width * height
     image = wp.zeros(npix, dtype=wp.vec3, device=device)
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
-    depth_slots = max_depth + 2
+    depth_slots = plan.depth + 2
     on_cpu = not device.startswith("cuda")
     chunk = max(64, -(-npix // (16 * worker_count()))) if on_cpu else npix
     stacks = _StackPool(chunk, depth_slots, device)
@@ -159,8 +168,11 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         "rays": ray_counts,
         "rays_total": total,
         "rays_per_s": total / trace_s if trace_s > 0 else None,
-        "effects": {k: {"on": v.on, "reason": v.reason} for k, v in decisions.items()},
+        "effects": plan.to_json(),
+        "warnings": plan.warnings,
     }
+    if radiosity_stats is not None:
+        stats["radiosity"] = radiosity_stats
     return RenderResult(img, stats)
 
 

@@ -88,6 +88,7 @@ class Scene:
     ambient: np.ndarray
     background: np.ndarray
     render: dict
+    effects: dict = field(default_factory=dict)  # effect name → forced on/off, from [effects]
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):
@@ -186,10 +187,19 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
         if o.name in used:
             top.fail(f"two objects are named '{o.name}'", "objects")
         used.add(o.name)
+    effects = {}
+    e = top.table("effects")
+    if e is not None:
+        from .effects import EFFECTS
+        for k in list(e.data):
+            if k not in EFFECTS:
+                e.fail(f"unknown effect '{k}' (effects: {', '.join(EFFECTS)})", k)
+            effects[k] = e.boolean(k, False)
+        e.finish()
     ambient = top.colour("ambient", 0.0, hi=math.inf)
     background = top.colour("background", 0.0, hi=math.inf)
     top.finish()
-    return Scene(source, camera, materials, lights, objects, ambient, background, render)
+    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects)
 
 
 def _camera(t: Table) -> Camera:

@@ -1,0 +1,42 @@
+"""The radiosity pass of ``raytrace render`` (effect ``radiosity``): indirect diffuse light.
+
+The scene's radiosity is solved (``radiosity.solve``, default settings) and every diffuse object
+(no k_r, no k_t) is replaced by its bake; mirrors and glass block light in the exchange but
+take no part in it (they neither reflect nor emit diffusely there): the same surface cut into patches, carrying per-vertex
+radiance B/π (emission and all interreflection from emissive surfaces). The ray tracer then draws
+that radiance (Gouraud-interpolated) in place of emission and ambient, adds direct Phong light from
+the scene's point, spot and directional lights, and mirrors and glass reflect and refract it.
+Light from point/spot/directional lights is not interreflected (only emissive surfaces are).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .scene import Object, Scene
+
+
+def with_radiosity(scene: Scene, device=None, progress=False):
+    """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats)."""
+    import radiosity
+    from radiosity import bake
+
+    diffuse = [i for i, o in enumerate(scene.objects)
+               if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
+    sol = radiosity.solve(scene, device=device, progress=progress, objects=diffuse)
+    pt = sol.patches
+    objects = []
+    for oi, o in enumerate(scene.objects):
+        if oi not in diffuse:
+            objects.append(o)
+            continue
+        sel = pt.object == oi
+        verts, faces, values = bake.bake_vertices(pt.corners[sel], sol.radiance[sel], np.zeros(sel.sum(), int),
+                                                  pt.normal[sel], pt.area[sel])
+        normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0) if len(verts) else verts
+        objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
+                              np.asarray(values, np.float64)))
+    out = Scene(scene.source, scene.camera, scene.materials, scene.lights, objects, scene.ambient,
+                scene.background, scene.render, {k: v for k, v in scene.effects.items() if k != "radiosity"})
+    stats = {k: sol.stats[k] for k in ("patches", "form_factor_s", "solve_s", "total_s", "iterations",
+                                       "residual", "converged")}
+    return out, stats
