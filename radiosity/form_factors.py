@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from raytrace import numerics
 from raytrace.accel import Accel
 from raytrace.parallel import launch_chunked
 from raytrace.progress import Progress
@@ -111,4 +112,16 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         kernel = montecarlo_kernel
     launch_chunked(kernel, n * n, inputs, dev, chunk=max(4096, min(n * n // 64 + 1, 1 << 20)), on_done=bar.update)
     bar.close()
-    return F.numpy().astype(np.float64).reshape(n, n)
+    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area)
+
+
+def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO):
+    """Where A_i ≥ ratio·A_j, replace F_ij by A_j·F_ji/A_i (the small patch's estimate); in place."""
+    A = np.asarray(areas, np.float64)
+    step = max(1, (1 << 22) // max(len(A), 1))
+    for s in range(0, len(A), step):
+        rows = slice(s, s + step)
+        big = A[rows, None] >= ratio * A[None, :]
+        if big.any():
+            F[rows] = np.where(big, F[:, rows].T * A[None, :] / A[rows, None], F[rows])
+    return F

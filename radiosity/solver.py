@@ -15,9 +15,12 @@ Residual (every method but "progressive")::
 
     residual = max_{i,c} |E + rho * (F B) - B| / max(max E, tiny)
 
-For "progressive" it is ``max_{i,c} |dB| / max(max E, tiny)`` with ``dB`` the
-unshot radiosity; the true residual above is then ``rho * F dB``, so it is
-at most ``max(rho)`` times this. ``converged`` means ``residual <= tol``.
+For "progressive" the shooting stops when ``max_{i,c} |dB| / max(max E, tiny)``
+(``dB`` the unshot radiosity) falls to ``tol``. With a dense F it shoots along
+the columns F_ji of the F given (exact even when F is not reciprocal) and the
+reported residual is then the true one above, recomputed at the end; with only
+a ``row_provider`` it takes F_ji = F_ij·A_i/A_j (reciprocity) and reports the
+unshot measure. ``converged`` means ``residual <= tol``.
 When ``rho * F`` has row sums at most ``q < 1`` (closed scene, ``rho <= q``),
 the error of ``B`` is at most ``residual * max E / (1 - q)``.
 """
@@ -190,11 +193,14 @@ def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale
     it = 0
     while res > tol and it < max_iters:
         i = int(np.argmax(A * dB.sum(axis=1)))
-        row = np.asarray(row_provider(i) if row_provider is not None else F[i], dtype=np.float64)
+        if F is not None:
+            col = F[:, i]  # F_ji exactly: the system for the F given, reciprocal or not
+        else:
+            # only rows are at hand: F_ji = F_ij * A_i / A_j by reciprocity
+            col = np.asarray(row_provider(i), dtype=np.float64) * (A[i] / A)
         shot = dB[i].copy()
         dB[i] = 0.0
-        # dB_j += rho_j * dB_i * F_ij * A_i / A_j   (F_ji by reciprocity)
-        delta = rho * (row * (A[i] / A))[:, None] * shot[None, :]
+        delta = rho * col[:, None] * shot[None, :]
         B += delta
         dB += delta
         it += 1
@@ -211,6 +217,10 @@ def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale
     At = A.sum()
     R_ov = 1.0 / (1.0 - (A[:, None] * rho).sum(axis=0) / At)
     ambient = (A[:, None] * dB).sum(axis=0) / At * R_ov
+    if F is not None:
+        # judge convergence by the true residual of the system, not by the unshot radiosity
+        res = float(np.abs(E + rho * (F @ B) - B).max(initial=0.0)) / scale
+        history[-1] = res
     return Solution(B, it, res, res <= tol, "progressive", history, ambient)
 
 

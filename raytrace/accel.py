@@ -53,9 +53,19 @@ class Accel:
         self.tri_object = objs
         smooth = np.array([o.smooth for o in scene.objects], dtype=np.int32)[objs]
         baked = np.array([o.vertex_emission is not None for o in scene.objects], dtype=np.int32)[objs]
-        lowers, uppers = padded_boxes(local[faces], self.extent)
+        tri = local[faces]
+        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        longest = np.max([np.sum((tri[:, a] - tri[:, b]) ** 2, axis=1) for a, b in ((0, 1), (1, 2), (2, 0))], axis=0)
+        # zero-area triangles cannot be hit: keep them out of the BVH (ids stay the scene's)
+        keep = np.linalg.norm(cross, axis=1) > numerics.DEGENERATE_REL * longest
+        if not keep.any():
+            keep[:1] = True  # a BVH needs one item; a zero-area triangle is never hit anyway
+        self.items = np.flatnonzero(keep).astype(np.int32)
+        self.degenerate = int((~keep).sum())
+        lowers, uppers = padded_boxes(tri[self.items], self.extent)
         d = self.device
         self._arrays = dict(
+            items=wp.array(self.items, dtype=wp.int32, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),
             normals=wp.array(normals.astype(np.float32), dtype=wp.vec3, device=d),
@@ -69,7 +79,7 @@ class Accel:
         self.bvh = wp.Bvh(self._arrays["lowers"], self._arrays["uppers"], constructor="sah")
         g = Geometry()
         g.bvh = self.bvh.id
-        for k in ("vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission"):
+        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
 

@@ -18,7 +18,7 @@ import warp as wp
 
 from . import numerics
 from .camera import CameraParams, camera_ray
-from .intersect import Geometry, any_hit, closest_hit
+from .intersect import Geometry, any_hit, closest_hit, intersect_triangle, shear_ray
 from .shading import Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
 
 RAY_PRIMARY = 0
@@ -83,6 +83,35 @@ def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
 @wp.func
 def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+@wp.func
+def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
+                          entering: bool) -> wp.vec2:
+    """(ior, 1) of another transparent surface that the ray crosses the other way (leaving it where
+    it enters this one, or entering it where it leaves this one) within the offset distance of p:
+    glass touching glass, where the interface is glass-to-glass. Else (1, 0): air."""
+    eps = 2.0 * wp.static(numerics.RAY_OFFSET_REL) * wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
+    o = p - eps * d
+    r = shear_ray(o, d)
+    query = wp.bvh_query_ray(g.bvh, o, d)
+    item = int(0)
+    out = wp.vec2(1.0, 0.0)
+    while wp.bvh_query_next(query, item, 2.0 * eps):
+        idx = g.items[item]
+        if idx == skip:
+            continue
+        m = g.tri_material[idx]
+        if max3(mats.kt[m]) <= 0.0:
+            continue
+        f = g.faces[idx]
+        n = wp.cross(g.vertices[f[1]] - g.vertices[f[0]], g.vertices[f[2]] - g.vertices[f[0]])
+        if (wp.dot(d, n) < 0.0) == entering:
+            continue  # same sense as this face (e.g. its neighbour across an edge): not an interface pair
+        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], 2.0 * eps)
+        if res[0] > 0.0:
+            out = wp.vec2(mats.ior[m], 1.0)
+    return out
 
 
 _cache: dict[tuple, object] = {}
@@ -202,9 +231,13 @@ def make_render_kernel(effects: Effects):
                         t_dir = wp.vec3(0.0)
                         if wp.static(REFRACT):
                             if max3(kt) > 0.0:
-                                eta = 1.0 / mats.ior[m]
+                                # the media on both sides: this object's glass and, where another
+                                # dielectric's face coincides with this one, that glass (else air)
+                                other = coincident_dielectric(g, mats, p, d, h.tri, st.offset_scale, entering)
+                                n_other = wp.where(other[1] != 0.0, other[0], 1.0)
+                                eta = n_other / mats.ior[m]
                                 if not entering:
-                                    eta = mats.ior[m]
+                                    eta = mats.ior[m] / n_other
                                 fres = fresnel_dielectric(wp.dot(view, ns), eta)
                                 t_dir = refract(d, ns, eta)
                                 if wp.length(t_dir) == 0.0:

@@ -7,9 +7,15 @@ vertex is claimed by at least one of the neighbouring triangles. No back-face cu
 
 Barycentrics follow Embree's convention: the hit point is (1 − u − v)·v0 + u·v1 + v·v2.
 
+The distance t is taken from the plane equation, t = (v0 − o)·n / (d·n), once the edge tests
+have accepted the hit: unlike the sheared-space t of the paper it stays accurate for slivers,
+whose edge functions nearly cancel.
+
 Scene queries traverse a ``wp.Bvh`` built over *padded* triangle boxes (see
 :mod:`raytrace.numerics`), so the BVH's float32 slab test cannot cull a box the triangle test
-would have hit.
+would have hit. Zero-area triangles are left out of the BVH (they cannot be hit); ``items`` maps
+a BVH item to its triangle id. Ties in t go to the lower triangle id, whatever order the BVH
+visits them in.
 """
 import warp as wp
 
@@ -18,6 +24,7 @@ import warp as wp
 class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
     bvh: wp.uint64
+    items: wp.array(dtype=wp.int32)       # BVH item → triangle id
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
@@ -39,6 +46,7 @@ class Hit:
 class ShearedRay:
     """Per-ray constants of the watertight test."""
     o: wp.vec3
+    d: wp.vec3
     kx: int
     ky: int
     kz: int
@@ -51,6 +59,7 @@ class ShearedRay:
 def shear_ray(o: wp.vec3, d: wp.vec3) -> ShearedRay:
     r = ShearedRay()
     r.o = o
+    r.d = d
     ax = wp.abs(d[0])
     ay = wp.abs(d[1])
     az = wp.abs(d[2])
@@ -81,6 +90,31 @@ def edge64(ax: float, ay: float, bx: float, by: float) -> float:
 
 
 @wp.func
+def plane_distance(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3) -> float:
+    """t where o + t·d meets the triangle's plane, in float64 from the float32 inputs (exact to
+    rounding even for grazing rays and slivers); -1 when the ray is parallel to the plane."""
+    ox = wp.float64(o[0])
+    oy = wp.float64(o[1])
+    oz = wp.float64(o[2])
+    ax = wp.float64(p0[0])
+    ay = wp.float64(p0[1])
+    az = wp.float64(p0[2])
+    e1x = wp.float64(p1[0]) - ax
+    e1y = wp.float64(p1[1]) - ay
+    e1z = wp.float64(p1[2]) - az
+    e2x = wp.float64(p2[0]) - ax
+    e2y = wp.float64(p2[1]) - ay
+    e2z = wp.float64(p2[2]) - az
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    dn = wp.float64(d[0]) * nx + wp.float64(d[1]) * ny + wp.float64(d[2]) * nz
+    if dn == wp.float64(0.0):
+        return -1.0
+    return float(((ax - ox) * nx + (ay - oy) * ny + (az - oz) * nz) / dn)
+
+
+@wp.func
 def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, tmax: float) -> wp.vec3:
     """(t, u, v) of the hit, with t = -1 when the ray misses or the hit lies beyond tmax."""
     a = p0 - r.o
@@ -105,18 +139,11 @@ def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, tma
     det = eu + ev + ew
     if det == 0.0:
         return miss
-    az = r.sz * a[r.kz]
-    bz = r.sz * b[r.kz]
-    cz = r.sz * c[r.kz]
-    tt = eu * az + ev * bz + ew * cz
-    if det < 0.0:
-        if tt >= 0.0 or tt < tmax * det:
-            return miss
-    else:
-        if tt <= 0.0 or tt > tmax * det:
-            return miss
+    t = plane_distance(r.o, r.d, p0, p1, p2)
+    if t <= 0.0 or t > tmax:
+        return miss
     inv = 1.0 / det
-    return wp.vec3(tt * inv, ev * inv, ew * inv)
+    return wp.vec3(t, ev * inv, ew * inv)
 
 
 @wp.func
@@ -127,8 +154,9 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     h.tri = -1
     r = shear_ray(o, d)
     query = wp.bvh_query_ray(g.bvh, o, d)
-    idx = int(0)
-    while wp.bvh_query_next(query, idx, h.t):
+    item = int(0)
+    while wp.bvh_query_next(query, item, h.t):
+        idx = g.items[item]
         f = g.faces[idx]
         res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], h.t)
         if res[0] > 0.0 and (res[0] < h.t or (res[0] == h.t and (h.tri < 0 or idx < h.tri))):
@@ -144,9 +172,9 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
     query = wp.bvh_query_ray(g.bvh, o, d)
-    idx = int(0)
-    while wp.bvh_query_next(query, idx, tmax):
-        f = g.faces[idx]
+    item = int(0)
+    while wp.bvh_query_next(query, item, tmax):
+        f = g.faces[g.items[item]]
         res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], tmax)
         if res[0] > 0.0 and res[0] < tmax:
             return True

@@ -32,14 +32,38 @@ SHADOW_END_REL = 1e-4
 #: falls below this is not traced.
 DEFAULT_CUTOFF = 1e-3
 
-#: Degenerate-triangle threshold for the shading normal: |n| below this fraction of the squared
-#: longest edge means "no normal" (zero-area or sliver triangle).
+#: Zero-area threshold: a triangle whose |(v1 − v0) × (v2 − v0)| is at most this fraction of its
+#: squared longest edge (in float64) has no area and is left out of the BVH. Slivers of aspect 1e6
+#: (ratio 1e-6) stay in; repeated and collinear vertices (ratio ~1e-16) go.
 DEGENERATE_REL = 1e-12
 
 #: Relative distance tolerance used when comparing our hits with Embree's.
 VERIFY_T_REL = 1e-4
 
+#: Plus this many float32 round-offs of the scene extent divided by |cos θ| (θ between the ray and
+#: the triangle's normal): a grazing ray's distance is ill-conditioned, and Embree computes it in
+#: float32 (ours comes from a float64 plane equation).
+VERIFY_T_GRAZING = 16 * 2.0 ** -24
+
 #: A disagreement with Embree is "ambiguous at float32 precision" (counted apart, not a failure)
 #: when the ray passes within this fraction of the scene extent of an edge of a triangle that one
 #: of the two engines reported: there the answer depends on the last bit of the ray's rounding.
 VERIFY_EDGE_REL = 1e-5
+
+
+# -- radiosity --------------------------------------------------------------------------------------
+
+#: Lambert point-to-polygon: an edge whose sine of subtended angle at the point is below this
+#: (the point lies on the edge's line, as on touching patches) contributes 0.
+FF_EPS = 1e-6
+
+#: Squared distances below this (scene units²) count as coincident points in the point-to-point
+#: Monte Carlo estimator.
+FF_R2_MIN = 1e-30
+
+#: Reciprocal completion: when patch i is at least this many times larger than patch j, the
+#: exchange A_i·F_ij is taken from the small patch's estimate A_j·F_ji. Point-sampling the large
+#: emitter misses where its integrand concentrates (a tiny patch touching it), while sampling the
+#: small one is accurate; equal-sized patches keep their own estimates (rows then sum to 1 exactly
+#: in a closed scene).
+FF_RECIPROCAL_AREA_RATIO = 4.0

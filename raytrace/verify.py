@@ -3,7 +3,8 @@
 Agreement rules, per ray:
 
 * hit/miss must agree;
-* distances agree within ``numerics.VERIFY_T_REL`` of the scene extent;
+* distances agree within ``numerics.VERIFY_T_REL`` of the scene extent, plus
+  ``numerics.VERIFY_T_GRAZING`` of it over |cos θ| for grazing rays (ill-conditioned distances);
 * the triangle must be the same, or the two triangles must share a vertex position (a ray
   through a shared edge or vertex may be claimed by either neighbour), or the two hits must be at
   the same distance (coplanar or duplicate triangles).
@@ -54,7 +55,13 @@ def compare(accel: Accel, triangles_local: np.ndarray, origins, directions, ours
     both = h1 & h2
     tol = numerics.VERIFY_T_REL * accel.extent
     dt = np.abs(np.where(both, ours["t"], 0) - np.where(both, ref["t"], 0))
-    t_bad = both & (dt > tol)
+    tri = triangles_local[np.maximum(ours["triangle"], 0)]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+    dirs = np.asarray(directions, np.float64)
+    dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+    cos = np.maximum(np.abs((nrm * dirs).sum(1)), 1e-12)
+    t_bad = both & (dt > tol + numerics.VERIFY_T_GRAZING * accel.extent / cos)
     same = both & (ours["triangle"] == ref["triangle"])
     a = triangles_local[np.maximum(ours["triangle"], 0)]
     b = triangles_local[np.maximum(ref["triangle"], 0)]

@@ -71,13 +71,14 @@ def unit_normals(tri: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
-def conditioned_disagreements(scene, accel: Accel, origins, directions, ours: dict, ref: dict) -> dict:
+def conditioned_disagreements(scene, accel: Accel, origins, directions, ours: dict, ref: dict,
+                              factor: float = 16.0) -> dict:
     """Classify our closest hits against Embree's, allowing for the conditioning of each ray.
 
     A float32 ray meets a plane at angle α (|cos| = |d·n| to the normal) with a distance error of
     about u·(|o| + |v| + t)/|d·n|, and whether it lands inside a triangle near an edge is decided
     within that reach too. A disagreement (hit/miss, distance, or unrelated triangles) is
-    *excused* when it lies within 16× that reach; what is left is a real disagreement.
+    *excused* when it lies within ``factor`` × that reach; what is left is a real disagreement.
     """
     o, d = traced_rays(accel, origins, directions)
     tri = (scene.triangles - accel.center).astype(np.float32).astype(np.float64)
@@ -100,7 +101,7 @@ def conditioned_disagreements(scene, accel: Accel, origins, directions, ours: di
     hit_bad = h1 != h2
     t_bad = both & (dt > tol_t)
     bad = hit_bad | t_bad
-    excused = bad & ((margin <= 16 * reach) | (dt <= 16 * reach) & both)
+    excused = bad & ((margin <= factor * reach) | ((dt <= factor * reach) & both))
     return {"rays": len(o), "hits_ours": int(h1.sum()), "hits_embree": int(h2.sum()),
             "hit_mismatch": int(hit_bad.sum()), "t_mismatch": int(t_bad.sum()),
             "excused": int(excused.sum()), "unexcused": int((bad & ~excused).sum())}

@@ -16,7 +16,6 @@ import pytest
 import trimesh
 
 import raytrace
-from raytrace import numerics
 from raytrace.accel import Accel
 from raytrace.scene import shipped_scene
 from raytrace.verify import verify
@@ -91,14 +90,16 @@ def grazing_rays(scene, n, angle, seed):
 @pytest.mark.parametrize("angle", [1e-2, 1e-4, 1e-6])
 def test_grazing_rays_agree_with_embree(name, angle, report):
     """Grazing rays are ill-conditioned: a float32 ray meeting a plane at angle α has a distance
-    error of about u·|p|/sin α (0.03 mm at α = 1e-6 in the Cornell box), which verify's fixed
-    distance rule does not know. Disagreements within 16× that reach are excused; none may remain."""
+    error of about u·|p|/sin α, which verify's fixed distance rule does not know: in the Cornell box
+    (|p| ~ 300 mm) 2e-4 mm at α = 1e-2, 0.2 mm at 1e-4, and 20 mm at 1e-6, where the test checks
+    little more than agreement on gross hits. Disagreements within 4× that reach (hc_tools'
+    estimate, which uses |o|∞ + max|v| + t for |p|) are excused; none may remain."""
     sc = raytrace.load_scene(scenes()[name])
     accel = Accel(sc, "cpu")
     o, d = grazing_rays(sc, 4000, angle, seed=int(-math.log10(angle)))
     ours = raytrace.trace(sc, o, d, accel=accel)
     ref = embree_hits(sc, accel, o, d)
-    c = conditioned_disagreements(sc, accel, o, d, ours, ref)
+    c = conditioned_disagreements(sc, accel, o, d, ours, ref, factor=4.0)
     report(f"grazing {name:8s} α={angle:g}: {summary(c)} | verify: {verify(sc, o, d, accel).summary()}")
     assert np.isfinite(ours["t"][ours["triangle"] >= 0]).all()
     assert c["unexcused"] == 0, summary(c)
@@ -165,13 +166,6 @@ def test_degenerate_triangles_no_crash_no_nan(report):
     assert np.isfinite(r.image).all()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "raytrace/intersect.py closest_hit's tie-break (equal t → lower triangle id) never runs: it "
-    "passes tmax = h.t to intersect_triangle, which rejects tt > tmax·det; for an exact duplicate "
-    "tt/det rounds to h.t but h.t·det can round below tt, so the copy visited second is rejected "
-    "and the first one the BVH visits wins: of 500 rays at triangle 0, the exact duplicate 4 wins "
-    "40 (in a scene of just the two copies it wins every ray). Which of two coplanar or duplicate "
-    "triangles shows depends on the BVH's traversal order, not on the documented rule."))
 def test_exact_duplicates_resolve_to_the_lower_triangle_id(report):
     sc = raytrace.load_scene(mesh_scene(DEGENERATE_V, DEGENERATE_F))
     o, d, _ = aimed_at(sc.triangles[[0]], 500, seed=1)
@@ -181,12 +175,6 @@ def test_exact_duplicates_resolve_to_the_lower_triangle_id(report):
     assert 4 not in ids.tolist()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "raytrace/intersect.py intersect_triangle: for a zero-area (collinear) triangle the exact "
-    "det = eu + ev + ew is 0, but the float32 sheared edge functions are rounding noise that can "
-    "share a sign, so the test reports a hit with t = tt/det = noise/noise: 662 of 1387 such hits "
-    "lie more than 1e-4·t from the aimed point, up to 33 % off (Embree's 440 hits on the same "
-    "triangles: within 4e-7). numerics.DEGENERATE_REL is defined for this and never used."))
 def test_hits_on_zero_area_triangles_lie_on_them(report):
     sc = raytrace.load_scene(mesh_scene(DEGENERATE_V, DEGENERATE_F))
     accel = Accel(sc, "cpu")
@@ -264,13 +252,6 @@ def test_sliver_interiors_are_hit(report):
     assert int(unexcused.sum()) == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "raytrace/intersect.py intersect_triangle computes t = (eu·az + ev·bz + ew·cz)/det from the "
-    "float32 sheared edge functions; for a sliver det is ~1e-6 of the terms' size, so t carries a "
-    "relative error up to ~0.1 (1351 of 9392 hits beyond 1e-4·t, max 10 %), while Embree's t "
-    "(plane equation with the 3-D normal) stays within 5e-7. raytrace.verify does not see it: its "
-    "edge-ambiguity rule excuses distance mismatches too, and every point of a 1e-6-wide sliver is "
-    "within VERIFY_EDGE_REL of an edge."))
 def test_sliver_hit_distances(report):
     v, f = slivers()
     sc = raytrace.load_scene(mesh_scene(v, f))

@@ -109,15 +109,6 @@ def test_one_slab_and_two_separate_slabs():
     np.testing.assert_allclose(gap, E_LAMP * T_TWO_SLABS, rtol=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Glass touching glass (same ior) should be one medium: only the two outer interfaces reflect, "
-    "0.8·(1−F)/(1+F) = 0.73846. warplight gives 0.71111 in either object order: there is no medium "
-    "stack, so at the shared plane the one face the closest-hit query returns (A's back face, "
-    "treated as glass→air, or B's front face, air→glass) is a full interface with F = 0.04; the "
-    "refracted ray then starts RAY_OFFSET past the plane, so the other coincident face is never "
-    "hit, and the ray leaves B at its far face (correctly glass→air). Net: one spurious interface "
-    "at the seam (and total internal reflection there beyond 41.8° inside the glass). "
-    "raytrace/integrator.py render_kernel."))
 @pytest.mark.parametrize("order", ["upper_first", "lower_first"])
 def test_glass_touching_glass_is_one_medium(order):
     boxes = [(0.0, 1.0), (-1.0, 0.0)]

@@ -12,7 +12,6 @@ import trimesh
 
 import radiosity
 from radiosity import analytic
-from radiosity import solver as solver_mod
 from radiosity.form_factors import sample_points
 from radiosity.pipeline import reciprocity_total
 from raytrace.scene import load_scene, shipped_scene
@@ -73,14 +72,6 @@ def test_touching_patches_are_finite_and_reciprocal(report):
         assert np.isfinite(F).all() and F.min() >= 0 and F.sum(axis=1).max() <= 1 + 1e-4
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "A 0.01 × 0.01 square standing on the unit plate's edge: A_plate·F_plate→square is 9.5e-6 "
-    "against A_square·F_square→plate = 4.96e-5 (81 % low; 73 % with 16 samples). F_square→plate "
-    "is accurate (Lambert integrates the big receiver exactly; stable to 1e-4 across sample "
-    "counts), but F_plate→square point-samples the big emitter patches (area ~0.004, 4 points) "
-    "where the integrand is concentrated within ~h of the touching segment, so almost every "
-    "sample misses it. radiosity/ff_kernels.py analytic_kernel computes both directions "
-    "independently; nothing makes the result reciprocal."))
 def test_tiny_patch_touching_a_large_one_is_reciprocal(report):
     h = 1e-2
     pt, F, _ = radiosity.form_factors(plates(quad("a", []), small_square_on_edge(h)), samples=4)
@@ -121,12 +112,6 @@ def test_patch_areas_differing_by_1e6_are_reciprocal(report):
     assert abs(g_at - g_ta) / g_ta < 1e-2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "radiosity/ff_funcs.py lambert_point_triangle sums Lambert's three edge terms in float32: each "
-    "is O(γ), γ ≈ 1e-4 the angle the receiver subtends, while the sum is O(γ²), so the result "
-    "carries a relative error ~u/γ·O(10). Receiver 1e-4 × 1e-4 one unit away, emitter patches of "
-    "0.0064 (areas differ by 1.6e6): A_plate·F_plate→square is 7 % high (the same points in float64: "
-    "5e-5); a 1e-5 square comes out 18× too large."))
 def test_small_far_patch_is_reciprocal(report):
     pt, F, _ = radiosity.form_factors(plates(quad("a", []), tiny_above_plate(1e-4)), max_patch_area=0.01, samples=16)
     ia, it = np.flatnonzero(pt.object == 0), np.flatnonzero(pt.object == 1)
@@ -164,14 +149,7 @@ def true_residual(sol):
     return float(np.abs(sol.E + sol.rho * (sol.F @ sol.B) - sol.B).max() / sol.E.max())
 
 
-SOLVERS = ["direct", "jacobi", "gauss-seidel",
-           pytest.param("progressive", marks=pytest.mark.xfail(strict=True, reason=(
-               "radiosity/solver.py _progressive shoots with F_ji taken as A_i·F_ij/A_j (reciprocity), "
-               "so it solves B = E + ρ·A⁻¹FᵀA·B, not the system for the F it was given; sampled form "
-               "factors are not reciprocal (Σ|A_iF_ij − A_jF_ji|/ΣA_iF_ij = 0.18 here). It reports "
-               "converged=True after 83,625 shots with residual 1e-6, while the true residual is 109 "
-               "and B is 10 % off E/(1−ρ) (direct, Jacobi, Gauss–Seidel: 4e-5). The module's claim "
-               "'true residual ≤ max(ρ)·residual' holds only for reciprocal F.")))]
+SOLVERS = ["direct", "jacobi", "gauss-seidel", "progressive"]
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
