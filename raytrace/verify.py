@@ -9,8 +9,9 @@ Agreement rules, per ray:
   through a shared edge or vertex may be claimed by either neighbour), or the two hits must be at
   the same distance (coplanar or duplicate triangles).
 
-A ray that disagrees but passes within ``numerics.VERIFY_EDGE_REL`` of the scene extent of an
-edge of a triangle either engine reported is counted as *ambiguous*: float32 cannot tell which side
+A ray that disagrees (other than by distance on the same triangle) but passes within
+``numerics.VERIFY_EDGE_REL`` of the scene extent of an edge of a triangle either engine reported
+is counted as *ambiguous*: float32 cannot tell which side
 of that edge it passes (both engines are right to their precision). It is reported, not failed.
 """
 from __future__ import annotations
@@ -81,6 +82,10 @@ def compare(accel: Accel, triangles_local: np.ndarray, origins, directions, ours
         if len(idx):
             m = edge_margin(o[idx], d[idx], triangles_local[res["triangle"][idx]])
             amb[idx] |= np.abs(m) <= eps
+    # a distance mismatch on the same triangle is never excused: there the two engines disagree
+    # about one plane, not about which side of an edge the ray passes
+    amb &= ~(t_bad & (ours["triangle"] == ref["triangle"]))
+    bad = hm | t_bad | tri_bad
     return Agreement(len(h1), int(h1.sum()), int(h2.sum()), int((hm & ~amb).sum()), int((t_bad & ~amb).sum()),
                      int((tri_bad & ~amb).sum()), int(same.sum()), int(neighbour.sum()), int((bad & amb).sum()))
 
