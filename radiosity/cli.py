@@ -37,6 +37,8 @@ def _parser():
     b.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present)")
     b.add_argument("--stats", metavar="STATS.json", help="write timings, residuals and energy figures as JSON")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
+    from . import bench
+    bench.add_bench_parser(sub)
     return p
 
 
@@ -44,6 +46,9 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from raytrace.schema import SceneError
     try:
+        if args.command == "bench":
+            from . import bench
+            return bench.run_bench(args)
         return _bake(args)
     except SceneError as e:
         print(f"radiosity: error: {e}", file=sys.stderr)

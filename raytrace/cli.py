@@ -1,4 +1,4 @@
-"""The ``raytrace`` command: ``render``, ``info`` and ``verify`` (a thin layer over the Python API).
+"""The ``raytrace`` command: ``render``, ``info``, ``verify`` and ``bench`` (a thin layer over the API).
 
 ``main(argv)`` can be called in-process; it returns the exit status instead of exiting:
 0 success, 1 verification disagreement, 2 a bad scene or bad arguments.
@@ -52,6 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--rays", type=int, default=100000, help="number of rays (default 100000)")
     v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     v.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
+
+    from . import bench
+    bench.add_bench_parser(sub)
     return p
 
 
@@ -76,7 +79,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from .schema import SceneError
     try:
-        return {"render": _render, "info": _info, "verify": _verify}[args.command](args)
+        from . import bench
+        return {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench}[args.command](args)
     except SceneError as e:
         print(f"raytrace: error: {e}", file=sys.stderr)
         return 2

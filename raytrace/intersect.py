@@ -139,6 +139,12 @@ def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, tma
     det = eu + ev + ew
     if det == 0.0:
         return miss
+    # screen with the float32 plane distance (within 25 % of the exact one unless the ray grazes
+    # the plane closer than ~1e-6 rad), then take the exact one for the candidates that remain
+    n = wp.cross(p1 - p0, p2 - p0)
+    t32 = wp.dot(a, n) / wp.dot(r.d, n)
+    if not (t32 >= 0.0 and t32 <= 1.34 * tmax):
+        return miss
     t = plane_distance(r.o, r.d, p0, p1, p2)
     if t <= 0.0 or t > tmax:
         return miss

@@ -15,28 +15,36 @@ import numpy as np
 from .scene import Object, Scene
 
 
+def baked_scene(scene: Scene, sol, direct: bool = True) -> Scene:
+    """``scene`` with each object that has patches in ``sol`` replaced by its bake.
+
+    ``direct=False`` drops the lights (the bake alone: what ``radiosity bake --preview`` shows).
+    """
+    from radiosity import bake
+    pt = sol.patches
+    objects = []
+    for oi, o in enumerate(scene.objects):
+        sel = pt.object == oi
+        if not sel.any():
+            objects.append(o)
+            continue
+        verts, faces, values = bake.bake_vertices(pt.corners[sel], sol.radiance[sel], np.zeros(sel.sum(), int),
+                                                  pt.normal[sel], pt.area[sel])
+        normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0)
+        objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
+                              np.asarray(values, np.float64)))
+    return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
+                 scene.ambient, scene.background, scene.render,
+                 {k: v for k, v in scene.effects.items() if k != "radiosity"})
+
+
 def with_radiosity(scene: Scene, device=None, progress=False):
     """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats)."""
     import radiosity
-    from radiosity import bake
 
     diffuse = [i for i, o in enumerate(scene.objects)
                if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
     sol = radiosity.solve(scene, device=device, progress=progress, objects=diffuse)
-    pt = sol.patches
-    objects = []
-    for oi, o in enumerate(scene.objects):
-        if oi not in diffuse:
-            objects.append(o)
-            continue
-        sel = pt.object == oi
-        verts, faces, values = bake.bake_vertices(pt.corners[sel], sol.radiance[sel], np.zeros(sel.sum(), int),
-                                                  pt.normal[sel], pt.area[sel])
-        normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0) if len(verts) else verts
-        objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
-                              np.asarray(values, np.float64)))
-    out = Scene(scene.source, scene.camera, scene.materials, scene.lights, objects, scene.ambient,
-                scene.background, scene.render, {k: v for k, v in scene.effects.items() if k != "radiosity"})
     stats = {k: sol.stats[k] for k in ("patches", "form_factor_s", "solve_s", "total_s", "iterations",
                                        "residual", "converged")}
-    return out, stats
+    return baked_scene(scene, sol), stats

@@ -1,0 +1,22 @@
+"""The benchmark commands run and write their figures (no timing is asserted)."""
+import json
+
+from radiosity.cli import main as radiosity_main
+from raytrace.cli import main as raytrace_main
+
+
+def test_raytrace_bench_writes_ratios(tmp_path, capsys):
+    out = tmp_path / "b.json"
+    assert raytrace_main(["bench", "--rays", "2000", "--repeat", "1", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())["results"]
+    assert {r["mesh"] for r in res} == {"sphere_torus_100k", "cornell_box"}
+    assert all(r["closest_ratio"] > 0 and r["anyhit_ratio"] > 0 for r in res)
+    assert "ours/Embree" in capsys.readouterr().out
+
+
+def test_radiosity_bench_writes_rows(tmp_path):
+    out = tmp_path / "r.json"
+    assert radiosity_main(["bench", "--areas", "40000", "--reference-area", "20000", "--size", "16",
+                           "--json", str(out)]) == 0
+    row = json.loads(out.read_text())["results"][0]
+    assert row["patches"] > 0 and row["rows_per_s"] > 0 and 0 <= row["rel_rmse_vs_reference"] < 1
