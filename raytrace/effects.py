@@ -14,7 +14,7 @@ effect             on when
 ``smooth``         some object is smoothly shaded
 ``supersampling``  spp > 1 (with one sample per pixel the ray goes through the pixel centre)
 ``baked``          some object carries baked radiosity (per-vertex radiance)
-``area_lights``    never yet: emissive surfaces are drawn with their radiance, not sampled
+``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
 ``textures``       never yet: no material takes a texture
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
@@ -37,10 +37,9 @@ import numpy as np
 
 from .integrator import Effects
 
-KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked")
-EFFECTS = KERNEL_EFFECTS + ("area_lights", "textures", "radiosity")
-UNAVAILABLE = {"area_lights": "area-light sampling is not implemented yet",
-               "textures": "textures are not implemented yet"}
+KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked", "area_lights")
+EFFECTS = KERNEL_EFFECTS + ("textures", "radiosity")
+UNAVAILABLE = {"textures": "textures are not implemented yet"}
 
 
 @dataclass
@@ -122,8 +121,13 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     d["baked"] = (Decision(True, "baked radiosity meshes: " + _names(baked)) if baked
                   else Decision(False, "no object carries baked radiosity"))
     emissive = [o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)]
-    d["area_lights"] = Decision(False, ("emissive surfaces (" + _names(emissive) + ") are drawn with their radiance; "
-                                        if emissive else "the scene has no area lights; ") + UNAVAILABLE["area_lights"])
+    area = [x.object for x in scene.lights if x.kind == "area"]
+    if area:
+        d["area_lights"] = Decision(True, "area lights sampled with shadow rays: " + _names(area))
+    else:
+        d["area_lights"] = Decision(False, "the scene has no area lights" + (
+            f" (emissive surfaces {_names(emissive)} are drawn with their radiance; an [[lights]] entry of "
+            "type 'area' samples one)" if emissive else ""))
     d["textures"] = Decision(False, "no material uses a texture")
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
@@ -201,13 +205,18 @@ def light_can_be_blocked(scene, light) -> tuple[bool, str]:
         if not info[i]["convex"]:
             return True, f"'{o.name}' is not convex and may shadow itself"
         if light.kind == "directional":
-            lpos = 0.5 * (info[i]["box"][0] + info[i]["box"][1]) - light.direction * 4 * diag
+            lpts = (0.5 * (info[i]["box"][0] + info[i]["box"][1]) - light.direction * 4 * diag)[None]
+        elif light.kind == "area":
+            if light.object_index == i:
+                continue  # the emitter does not light itself
+            lpts = scene.objects[light.object_index].vertices
         else:
-            lpos = light.position
-        pts = np.vstack([o.vertices, lpos[None]])
+            lpts = light.position[None]
+        pts = np.vstack([o.vertices, lpts])
         span = np.stack([pts.min(0), pts.max(0)])
         for j, b in enumerate(scene.objects):
-            if j != i and not _separated(info[i], lpos, pts, span, info[j], b, tol):
+            own = j == light.object_index and info[j]["convex"]  # a convex emitter cannot block itself
+            if j != i and not own and not _separated(info[i], lpts, pts, span, info[j], b, tol):
                 return True, f"'{b.name}' may stand between it and '{o.name}'"
     return False, "no object can stand between it and a lit surface"
 
@@ -225,7 +234,7 @@ def _shape_info(o) -> dict:
             "convex": planar or self_shadow_free(v, f)}
 
 
-def _separated(a, lpos, pts, span, b, obj_b, tol) -> bool:
+def _separated(a, lpts, pts, span, b, obj_b, tol) -> bool:
     """Is object B (info b) separated from the lit object A ∪ {L} (points pts, box span)?"""
     bb = b["box"]
     if np.any(bb[0] > span[1] + tol) or np.any(bb[1] < span[0] - tol):
@@ -241,9 +250,9 @@ def _separated(a, lpos, pts, span, b, obj_b, tol) -> bool:
         if np.all(np.all(d >= -tol, axis=0) | np.all(d <= tol, axis=0)):
             return True   # no triangle of B has points of A ∪ {L} on both sides of its plane
     if a["planar"]:
-        side = float((lpos - a["points"][0]) @ a["normals"][0])
+        side = (lpts - a["points"][0]) @ a["normals"][0]
         db = (obj_b.vertices - a["points"][0]) @ a["normals"][0]
-        if (side > tol and np.all(db <= tol)) or (side < -tol and np.all(db >= -tol)):
+        if (np.all(side > tol) and np.all(db <= tol)) or (np.all(side < -tol) and np.all(db >= -tol)):
             return True
     return False
 

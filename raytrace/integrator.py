@@ -19,7 +19,7 @@ import warp as wp
 from . import numerics
 from .camera import CameraParams, camera_ray
 from .intersect import Geometry, any_hit, closest_hit, intersect_triangle, shear_ray
-from .shading import Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
+from .shading import LIGHT_AREA, Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
 
 RAY_PRIMARY = 0
 RAY_SHADOW = 1
@@ -37,6 +37,7 @@ class Effects:
     smooth: bool = True
     supersampling: bool = True
     baked: bool = False
+    area_lights: bool = False
 
 
 @wp.struct
@@ -86,6 +87,65 @@ def max3(v: wp.vec3) -> float:
 
 
 @wp.func
+def area_light(g: Geometry, lights: Lights, li: int, p: wp.vec3, p_out: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+               view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, state: wp.uint32, shadows: bool,
+               scale: float):
+    """Phong light from an area light: N stratified samples by area over its triangles.
+
+    Each sample q on the emitter (radiance L_e, area A) acts as a point light of intensity
+    L_e·A·cos θ_q / N, so the sum estimates ∫ L_e·cos θ_q/d² (k_d (n·l) + k_s (r·v)^n) dA.
+    Returns (RGB contribution, shadow rays cast, the advanced random state).
+    """
+    n_s = lights.samples[li]
+    start = lights.area_start[li]
+    count = lights.area_count[li]
+    acc = wp.vec3(0.0)
+    rays = int(0)
+    for s in range(n_s):
+        # stratified in the cumulative-area table, then uniform on the chosen triangle
+        u = (float(s) + wp.randf(state)) / float(n_s)
+        lo = int(0)
+        hi = count - 1
+        while lo < hi:
+            mid = (lo + hi) / 2
+            if lights.area_cdf[start + mid] < u:
+                lo = mid + 1
+            else:
+                hi = mid
+        tri = lights.area_tris[start + lo]
+        f = g.faces[tri]
+        a = g.vertices[f[0]]
+        b = g.vertices[f[1]]
+        c = g.vertices[f[2]]
+        r1 = wp.sqrt(wp.randf(state))
+        r2 = wp.randf(state)
+        q = (1.0 - r1) * a + r1 * (1.0 - r2) * b + r1 * r2 * c
+        to = q - p
+        dist = wp.length(to)
+        if dist <= 0.0:
+            continue
+        l = to / dist
+        nq = wp.normalize(wp.cross(b - a, c - a))
+        cos_q = wp.abs(wp.dot(l, nq))
+        if wp.dot(ng, l) <= 0.0:
+            continue
+        contrib = phong(kd, ks, shininess, ns, l, view)
+        if max3(contrib) <= 0.0:
+            continue
+        if shadows:
+            rays += 1
+            # the shadow ray runs between the two offset surface points (the lamp is geometry too)
+            q_off = offset_origin(q, wp.where(wp.dot(nq, l) > 0.0, -nq, nq), scale)
+            seg = q_off - p_out
+            seg_len = wp.length(seg)
+            if seg_len > 0.0:
+                if any_hit(g, p_out, seg / seg_len, seg_len):
+                    continue
+        acc += contrib * (cos_q / (dist * dist))
+    return wp.cw_mul(lights.intensity[li], acc) * (lights.area_total[li] / float(n_s)), rays, state
+
+
+@wp.func
 def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
                           entering: bool) -> wp.vec2:
     """(ior, 1) of another transparent surface that the ray crosses the other way (leaving it where
@@ -123,7 +183,7 @@ def make_render_kernel(effects: Effects):
     if key in _cache:
         return _cache[key]
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
-    SMOOTH, JITTER, BAKED = effects.smooth, effects.supersampling, effects.baked
+    SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
 
     def render_kernel(g: Geometry, mats: Materials, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -206,6 +266,16 @@ def make_render_kernel(effects: Effects):
                 if max3(kd) + max3(ks) > 0.0:
                     p_out = offset_origin(p, ng, st.offset_scale)
                     for li in range(lights.count):
+                        if wp.static(AREA):
+                            if lights.kind[li] == LIGHT_AREA:
+                                if baked:
+                                    continue  # a radiosity bake already holds the light of emitters
+                                acc, ns_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks,
+                                                                 mats.shininess[m], state, wp.static(SHADOWS),
+                                                                 st.offset_scale)
+                                n_shadow += ns_rays
+                                local += acc
+                                continue
                         l, dist, scale = light_sample(lights, li, p)
                         if wp.dot(ng, l) <= 0.0 or max3(scale) <= 0.0:
                             continue

@@ -22,7 +22,7 @@ from .integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
 from .parallel import launch_chunked, load_kernel, worker_count
 from .progress import Progress
 from .scene import load_scene
-from .shading import LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
+from .shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 
 
 @dataclass
@@ -41,7 +41,7 @@ def _materials(scene, device) -> Materials:
 
 
 def _lights(scene, center, device, occludable) -> Lights:
-    kinds = {"point": LIGHT_POINT, "spot": LIGHT_SPOT, "directional": LIGHT_DIRECTIONAL}
+    kinds = {"point": LIGHT_POINT, "spot": LIGHT_SPOT, "directional": LIGHT_DIRECTIONAL, "area": LIGHT_AREA}
     ls = scene.lights
     n = max(len(ls), 1)  # Warp arrays may not be empty on every device; count gates the loop
 
@@ -59,6 +59,31 @@ def _lights(scene, center, device, occludable) -> Lights:
     L.cos_inner = arr([np.cos(np.radians(x.inner_deg)) for x in ls], float, np.float32, -1)
     L.cos_outer = arr([np.cos(np.radians(x.outer_deg)) for x in ls], float, np.float32, -1)
     L.occludable = arr([int(o) for o in occludable], wp.int32, np.int32, 0)
+    # area lights: their emitter triangles, with a cumulative-area table for sampling by area
+    tri_ids, cdf, start, count, total = [], [], [], [], []
+    base = np.cumsum([0] + [len(o.faces) for o in scene.objects])
+    tris = scene.triangles
+    for x in ls:
+        start.append(len(tri_ids))
+        if x.kind != "area":
+            count.append(0)
+            total.append(0.0)
+            continue
+        ids = np.arange(base[x.object_index], base[x.object_index + 1])
+        t = tris[ids]
+        a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+        keep = a > 0
+        ids, a = ids[keep], a[keep]
+        tri_ids += ids.tolist()
+        cdf += (np.cumsum(a) / a.sum()).tolist()
+        count.append(len(ids))
+        total.append(float(a.sum()))
+    L.area_start = arr(start, wp.int32, np.int32, 0)
+    L.area_count = arr(count, wp.int32, np.int32, 0)
+    L.area_total = arr(total, float, np.float32, 0)
+    L.samples = arr([x.samples for x in ls], wp.int32, np.int32, 1)
+    L.area_tris = arr(tri_ids, wp.int32, np.int32, 0)
+    L.area_cdf = arr(cdf, float, np.float32, 1)
     assert n >= 1
     return L
 

@@ -46,14 +46,21 @@ class Material:
 
 @dataclass
 class Light:
-    """A light. ``intensity`` is RGB; ``falloff`` is ``inverse_square`` (I/d²) or ``none``."""
-    kind: str  # point | spot | directional
+    """A light. ``intensity`` is RGB; ``falloff`` is ``inverse_square`` (I/d²) or ``none``.
+
+    An ``area`` light is an emissive object (``object``, its material's emission the radiance)
+    sampled with ``samples`` stratified shadow rays per shading point.
+    """
+    kind: str  # point | spot | directional | area
     intensity: np.ndarray
     position: np.ndarray = field(default_factory=lambda: np.zeros(3))
     direction: np.ndarray = field(default_factory=lambda: np.array([0.0, -1.0, 0.0]))
     falloff: str = "inverse_square"
     inner_deg: float = 180.0
     outer_deg: float = 180.0
+    object: str | None = None   # area lights: the emissive object
+    object_index: int = -1
+    samples: int = 16
 
 
 @dataclass
@@ -178,8 +185,18 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
         names[name] = len(materials)
         materials.append(_material(name, mats.table(name)))
     mats.finish()
-    lights = [_light(t) for t in top.tables("lights")]
+    light_tables = top.tables("lights")
+    lights = [_light(t) for t in light_tables]
     objects = [_object(i, t, names, base_dir) for i, t in enumerate(top.tables("objects"))]
+    by_name = {o.name: i for i, o in enumerate(objects)}
+    for t, light in zip(light_tables, lights):
+        if light.kind == "area":
+            if light.object not in by_name:
+                t.fail(f"no object named '{light.object}'", "object")
+            light.object_index = by_name[light.object]
+            light.intensity = materials[objects[light.object_index].material].emission
+            if not np.any(light.intensity > 0):
+                t.fail(f"object '{light.object}' is not emissive (its material has no emission)", "object")
     if not objects:
         top.fail("the scene has no objects", "objects")
     used = set()
@@ -230,7 +247,12 @@ def _material(name: str, t: Table) -> Material:
 
 
 def _light(t: Table) -> Light:
-    kind = t.string("type", required=True, choices=("point", "spot", "directional"))
+    kind = t.string("type", required=True, choices=("point", "spot", "directional", "area"))
+    if kind == "area":
+        light = Light(kind, np.zeros(3), object=t.string("object", required=True),
+                      samples=int(t.number("samples", 16, lo=1, hi=4096, integer=True)))
+        t.finish()
+        return light
     light = Light(kind, t.colour("intensity", required=True, hi=math.inf))
     if kind == "directional":
         light.direction = _unit(t, "direction", required=True)

@@ -31,6 +31,7 @@ class Materials:
 LIGHT_POINT = 0
 LIGHT_SPOT = 1
 LIGHT_DIRECTIONAL = 2
+LIGHT_AREA = 3
 
 
 @wp.struct
@@ -44,6 +45,13 @@ class Lights:
     cos_inner: wp.array(dtype=float)
     cos_outer: wp.array(dtype=float)
     occludable: wp.array(dtype=wp.int32)    # 0 when nothing in the scene can block this light
+    # area lights: triangles [area_start, area_start + area_count) of area_tris / area_cdf
+    area_start: wp.array(dtype=wp.int32)
+    area_count: wp.array(dtype=wp.int32)
+    area_total: wp.array(dtype=float)       # emitter area
+    samples: wp.array(dtype=wp.int32)
+    area_tris: wp.array(dtype=wp.int32)     # scene triangle ids
+    area_cdf: wp.array(dtype=float)         # cumulative area fraction within each light, ends at 1
 
 
 @wp.func

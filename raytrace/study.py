@@ -45,7 +45,7 @@ import numpy as np
 KNOBS = ("spp", "depth", "cutoff", "shadow-samples")
 DEFAULT_SCENES = {"spp": "edge_rich.toml", "depth": "mirror_corridor.toml", "cutoff": "mirror_corridor.toml"}
 DEFAULT_VALUES = {
-    "spp": [1, 2, 4, 8, 16, 32, 64],
+    "spp": [1, 2, 3, 4, 5, 6, 8, 9, 12, 16, 24, 25, 32, 36, 48, 64],
     "depth": [0, 1, 2, 3, 4, 5, 6, 8, 12, 16, 24],
     "cutoff": [0.3, 0.1, 0.03, 0.01, 0.003, 0.001, 3e-4, 1e-4, 1e-5],
 }
@@ -146,10 +146,11 @@ def describe_fit(fit: dict | None, y: str, x: str) -> str:
     return f"{s} (R² {fit['r2']:.3f})"
 
 
-def knee_index(times, errors) -> int | None:
+def knee_index(times, errors, min_depth: float = 0.05) -> int | None:
     """Knee of an error-against-time curve: the point farthest below the chord between the cheapest
     and the most expensive point, in log–log space with both axes scaled to [0, 1] (Kneedle).
-    None with fewer than 3 usable points."""
+    None with fewer than 3 usable points, or when no point lies more than ``min_depth`` (in those
+    scaled units) below the chord: a straight line, or a curve whose returns grow, has no knee."""
     t = np.asarray(times, np.float64)
     e = np.asarray(errors, np.float64)
     ok = np.isfinite(t) & np.isfinite(e) & (t > 0) & (e > 0)
@@ -164,8 +165,10 @@ def knee_index(times, errors) -> int | None:
     # chord from the first point to the last; distance below it (error drops faster than the chord)
     x0, y0, x1, y1 = sx[0], sy[0], sx[-1], sy[-1]
     d = ((y1 - y0) * sx - (x1 - x0) * sy + x1 * y0 - y1 * x0) / math.hypot(x1 - x0, y1 - y0)
-    # d > 0 for points below the chord (the convex "elbow" of a falling curve)
-    return int(idx[int(np.argmax(d))])
+    # d > 0 for points below the chord (the convex "elbow" of a falling curve); a curve that bends
+    # the other way (returns that do not diminish in log–log) or a straight line has no knee
+    i = int(np.argmax(d))
+    return int(idx[i]) if d[i] > min_depth else None
 
 
 def machine() -> dict:
@@ -197,17 +200,22 @@ def machine() -> dict:
             "warp": warp_version}
 
 
-def best_of(fn, repeat: int, slow_s: float = 2.0):
-    """(best seconds, result of the best run) over ``repeat`` calls of ``fn()``; one call is
-    enough when it takes longer than ``slow_s`` (noise is then a small share)."""
-    best_t, best_r = math.inf, None
-    for i in range(max(1, repeat)):
+def best_of(fn, repeat: int, slow_s: float = 2.0, min_total_s: float = 0.5):
+    """(best seconds, result of the best run) over at least ``repeat`` calls of ``fn()``.
+
+    One call is enough when it takes longer than ``slow_s`` (noise is then a small share); fast
+    settings are repeated until ``min_total_s`` has been spent (at most 4·repeat calls), since on a
+    shared machine their best time is the noisiest."""
+    best_t, best_r, spent, i = math.inf, None, 0.0, 0
+    while True:
         t0 = time.perf_counter()
         r = fn()
         dt = time.perf_counter() - t0
+        spent += dt
+        i += 1
         if dt < best_t:
             best_t, best_r = dt, r
-        if dt > slow_s:
+        if dt > slow_s or (i >= max(1, repeat) and (spent >= min_total_s or i >= 4 * max(1, repeat))):
             break
     return best_t, best_r
 
@@ -224,6 +232,10 @@ def finish_series(series: dict, time_model: str = "power", error_model: str = "p
         "error": FITTERS[error_model](x, e),
         "tradeoff": fit_power(t, e),
     }
+    if time_model != "power":
+        series["fits"]["time_power"] = fit_power(x, t)   # the log–log exponent, for comparison
+    if error_model != "power":
+        series["fits"]["error_power"] = fit_power(x, e)
     k = knee_index(t, e)
     series["knee"] = ({"x": rows[k][x_key], "time_s": rows[k]["time_s"], "error": rows[k]["error"]}
                       if k is not None else None)
@@ -277,8 +289,12 @@ def table_csv(result: dict) -> str:
     for s in result["series"]:
         f = s.get("fits", {})
         xn = s.get("x_name", "x")
+        if not f:
+            continue
+        extra = "".join(f"{describe_fit(f[k], y, xn)}; " for k, y in (("time_power", "time_s"), ("error_power", "error"))
+                        if f.get(k))
         buf.write(f"# fit [{s['name']}]: {describe_fit(f.get('time'), 'time_s', xn)}; "
-                  f"{describe_fit(f.get('error'), 'error', xn)}; "
+                  f"{describe_fit(f.get('error'), 'error', xn)}; {extra}"
                   f"{describe_fit(f.get('tradeoff'), 'error', 'time_s')}\n")
         if s.get("knee"):
             buf.write(f"# knee [{s['name']}]: {xn} = {s['knee']['x']:g}\n")
@@ -358,8 +374,8 @@ def save_model(path: str, result: dict) -> None:
         with open(path) as fh:
             data = json.load(fh)
     key = f"{result['tool'].split()[0]}/{result['knob']}"
-    keep = {k: result[k] for k in ("scene", "settings", "reference", "metric", "time", "date", "machine")
-            if k in result}
+    keep = {k: result[k] for k in ("scene", "settings", "reference", "metric", "time", "date", "machine",
+                                   "fits_all", "build_s", "notes") if k in result}
     keep["series"] = [{k: s[k] for k in ("name", "x_name", "rows", "fits", "knee", "default", "label") if k in s}
                       for s in result["series"]]
     data.setdefault("models", {})[key] = keep
@@ -391,8 +407,14 @@ def report(result: dict, out=sys.stdout) -> None:
             cells = "".join(f" {_fmtnum(r.get(k)):>11}" for k in extra)
             print(f"    {_short(r['x']):>14} {r['time_s']:10.4f} {_fmtnum(r['error']):>11}{cells}", file=out)
         f = s.get("fits", {})
+        if not f:
+            continue
         print(f"    fit: {describe_fit(f.get('time'), 'time_s', xn)}", file=out)
+        if f.get("time_power"):
+            print(f"    fit: {describe_fit(f.get('time_power'), 'time_s', xn)}", file=out)
         print(f"    fit: {describe_fit(f.get('error'), 'error', xn)}", file=out)
+        if f.get("error_power"):
+            print(f"    fit: {describe_fit(f.get('error_power'), 'error', xn)}", file=out)
         print(f"    fit: {describe_fit(f.get('tradeoff'), 'error', 'time_s')}", file=out)
         if s.get("knee"):
             d = s.get("default")
@@ -498,16 +520,19 @@ def study_spp(scene=None, values=None, reference=None, width=None, height=None, 
         fr = [r for r in rows if r["pattern"] == fam]
         if fr:
             res["series"].append(finish_series({"name": f"spp-{fam}", "x_name": "spp", "label": label, "rows": fr},
+                                               time_model="linear",
                                                default=PROJECT_DEFAULTS["spp"] if fam == "grid" else None))
-    res["fits_all"] = {"time": fit_power([r["x"] for r in rows], [r["time_s"] for r in rows]),
-                       "error": fit_power([r["x"] for r in rows], [r["error"] for r in rows])}
+    xs, ts = [r["x"] for r in rows], [r["time_s"] for r in rows]
+    res["fits_all"] = {"time": fit_linear(xs, ts), "time_power": fit_power(xs, ts),
+                       "error": fit_power(xs, [r["error"] for r in rows])}
     res["error_label"] = "relative RMSE of linear radiance"
     res["build_s"] = accel_build_seconds(sc, device)
     res["notes"].append("spp 1 traces through the pixel centre; square spp jitter a grid (stratified in x and y "
                         "by sqrt(spp) rows and columns), other spp a rank-1 lattice (spp distinct columns), "
                         "which resolves near-axis-aligned edges better")
-    res["notes"].append(f"time and error over all spp: {describe_fit(res['fits_all']['time'], 'time_s', 'spp')}; "
-                        f"{describe_fit(res['fits_all']['error'], 'error', 'spp')}")
+    fa = res["fits_all"]
+    res["notes"].append(f"over all spp: {describe_fit(fa['time'], 'time_s', 'spp')}; "
+                        f"{describe_fit(fa['time_power'], 'time_s', 'spp')}; {describe_fit(fa['error'], 'error', 'spp')}")
     return res
 
 
@@ -567,6 +592,7 @@ def study_depth(scene=None, values=None, reference=None, width=None, height=None
     if knob == "depth":
         s = finish_series({"name": "depth", "x_name": "max_depth", "label": f"max_depth ({_rel(path)})",
                            "rows": rows}, time_model="linear", error_model="exp", default=PROJECT_DEFAULTS["depth"])
+        s["fits"]["trace"] = fit_linear([r["x"] for r in rows], [r["trace_s"] for r in rows])
         w = max(float(np.max(m.kr + m.kt)) for m in sc.materials)
         res["notes"].append(f"largest per-bounce weight in the scene: {w:g}; the truncated tail falls as "
                             f"r^depth with r fitted (expect about {w:g})")
