@@ -15,6 +15,7 @@ effect             on when
 ``supersampling``  spp > 1 (with one sample per pixel the ray goes through the pixel centre)
 ``baked``          some object carries baked radiosity (per-vertex radiance)
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
+``environment``    the scene has an environment image (escaping rays look it up; else background)
 ``textures``       never yet: no material takes a texture
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
@@ -37,7 +38,8 @@ import numpy as np
 
 from .integrator import Effects
 
-KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked", "area_lights")
+KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked", "area_lights",
+                  "environment")
 EFFECTS = KERNEL_EFFECTS + ("textures", "radiosity")
 UNAVAILABLE = {"textures": "textures are not implemented yet"}
 
@@ -128,6 +130,8 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
         d["area_lights"] = Decision(False, "the scene has no area lights" + (
             f" (emissive surfaces {_names(emissive)} are drawn with their radiance; an [[lights]] entry of "
             "type 'area' samples one)" if emissive else ""))
+    d["environment"] = (Decision(True, "escaping rays see the environment image") if scene.environment is not None
+                        else Decision(False, "no environment image: escaping rays see the background colour"))
     d["textures"] = Decision(False, "no material uses a texture")
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")

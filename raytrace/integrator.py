@@ -38,6 +38,7 @@ class Effects:
     supersampling: bool = True
     baked: bool = False
     area_lights: bool = False
+    environment: bool = False
 
 
 @wp.struct
@@ -48,6 +49,7 @@ class RenderSettings:
     seed: int
     ambient: wp.vec3
     background: wp.vec3
+    environment: wp.array2d(dtype=wp.vec3)  # lat-long radiance (used when the effect is on)
     offset_scale: float   # scene extent: secondary-ray offsets are relative to max(|p|, this)
     exposure_scale: float
 
@@ -84,6 +86,29 @@ def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
 @wp.func
 def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+@wp.func
+def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
+    """Bilinear lat-long lookup (y up): u = ½ + atan2(d_x, −d_z)/2π across, v = acos(d_y)/π down;
+    wraps around in u, clamps in v."""
+    h = env.shape[0]
+    w = env.shape[1]
+    u = 0.5 + wp.atan2(d[0], -d[2]) / (2.0 * wp.pi)
+    v = wp.acos(wp.clamp(d[1], -1.0, 1.0)) / wp.pi
+    x = u * float(w) - 0.5
+    y = wp.clamp(v * float(h) - 0.5, 0.0, float(h - 1))
+    x0 = int(wp.floor(x))
+    y0 = int(wp.floor(y))
+    fx = x - float(x0)
+    fy = y - float(y0)
+    xa = ((x0 % w) + w) % w
+    xb = (xa + 1) % w
+    ya = y0
+    yb = wp.min(y0 + 1, h - 1)
+    top = (1.0 - fx) * env[ya, xa] + fx * env[ya, xb]
+    bottom = (1.0 - fx) * env[yb, xa] + fx * env[yb, xb]
+    return (1.0 - fy) * top + fy * bottom
 
 
 @wp.func
@@ -184,6 +209,7 @@ def make_render_kernel(effects: Effects):
         return _cache[key]
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
+    ENV = effects.environment
 
     def render_kernel(g: Geometry, mats: Materials, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -227,7 +253,10 @@ def make_render_kernel(effects: Effects):
                     n_refract += 1
                 h = closest_hit(g, o, d, 1.0e30)
                 if h.tri < 0:
-                    radiance += wp.cw_mul(w, st.background)
+                    if wp.static(ENV):
+                        radiance += wp.cw_mul(w, environment_lookup(st.environment, d))
+                    else:
+                        radiance += wp.cw_mul(w, st.background)
                     continue
                 f = g.faces[h.tri]
                 v0 = g.vertices[f[0]]

@@ -35,7 +35,7 @@ def baked_scene(scene: Scene, sol, direct: bool = True) -> Scene:
                               np.asarray(values, np.float64)))
     return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
                  scene.ambient, scene.background, scene.render,
-                 {k: v for k, v in scene.effects.items() if k != "radiosity"})
+                 {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)
 
 
 def with_radiosity(scene: Scene, device=None, progress=False):

@@ -152,6 +152,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     st.spp, st.max_depth, st.cutoff, st.seed = spp, plan.depth, cutoff, seed
     st.ambient = wp.vec3(*scene.ambient.astype(np.float32))
     st.background = wp.vec3(*scene.background.astype(np.float32))
+    env = scene.environment if scene.environment is not None else np.zeros((1, 1, 3))
+    st.environment = wp.array(env.astype(np.float32), dtype=wp.vec3, device=device)
     st.offset_scale = accel.extent
     st.exposure_scale = 1.0
     mats = _materials(scene, device)

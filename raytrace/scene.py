@@ -96,6 +96,7 @@ class Scene:
     background: np.ndarray
     render: dict
     effects: dict = field(default_factory=dict)  # effect name → forced on/off, from [effects]
+    environment: np.ndarray | None = None  # (H, W, 3) lat-long radiance seen by escaping rays
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):
@@ -215,8 +216,38 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
         e.finish()
     ambient = top.colour("ambient", 0.0, hi=math.inf)
     background = top.colour("background", 0.0, hi=math.inf)
+    environment = None
+    if top.has("environment"):
+        environment = _environment(top, base_dir)
     top.finish()
-    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects)
+    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment)
+
+
+def _environment(t: Table, base_dir: str | None) -> np.ndarray:
+    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (flat RGBE) or 8-bit
+    images through pillow (sRGB-decoded)."""
+    name = t.string("environment")
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    if not os.path.isfile(path):
+        t.fail(f"no such file '{path}'", "environment")
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        if ext == ".npy":
+            img = np.load(path).astype(np.float64)
+        elif ext == ".hdr":
+            from .film import read_rgbe
+            img = read_rgbe(path).astype(np.float64)
+        else:
+            from PIL import Image
+            c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+            img = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    except Exception as e:  # a broken file is one line for the user
+        t.fail(f"cannot read '{path}': {e}".splitlines()[0], "environment")
+    if img.ndim != 3 or img.shape[2] != 3 or min(img.shape[:2]) < 1:
+        t.fail(f"'{path}' is not an RGB image", "environment")
+    if not np.all(np.isfinite(img)) or np.any(img < 0):
+        t.fail(f"'{path}' has negative or non-finite values", "environment")
+    return img
 
 
 def _camera(t: Table) -> Camera:

@@ -132,3 +132,30 @@ def test_spot_light_cone(axis_deg, expect_lit):
     smooth = x * x * (3 - 2 * x)
     assert got == pytest.approx(0.02 + full * smooth, rel=1e-5)
     assert (smooth == 1.0) == (expect_lit == 1.0) and (smooth == 0.0) == (expect_lit == 0.0)
+
+
+def test_mirror_under_a_constant_environment_returns_kr_times_it():
+    sky = [0.3, 0.6, 0.9]
+    scene = {"camera": pixel_camera(z=5.0), "background": sky,
+             "materials": {"mirror": {"kr": 0.5}}, "objects": [{"type": "quad", "size": [4, 4], "material": "mirror"}]}
+    np.testing.assert_allclose(one_pixel(scene, max_depth=1), 0.5 * np.array(sky), rtol=1e-6)
+
+
+def test_environment_image_is_seen_by_escaping_and_reflected_rays(tmp_path):
+    # a lat-long image whose colour depends only on the row (elevation): the +y half red, −y half blue
+    h, w = 8, 16
+    env = np.zeros((h, w, 3), np.float32)
+    env[: h // 2] = [1.0, 0.0, 0.0]
+    env[h // 2:] = [0.0, 0.0, 1.0]
+    np.save(tmp_path / "sky.npy", env)
+    cam_up = {"type": "orthographic", "position": [0, 0, 0], "look_at": [0, 1, 0], "up": [0, 0, 1], "view_height": 1e-3}
+    scene = {"camera": cam_up, "environment": "sky.npy", "materials": {"m": {"kr": 0.5}},
+             "objects": [{"type": "quad", "material": "m", "transforms": [{"translate": [5, 5, 5]}]}]}
+    sc = raytrace.load_scene(scene, base_dir=str(tmp_path))
+    np.testing.assert_allclose(raytrace.render(sc, width=1, height=1, spp=1).image[0, 0], [1, 0, 0], atol=1e-6)
+    # looking down at a mirror facing up: the reflection looks up, k_r · red
+    cam_down = dict(cam_up, position=[0, 2, 0], look_at=[0, 0, 0])
+    scene2 = dict(scene, camera=cam_down, objects=[{"type": "quad", "size": [4, 4], "material": "m",
+                                                     "transforms": [{"rotate": [1, 0, 0], "degrees": -90}]}])
+    sc2 = raytrace.load_scene(scene2, base_dir=str(tmp_path))
+    np.testing.assert_allclose(raytrace.render(sc2, width=1, height=1, spp=1).image[0, 0], [0.5, 0, 0], atol=1e-6)
