@@ -78,13 +78,15 @@ class Accel:
             tri_smooth=wp.array(smooth, dtype=wp.int32, device=d),
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
+            uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
             lowers=wp.array(lowers, dtype=wp.vec3, device=d),
             uppers=wp.array(uppers, dtype=wp.vec3, device=d),
         )
         self.bvh = wp.Bvh(self._arrays["lowers"], self._arrays["uppers"], constructor="sah", leaf_size=LEAF_SIZE)
         g = Geometry()
         g.bvh = self.bvh.id
-        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission"):
+        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission",
+                  "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
 

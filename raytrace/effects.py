@@ -16,7 +16,7 @@ effect             on when
 ``baked``          some object carries baked radiosity (per-vertex radiance)
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
 ``environment``    the scene has an environment image (escaping rays look it up; else background)
-``textures``       never yet: no material takes a texture
+``textures``       some material used by an object has kd_texture or ks_texture
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
 
@@ -39,9 +39,9 @@ import numpy as np
 from .integrator import Effects
 
 KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked", "area_lights",
-                  "environment")
-EFFECTS = KERNEL_EFFECTS + ("textures", "radiosity")
-UNAVAILABLE = {"textures": "textures are not implemented yet"}
+                  "environment", "textures")
+EFFECTS = KERNEL_EFFECTS + ("radiosity",)
+UNAVAILABLE: dict[str, str] = {}
 
 
 @dataclass
@@ -132,7 +132,9 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
             "type 'area' samples one)" if emissive else ""))
     d["environment"] = (Decision(True, "escaping rays see the environment image") if scene.environment is not None
                         else Decision(False, "no environment image: escaping rays see the background colour"))
-    d["textures"] = Decision(False, "no material uses a texture")
+    textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0]
+    d["textures"] = (Decision(True, "textured materials: " + _names(textured)) if textured
+                     else Decision(False, "no material uses a texture"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():

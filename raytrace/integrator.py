@@ -18,6 +18,7 @@ import warp as wp
 
 from . import numerics
 from .camera import CameraParams, camera_ray
+from .textures import TextureTable, sample_texture
 from .intersect import Geometry, any_hit, closest_hit, intersect_triangle, shear_ray
 from .shading import LIGHT_AREA, Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
 
@@ -39,6 +40,7 @@ class Effects:
     baked: bool = False
     area_lights: bool = False
     environment: bool = False
+    textures: bool = False
 
 
 @wp.struct
@@ -209,9 +211,9 @@ def make_render_kernel(effects: Effects):
         return _cache[key]
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
-    ENV = effects.environment
+    ENV, TEX = effects.environment, effects.textures
 
-    def render_kernel(g: Geometry, mats: Materials, lights: Lights, cam: CameraParams, st: RenderSettings,
+    def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
                       counts: wp.array2d(dtype=wp.int32)):
         tid = wp.tid()
@@ -292,6 +294,14 @@ def make_render_kernel(effects: Effects):
                     local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
                 kd = mats.kd[m]
                 ks = mats.ks[m]
+                if wp.static(TEX):
+                    if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0:
+                        b0 = 1.0 - h.u - h.v
+                        uv = b0 * g.uvs[f[0]] + h.u * g.uvs[f[1]] + h.v * g.uvs[f[2]]
+                        if mats.kd_tex[m] >= 0:
+                            kd = wp.cw_mul(kd, sample_texture(tex, mats.kd_tex[m], uv))
+                        if mats.ks_tex[m] >= 0:
+                            ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
                 if max3(kd) + max3(ks) > 0.0:
                     p_out = offset_origin(p, ng, st.offset_scale)
                     for li in range(lights.count):

@@ -32,6 +32,7 @@ class Geometry:
     tri_smooth: wp.array(dtype=wp.int32)  # 1 where the triangle's object is smoothly shaded
     tri_baked: wp.array(dtype=wp.int32)   # 1 where the triangle's object carries baked radiance
     vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
+    uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)
 
 
 @wp.struct

@@ -22,6 +22,7 @@ from .integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
 from .parallel import launch_chunked, load_kernel, worker_count
 from .progress import Progress
 from .scene import load_scene
+from .textures import texture_table
 from .shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 
 
@@ -37,6 +38,8 @@ def _materials(scene, device) -> Materials:
         setattr(m, k, wp.array(np.array([getattr(x, k) for x in scene.materials], np.float32), dtype=wp.vec3, device=device))
     m.shininess = wp.array(np.array([x.shininess for x in scene.materials], np.float32), dtype=float, device=device)
     m.ior = wp.array(np.array([x.ior for x in scene.materials], np.float32), dtype=float, device=device)
+    m.kd_tex = wp.array(np.array([x.kd_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.ks_tex = wp.array(np.array([x.ks_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
     return m
 
 
@@ -157,6 +160,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     st.offset_scale = accel.extent
     st.exposure_scale = 1.0
     mats = _materials(scene, device)
+    tex = texture_table(scene.textures, device)
     lights = _lights(scene, accel.center, device, plan.occludable)
     cam = camera_params(scene.camera, width, height, accel.center)
 
@@ -171,7 +175,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     bar = Progress("render", npix, enabled=progress)
 
     def inputs(off, cnt):
-        return [accel.geometry, mats, lights, cam, st, off, stacks.get(), image, counts]
+        return [accel.geometry, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
 
     t0 = time.perf_counter()
     launch_chunked(kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)

@@ -42,6 +42,8 @@ class Material:
     kt: np.ndarray
     ior: float
     emission: np.ndarray
+    kd_tex: int = -1   # index into Scene.textures, -1 for none
+    ks_tex: int = -1
 
 
 @dataclass
@@ -83,6 +85,7 @@ class Object:
     material: int         # index into Scene.materials
     smooth: bool
     vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
+    uvs: np.ndarray | None = None              # (V, 2) texture coordinates, where the geometry has them
 
 
 @dataclass
@@ -97,16 +100,18 @@ class Scene:
     render: dict
     effects: dict = field(default_factory=dict)  # effect name → forced on/off, from [effects]
     environment: np.ndarray | None = None  # (H, W, 3) lat-long radiance seen by escaping rays
+    textures: list = field(default_factory=list)  # raytrace.textures.Texture, indexed by materials
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):
         """Vertices (V,3), faces (T,3), normals (V,3), per-triangle material and object ids."""
         if not hasattr(self, "_flat"):
-            verts, faces, norms, mats, objs, emis, base = [], [], [], [], [], [], 0
+            verts, faces, norms, mats, objs, emis, uvs, base = [], [], [], [], [], [], [], 0
             for i, o in enumerate(self.objects):
                 verts.append(o.vertices)
                 norms.append(o.normals)
                 emis.append(o.vertex_emission if o.vertex_emission is not None else np.zeros_like(o.vertices))
+                uvs.append(o.uvs if o.uvs is not None else np.zeros((len(o.vertices), 2)))
                 faces.append(o.faces + base)
                 mats.append(np.full(len(o.faces), o.material, np.int32))
                 objs.append(np.full(len(o.faces), i, np.int32))
@@ -114,7 +119,13 @@ class Scene:
             self._flat = (np.concatenate(verts), np.concatenate(faces), np.concatenate(norms),
                           np.concatenate(mats), np.concatenate(objs))
             self._vertex_emission = np.concatenate(emis)
+            self._uvs = np.concatenate(uvs)
         return self._flat
+
+    def vertex_uvs(self) -> np.ndarray:
+        """(V, 2) texture coordinates (zeros where an object has none), aligned with flat()[0]."""
+        self.flat()
+        return self._uvs
 
     def vertex_emission(self) -> np.ndarray:
         """(V, 3) per-vertex radiance of baked objects (zeros elsewhere), aligned with flat()[0]."""
@@ -180,11 +191,11 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
             render["exposure"] = r.number("exposure", lo=-64, hi=64)
         r.finish()
     camera = _camera(top.table("camera", required=True))
-    materials, names = [], {}
+    materials, names, textures = [], {}, []
     mats = top.table("materials", required=True)
     for name in list(mats.data):
         names[name] = len(materials)
-        materials.append(_material(name, mats.table(name)))
+        materials.append(_material(name, mats.table(name), base_dir, textures))
     mats.finish()
     light_tables = top.tables("lights")
     lights = [_light(t) for t in light_tables]
@@ -220,7 +231,12 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     if top.has("environment"):
         environment = _environment(top, base_dir)
     top.finish()
-    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment)
+    for t, o in zip(top.tables("objects"), objects):
+        m = materials[o.material]
+        if (m.kd_tex >= 0 or m.ks_tex >= 0) and o.uvs is None:
+            t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
+    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
+                 textures)
 
 
 def _environment(t: Table, base_dir: str | None) -> np.ndarray:
@@ -267,12 +283,23 @@ def _camera(t: Table) -> Camera:
     return cam
 
 
-def _material(name: str, t: Table) -> Material:
-    kd = t.colour("kd", 0.0)
-    m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=t.colour("ks", 0.0),
+def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
+    from .textures import load_texture
+    tex = {}
+    for key in ("kd_texture", "ks_texture"):
+        if t.has(key):
+            textures.append(load_texture(t, key, base_dir))
+            tex[key] = len(textures) - 1
+    for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
+        if t.has(key) and not tex:
+            t.fail("only meaningful with kd_texture or ks_texture", key)
+    kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)
+    ks = t.colour("ks", 1.0 if "ks_texture" in tex else 0.0)
+    m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=ks,
                  shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
                  kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
-                 emission=t.colour("emission", 0.0, hi=math.inf))
+                 emission=t.colour("emission", 0.0, hi=math.inf),
+                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1))
     t.finish()
     return m
 
@@ -321,14 +348,14 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     baked = t.boolean("baked", False)
     if baked and not (kind == "mesh" and t.has("file")):
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
-    vertices, faces, normals = shapes.build_geometry(t, kind, base_dir)
+    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     m = shapes.transform_matrix(t)
     vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
     if not np.all(np.isfinite(vertices)):
         t.fail("the transforms give non-finite vertices", "transforms")
     t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission)
+    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs)
 
 
 def shipped_scene(name: str) -> str:

@@ -26,6 +26,8 @@ class Materials:
     emission: wp.array(dtype=wp.vec3)
     shininess: wp.array(dtype=float)
     ior: wp.array(dtype=float)
+    kd_tex: wp.array(dtype=wp.int32)   # texture index or -1
+    ks_tex: wp.array(dtype=wp.int32)
 
 
 LIGHT_POINT = 0

@@ -88,7 +88,21 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         bad = int(np.argwhere(~np.isfinite(vertices))[0, 0])
         t.fail(f"vertex {bad} is not finite ({vertices[bad].tolist()})", "file" if t.has("file") else "vertices")
     normals = _vertex_normals(mesh, vertices, faces)
-    return vertices, faces, normals
+    return vertices, faces, normals, _uvs(mesh, kind, vertices)
+
+
+def _uvs(mesh, kind: str, vertices: np.ndarray):
+    """Texture coordinates: the file's, or generated for quads (0..1) and UV spheres (longitude,
+    latitude); None for the other primitives."""
+    if kind == "quad":
+        return np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    if kind == "uv_sphere":
+        d = vertices / np.maximum(np.linalg.norm(vertices, axis=1, keepdims=True), 1e-300)
+        return np.stack([0.5 + np.arctan2(d[:, 1], d[:, 0]) / (2 * np.pi), np.arccos(np.clip(d[:, 2], -1, 1)) / np.pi], 1)
+    uv = getattr(getattr(mesh, "visual", None), "uv", None)
+    if uv is not None and len(uv) == len(vertices):
+        return np.asarray(uv, np.float64)
+    return None
 
 
 def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:

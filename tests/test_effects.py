@@ -53,8 +53,8 @@ def test_scene_file_effects_table_and_errors():
     assert not p.decisions["shadows"].on and p.decisions["shadows"].forced
     with pytest.raises(SceneError, match="effects.shadowz"):
         raytrace.load_scene(dict(scene, effects={"shadowz": False}))
-    with pytest.raises(ValueError, match="cannot force textures on"):
-        plan(raytrace.load_scene(scene), 1, 5, force={"textures": True})
+    with pytest.raises(ValueError, match="unknown effect 'sparkle'"):
+        plan(raytrace.load_scene(scene), 1, 5, force={"sparkle": True})
 
 
 def test_bounce_depth_stops_where_contributions_fall_below_the_cutoff():
