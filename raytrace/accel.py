@@ -56,7 +56,8 @@ class Accel:
         self.extent = float(np.linalg.norm(hi - lo)) or 1.0
         local = verts - self.center
         self.tri_object = objs
-        smooth = np.array([o.smooth for o in scene.objects], dtype=np.int32)[objs]
+        modes = {"flat": 0, "phong": 1, "gouraud": 2}
+        shading = np.array([modes[o.shading] for o in scene.objects], dtype=np.int32)[objs]
         baked = np.array([o.vertex_emission is not None for o in scene.objects], dtype=np.int32)[objs]
         tri = local[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -75,7 +76,7 @@ class Accel:
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),
             normals=wp.array(normals.astype(np.float32), dtype=wp.vec3, device=d),
             tri_material=wp.array(mats, dtype=wp.int32, device=d),
-            tri_smooth=wp.array(smooth, dtype=wp.int32, device=d),
+            tri_shading=wp.array(shading, dtype=wp.int32, device=d),
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
@@ -85,7 +86,7 @@ class Accel:
         self.bvh = wp.Bvh(self._arrays["lowers"], self._arrays["uppers"], constructor="sah", leaf_size=LEAF_SIZE)
         g = Geometry()
         g.bvh = self.bvh.id
-        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_smooth", "tri_baked", "vertex_emission",
+        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
                   "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g

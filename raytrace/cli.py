@@ -155,7 +155,7 @@ def _info(args) -> int:
     print(f"objects: {len(sc.objects)}, triangles: {sc.triangle_count}")
     for o in sc.objects:
         print(f"  {o.name:<16} {o.kind:<10} {len(o.faces):>8} triangles  material {sc.materials[o.material].name:<10}"
-              f" {'smooth' if o.smooth else 'flat'}")
+              f" {o.shading}")
     print(f"materials: {len(sc.materials)}")
     for m in sc.materials:
         extras = [f"{k}={_fmt(getattr(m, k))}" for k in ("ks", "kr", "kt", "emission") if getattr(m, k).any()]

@@ -11,7 +11,8 @@ effect             on when
                    rays are then traced only toward lights that can be blocked.
 ``reflection``     some material has k_r > 0 or k_t > 0 (glass reflects by Fresnel), depth > 0
 ``refraction``     some material has k_t > 0, depth > 0
-``smooth``         some object is smoothly shaded
+``smooth``         some object is Phong-shaded (interpolated normals, lit per sample)
+``gouraud``        some object is Gouraud-shaded (lit at its vertices, colours interpolated)
 ``supersampling``  spp > 1 (with one sample per pixel the ray goes through the pixel centre)
 ``baked``          some object carries baked radiosity (per-vertex radiance)
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
@@ -38,8 +39,8 @@ import numpy as np
 
 from .integrator import Effects
 
-KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "supersampling", "baked", "area_lights",
-                  "environment", "textures")
+KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "gouraud", "supersampling", "baked",
+                  "area_lights", "environment", "textures")
 EFFECTS = KERNEL_EFFECTS + ("radiosity",)
 UNAVAILABLE: dict[str, str] = {}
 
@@ -115,9 +116,12 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     w = max([float(np.max(m.kr + m.kt)) for m in mats] + [0.0])
     depth, depth_reason = bounce_depth(w, max_depth, cutoff)
 
-    smooth = [o.name for o in scene.objects if o.smooth]
-    d["smooth"] = (Decision(True, "smooth objects: " + _names(smooth)) if smooth
-                   else Decision(False, "every object is flat-shaded"))
+    smooth = [o.name for o in scene.objects if o.shading == "phong"]
+    d["smooth"] = (Decision(True, "Phong-shaded (interpolated normals): " + _names(smooth)) if smooth
+                   else Decision(False, "no object has interpolated normals (shading = \"phong\")"))
+    gouraud = [o.name for o in scene.objects if o.shading == "gouraud"]
+    d["gouraud"] = (Decision(True, "Gouraud-shaded (lit at vertices): " + _names(gouraud)) if gouraud
+                    else Decision(False, "no object is Gouraud-shaded"))
     d["supersampling"] = Decision(spp > 1, f"spp = {spp}" + (" (one sample through each pixel centre)" if spp == 1 else ""))
     baked = [o.name for o in scene.objects if o.vertex_emission is not None]
     d["baked"] = (Decision(True, "baked radiosity meshes: " + _names(baked)) if baked

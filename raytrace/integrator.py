@@ -28,6 +28,10 @@ RAY_REFLECTION = 2
 RAY_REFRACTION = 3
 RAY_KINDS = ("primary", "shadow", "reflection", "refraction")
 
+SHADE_FLAT = 0
+SHADE_PHONG = 1     # interpolated normals, lit per sample ("smooth")
+SHADE_GOURAUD = 2   # lit at the vertices, colours interpolated
+
 
 @dataclass(frozen=True)
 class Effects:
@@ -41,6 +45,7 @@ class Effects:
     area_lights: bool = False
     environment: bool = False
     textures: bool = False
+    gouraud: bool = False
 
 
 @wp.struct
@@ -88,6 +93,56 @@ def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
 @wp.func
 def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+@wp.func
+def terminator_point(p: wp.vec3, v0: wp.vec3, v1: wp.vec3, v2: wp.vec3, n0: wp.vec3, n1: wp.vec3, n2: wp.vec3,
+                     b0: float, b1: float, b2: float, ng: wp.vec3) -> wp.vec3:
+    """The shading point lifted onto the smooth surface the vertex normals describe (Hanika,
+    "Hacking the shadow terminator", Ray Tracing Gems II ch. 4): p projected onto each vertex's
+    tangent plane, interpolated. Shadow rays from there do not catch the facets' own silhouette,
+    so smooth objects lose the faceted dark band at the terminator. Falls back to p when the
+    lifted point would lie behind the facet."""
+    t0 = p - wp.min(wp.dot(p - v0, n0), 0.0) * n0
+    t1 = p - wp.min(wp.dot(p - v1, n1), 0.0) * n1
+    t2 = p - wp.min(wp.dot(p - v2, n2), 0.0) * n2
+    q = b0 * t0 + b1 * t1 + b2 * t2
+    if wp.dot(q - p, ng) < 0.0:
+        return p
+    return q
+
+
+@wp.func
+def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+                 view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, baked: bool, state: wp.uint32,
+                 scale: float, shadows: bool, area: bool):
+    """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
+    shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast, the
+    advanced random state)."""
+    out = wp.vec3(0.0)
+    rays = int(0)
+    p_out = offset_origin(p_shadow, ng, scale)
+    for li in range(lights.count):
+        if lights.kind[li] == LIGHT_AREA:
+            if area and not baked:  # a radiosity bake already holds the light of emitters
+                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks, shininess, state,
+                                                shadows, scale)
+                rays += n_rays
+                out += acc
+            continue
+        l, dist, lscale = light_sample(lights, li, p)
+        if max3(lscale) <= 0.0:
+            continue  # (a light behind the shading normal gets n·l ≤ 0 in phong())
+        contrib = phong(kd, ks, shininess, ns, l, view)
+        if max3(contrib) <= 0.0:
+            continue
+        if shadows:
+            if lights.occludable[li] != 0:
+                rays += 1
+                if any_hit(g, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+                    continue
+        out += wp.cw_mul(lscale, contrib)
+    return out, rays, state
 
 
 @wp.func
@@ -211,6 +266,7 @@ def make_render_kernel(effects: Effects):
         return _cache[key]
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
+    GOURAUD = effects.gouraud
     ENV, TEX = effects.environment, effects.textures
 
     def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
@@ -271,14 +327,17 @@ def make_render_kernel(effects: Effects):
                 if not entering:
                     ng = -ng  # ng now faces the incoming ray
                 ns = ng
+                p_light = p  # where shadow rays start
                 if wp.static(SMOOTH):
-                    if g.tri_smooth[h.tri] != 0:
+                    if g.tri_shading[h.tri] == SHADE_PHONG:
                         b0 = 1.0 - h.u - h.v
                         nn = b0 * g.normals[f[0]] + h.u * g.normals[f[1]] + h.v * g.normals[f[2]]
                         if wp.dot(nn, ng) < 0.0:
                             nn = -nn
                         if wp.length(nn) > 0.0 and wp.dot(nn, d) < 0.0:
                             ns = wp.normalize(nn)
+                            p_light = terminator_point(p, v0, v1, v2, g.normals[f[0]], g.normals[f[1]],
+                                                       g.normals[f[2]], b0, h.u, h.v, ng)
                 m = g.tri_material[h.tri]
                 view = -d
                 baked = False
@@ -303,31 +362,27 @@ def make_render_kernel(effects: Effects):
                         if mats.ks_tex[m] >= 0:
                             ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
                 if max3(kd) + max3(ks) > 0.0:
-                    p_out = offset_origin(p, ng, st.offset_scale)
-                    for li in range(lights.count):
-                        if wp.static(AREA):
-                            if lights.kind[li] == LIGHT_AREA:
-                                if baked:
-                                    continue  # a radiosity bake already holds the light of emitters
-                                acc, ns_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks,
-                                                                 mats.shininess[m], state, wp.static(SHADOWS),
-                                                                 st.offset_scale)
-                                n_shadow += ns_rays
-                                local += acc
-                                continue
-                        l, dist, scale = light_sample(lights, li, p)
-                        if wp.dot(ng, l) <= 0.0 or max3(scale) <= 0.0:
-                            continue
-                        contrib = phong(kd, ks, mats.shininess[m], ns, l, view)
-                        if max3(contrib) <= 0.0:
-                            continue
-                        if wp.static(SHADOWS):
-                            if lights.occludable[li] != 0:
-                                n_shadow += 1
-                                tmax = dist * (1.0 - wp.static(numerics.SHADOW_END_REL))
-                                if any_hit(g, p_out, l, tmax):
-                                    continue
-                        local += wp.cw_mul(scale, contrib)
+                    gouraud = False
+                    if wp.static(GOURAUD):
+                        gouraud = g.tri_shading[h.tri] == SHADE_GOURAUD
+                    if gouraud:
+                        # Gouraud: light each vertex with its own normal, interpolate the result
+                        bary = wp.vec3(1.0 - h.u - h.v, h.u, h.v)
+                        for k in range(3):
+                            vk = g.vertices[f[k]]
+                            nk = g.normals[f[k]]
+                            if wp.dot(nk, ng) < 0.0:
+                                nk = -nk
+                            lit, rays, state = direct_light(g, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
+                                                            baked, state, st.offset_scale,
+                                                            wp.static(SHADOWS), wp.static(AREA))
+                            local += bary[k] * lit
+                            n_shadow += rays
+                    else:
+                        lit, rays, state = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], baked,
+                                                        state, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
+                        local += lit
+                        n_shadow += rays
                 radiance += wp.cw_mul(w, local)
                 if baked:
                     continue

@@ -29,7 +29,7 @@ class Geometry:
     faces: wp.array(dtype=wp.vec3i)
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
     tri_material: wp.array(dtype=wp.int32)
-    tri_smooth: wp.array(dtype=wp.int32)  # 1 where the triangle's object is smoothly shaded
+    tri_shading: wp.array(dtype=wp.int32)  # the object's shading mode: 0 flat, 1 phong, 2 gouraud
     tri_baked: wp.array(dtype=wp.int32)   # 1 where the triangle's object carries baked radiance
     vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
     uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)

@@ -86,6 +86,12 @@ class Object:
     smooth: bool
     vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
     uvs: np.ndarray | None = None              # (V, 2) texture coordinates, where the geometry has them
+    shading: str = ""                          # flat | phong | gouraud ("" → from smooth)
+
+    def __post_init__(self):
+        if not self.shading:
+            self.shading = "phong" if self.smooth else "flat"
+        self.smooth = self.shading != "flat"
 
 
 @dataclass
@@ -345,6 +351,9 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if mat not in materials:
         t.fail(f"unknown material '{mat}'", "material")
     smooth = t.boolean("smooth", kind in shapes.SMOOTH_BY_DEFAULT)
+    shading = t.string("shading", "phong" if smooth else "flat", choices=("flat", "phong", "gouraud"))
+    if t.has("smooth") and t.has("shading") and smooth != (shading != "flat"):
+        t.fail(f"smooth = {str(smooth).lower()} contradicts shading = \"{shading}\"", "shading")
     baked = t.boolean("baked", False)
     if baked and not (kind == "mesh" and t.has("file")):
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
@@ -355,7 +364,7 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if not np.all(np.isfinite(vertices)):
         t.fail("the transforms give non-finite vertices", "transforms")
     t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs)
+    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
 
 
 def shipped_scene(name: str) -> str:
