@@ -20,6 +20,8 @@ type            parameters (default)                                            
 ``cone``        ``radius`` (1), ``height`` (1), ``sections`` (32); base z = 0      no
 ``torus``       ``major_radius`` (1), ``minor_radius`` (0.25),                     yes
                 ``major_sections`` (48), ``minor_sections`` (24); axis z
+``bezier``      ``file`` (.bpt bicubic Bézier patches), ``resolution`` (8)        yes
+                cells per patch side; normals from the exact derivatives
 ==============  ================================================================  ==================
 
 Transforms are a list applied in the written order, each a table with one of
@@ -36,12 +38,26 @@ import trimesh
 
 from .schema import SceneError, Table
 
-PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus")
-SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus"}
+PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
+SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
 
 
 def build_geometry(t: Table, kind: str, base_dir: str | None):
-    """Vertices, faces and vertex normals of one object table, before transforms."""
+    """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms."""
+    if kind == "bezier":
+        from . import bezier
+        name = t.string("file", required=True)
+        path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+        if not os.path.isfile(path):
+            t.fail(f"no such file '{path}'", "file")
+        try:
+            patches = bezier.read_bpt(path)
+        except (ValueError, IndexError) as e:
+            t.fail(f"cannot read '{path}': {e}", "file")
+        if not np.all(np.isfinite(patches)):
+            t.fail(f"'{path}' has non-finite control points", "file")
+        v, f, n = bezier.tessellate(patches, t.number("resolution", 8, lo=1, hi=256, integer=True))
+        return v, f, n, None
     if kind == "mesh":
         if t.has("file"):
             mesh = _load_mesh_file(t, base_dir)
