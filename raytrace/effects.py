@@ -18,6 +18,7 @@ effect             on when
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
 ``environment``    the scene has an environment image (escaping rays look it up; else background)
 ``textures``       some material used by an object has kd_texture or ks_texture
+``bump``           some material has a bump_texture (height map) or normal_texture
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
 
@@ -40,7 +41,7 @@ import numpy as np
 from .integrator import Effects
 
 KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "gouraud", "supersampling", "baked",
-                  "area_lights", "environment", "textures")
+                  "area_lights", "environment", "textures", "bump")
 EFFECTS = KERNEL_EFFECTS + ("radiosity",)
 UNAVAILABLE: dict[str, str] = {}
 
@@ -139,6 +140,9 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0]
     d["textures"] = (Decision(True, "textured materials: " + _names(textured)) if textured
                      else Decision(False, "no material uses a texture"))
+    bumped = [m.name for m in mats if m.bump_tex >= 0 or m.normal_tex >= 0]
+    d["bump"] = (Decision(True, "bump- or normal-mapped materials: " + _names(bumped)) if bumped
+                 else Decision(False, "no material has a bump_texture or normal_texture"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():

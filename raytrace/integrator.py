@@ -18,7 +18,7 @@ import warp as wp
 
 from . import numerics
 from .camera import CameraParams, camera_ray
-from .textures import TextureTable, sample_texture
+from .textures import TextureTable, height_gradient, sample_texture
 from .intersect import Geometry, any_hit, closest_hit, intersect_triangle, shear_ray
 from .shading import LIGHT_AREA, Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
 
@@ -46,6 +46,7 @@ class Effects:
     environment: bool = False
     textures: bool = False
     gouraud: bool = False
+    bump: bool = False
 
 
 @wp.struct
@@ -93,6 +94,50 @@ def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
 @wp.func
 def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+@wp.func
+def bumped_normal(g: Geometry, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
+                  n: wp.vec3, ng: wp.vec3) -> wp.vec3:
+    """The shading normal perturbed by a height map (Blinn: n − s·(h_u·T + h_v·B)) or set from a
+    tangent-space normal map (T·x + B·y + n·z with (x, y, z) = 2·texel − 1). T and B are the
+    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n."""
+    p0 = g.vertices[f[0]]
+    p1 = g.vertices[f[1]]
+    p2 = g.vertices[f[2]]
+    t0 = g.uvs[f[0]]
+    t1 = g.uvs[f[1]]
+    t2 = g.uvs[f[2]]
+    e1 = p1 - p0
+    e2 = p2 - p0
+    d1 = t1 - t0
+    d2 = t2 - t0
+    det = d1[0] * d2[1] - d2[0] * d1[1]
+    if det == 0.0:
+        return n
+    tu = (e1 * d2[1] - e2 * d1[1]) / det   # ∂p/∂u
+    tv = (e2 * d1[0] - e1 * d2[0]) / det   # ∂p/∂v
+    tu = tu - wp.dot(tu, n) * n
+    tv = tv - wp.dot(tv, n) * n
+    uv = (1.0 - bu - bv) * t0 + bu * t1 + bv * t2
+    out = n
+    if mats.bump_tex[m] >= 0:
+        gr = height_gradient(tex, mats.bump_tex[m], uv)
+        s = mats.bump_scale[m]
+        # ∂p/∂u has length |∂p/∂u|: the height gradient per unit length is h_u / |∂p/∂u|²·∂p/∂u
+        lu = wp.max(wp.dot(tu, tu), 1.0e-30)
+        lv = wp.max(wp.dot(tv, tv), 1.0e-30)
+        out = n - s * (gr[0] / lu * tu + gr[1] / lv * tv)
+    else:
+        c = sample_texture(tex, mats.normal_tex[m], uv)
+        x = 2.0 * c[0] - 1.0
+        y = 2.0 * c[1] - 1.0
+        z = 2.0 * c[2] - 1.0
+        out = x * wp.normalize(tu) + y * wp.normalize(tv) + z * n
+    out = wp.normalize(out)
+    if wp.dot(out, ng) <= 0.0:
+        return n  # never turn the shading normal below the surface
+    return out
 
 
 @wp.func
@@ -267,7 +312,7 @@ def make_render_kernel(effects: Effects):
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
     GOURAUD = effects.gouraud
-    ENV, TEX = effects.environment, effects.textures
+    ENV, TEX, BUMP = effects.environment, effects.textures, effects.bump
 
     def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -339,6 +384,9 @@ def make_render_kernel(effects: Effects):
                             p_light = terminator_point(p, v0, v1, v2, g.normals[f[0]], g.normals[f[1]],
                                                        g.normals[f[2]], b0, h.u, h.v, ng)
                 m = g.tri_material[h.tri]
+                if wp.static(BUMP):
+                    if mats.bump_tex[m] >= 0 or mats.normal_tex[m] >= 0:
+                        ns = bumped_normal(g, mats, tex, m, f, h.u, h.v, ns, ng)
                 view = -d
                 baked = False
                 if wp.static(BAKED):

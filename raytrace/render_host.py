@@ -40,6 +40,9 @@ def _materials(scene, device) -> Materials:
     m.ior = wp.array(np.array([x.ior for x in scene.materials], np.float32), dtype=float, device=device)
     m.kd_tex = wp.array(np.array([x.kd_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
     m.ks_tex = wp.array(np.array([x.ks_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.bump_tex = wp.array(np.array([x.bump_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.normal_tex = wp.array(np.array([x.normal_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.bump_scale = wp.array(np.array([x.bump_scale for x in scene.materials], np.float32), dtype=float, device=device)
     return m
 
 

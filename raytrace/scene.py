@@ -44,6 +44,9 @@ class Material:
     emission: np.ndarray
     kd_tex: int = -1   # index into Scene.textures, -1 for none
     ks_tex: int = -1
+    bump_tex: int = -1     # height map (red channel, 0..1 as stored)
+    normal_tex: int = -1   # tangent-space normal map (RGB = (n + 1)/2 as stored)
+    bump_scale: float = 1.0
 
 
 @dataclass
@@ -239,7 +242,7 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     top.finish()
     for t, o in zip(top.tables("objects"), objects):
         m = materials[o.material]
-        if (m.kd_tex >= 0 or m.ks_tex >= 0) and o.uvs is None:
+        if max(m.kd_tex, m.ks_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
             t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
     return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
                  textures)
@@ -292,10 +295,13 @@ def _camera(t: Table) -> Camera:
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
     from .textures import load_texture
     tex = {}
-    for key in ("kd_texture", "ks_texture"):
+    for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
         if t.has(key):
-            textures.append(load_texture(t, key, base_dir))
+            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture")))
             tex[key] = len(textures) - 1
+    if "bump_texture" in tex and "normal_texture" in tex:
+        t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
+    bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
     for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
         if t.has(key) and not tex:
             t.fail("only meaningful with kd_texture or ks_texture", key)
@@ -305,7 +311,8 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
                  shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
                  kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
                  emission=t.colour("emission", 0.0, hi=math.inf),
-                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1))
+                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1),
+                 bump_tex=tex.get("bump_texture", -1), normal_tex=tex.get("normal_texture", -1), bump_scale=bump_scale)
     t.finish()
     return m
 

@@ -28,6 +28,9 @@ class Materials:
     ior: wp.array(dtype=float)
     kd_tex: wp.array(dtype=wp.int32)   # texture index or -1
     ks_tex: wp.array(dtype=wp.int32)
+    bump_tex: wp.array(dtype=wp.int32)
+    normal_tex: wp.array(dtype=wp.int32)
+    bump_scale: wp.array(dtype=float)
 
 
 LIGHT_POINT = 0

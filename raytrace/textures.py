@@ -37,8 +37,12 @@ class Texture:
     name: str
 
 
-def load_texture(t, key: str, base_dir: str | None) -> Texture:
-    """Read the texture named by material table ``t``'s ``key`` (a file or "checker")."""
+def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Texture:
+    """Read the texture named by material table ``t``'s ``key`` (a file or "checker").
+
+    Colour textures are sRGB-decoded; data textures (height and normal maps, ``srgb=False``) are
+    read as stored, 0..1.
+    """
     name = t.string(key)
     wrap = {"repeat": WRAP_REPEAT, "clamp": WRAP_CLAMP}[t.string("texture_wrap", "repeat", choices=("repeat", "clamp"))]
     scale = t.vector("texture_scale", 2, [1.0, 1.0])
@@ -58,7 +62,7 @@ def load_texture(t, key: str, base_dir: str | None) -> Texture:
         c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
     except Exception as e:  # a broken image is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
-    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) if srgb else c
     return Texture(lin[::-1].copy(), wrap, False, scale, os.path.basename(path))  # row 0 = v = 0
 
 
@@ -119,3 +123,14 @@ def sample_texture(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec3:
     a = (1.0 - fx) * _texel(tt, k, x0, y0) + fx * _texel(tt, k, x0 + 1, y0)
     b = (1.0 - fx) * _texel(tt, k, x0, y0 + 1) + fx * _texel(tt, k, x0 + 1, y0 + 1)
     return (1.0 - fy) * a + fy * b
+
+
+@wp.func
+def height_gradient(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec2:
+    """(∂h/∂u, ∂h/∂v) of height map k (its red channel) by central differences of one texel."""
+    s = tt.scale[k]
+    du = 1.0 / (float(tt.width[k]) * s[0])
+    dv = 1.0 / (float(tt.height[k]) * s[1])
+    hu = sample_texture(tt, k, uv + wp.vec2(du, 0.0))[0] - sample_texture(tt, k, uv - wp.vec2(du, 0.0))[0]
+    hv = sample_texture(tt, k, uv + wp.vec2(0.0, dv))[0] - sample_texture(tt, k, uv - wp.vec2(0.0, dv))[0]
+    return wp.vec2(hu / (2.0 * du), hv / (2.0 * dv))

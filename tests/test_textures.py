@@ -93,3 +93,33 @@ def test_textures_effect_is_planned():
     from raytrace.effects import plan
     s = textured_quad({"kd_texture": "checker"}, (0.5, 0.5))
     assert plan(raytrace.load_scene(s), 1, 5).decisions["textures"].on
+
+
+def test_bumped_plane_tilts_as_the_height_gradient_says(tmp_path):
+    # height h = u: a 256-texel ramp 0..255; ∂h/∂u = 256/255 per unit u; the quad's ∂p/∂u = x̂
+    ramp = np.tile(np.arange(256, dtype=np.uint8), (4, 1))
+    Image.fromarray(np.stack([ramp] * 3, -1)).save(tmp_path / "ramp.png")
+    s = 0.5
+    scene = textured_quad({"kd": 0.8, "bump_texture": "ramp.png", "bump_scale": s}, (0.5, 0.5))
+    scene["ambient"] = 0.0
+    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    got = pixel(scene, tmp_path)[0]
+    slope = s * 256 / 255
+    assert got == pytest.approx(0.8 / np.sqrt(1 + slope ** 2), rel=2e-3)
+    # the tilt is toward −x (downhill): light from −x brightens, light from +x darkens
+    tilt = np.array([-slope, 0, 1]) / np.sqrt(1 + slope ** 2)
+    for lx in (-0.6, 0.6):
+        l = np.array([lx, 0, 0.8])
+        scene["lights"][0]["direction"] = (-l).tolist()
+        assert pixel(scene, tmp_path)[0] == pytest.approx(0.8 * max(tilt @ l, 0), rel=3e-3)
+
+
+def test_normal_map_sets_the_shading_normal(tmp_path):
+    c = np.array([204, 128, 230], np.uint8)
+    Image.fromarray(np.tile(c, (2, 2, 1))).save(tmp_path / "n.png")
+    scene = textured_quad({"kd": 1.0, "normal_texture": "n.png"}, (0.5, 0.5))
+    scene["ambient"] = 0.0
+    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    n = 2 * c.astype(float) / 255.0 - 1
+    n /= np.linalg.norm(n)
+    assert pixel(scene, tmp_path)[0] == pytest.approx(n[2], rel=1e-3)
