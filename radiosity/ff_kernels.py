@@ -11,7 +11,7 @@ A receiver that faces away from p contributes 0 (one-sided patches).
 import warp as wp
 
 from raytrace import numerics
-from raytrace.integrator import offset_origin
+from raytrace.surfaces import offset_origin
 from raytrace.intersect import Geometry, any_hit
 
 from .ff_funcs import lambert_point_triangle, point_to_point_kernel

@@ -105,7 +105,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     if not E.any():
         raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
     t0 = time.perf_counter()
-    cb = None
+    cb = None  # progress callback for the iterations
     if progress:
         import sys
 

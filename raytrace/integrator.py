@@ -16,11 +16,12 @@ from dataclasses import astuple, dataclass
 
 import warp as wp
 
-from . import numerics
 from .camera import CameraParams, camera_ray
-from .textures import TextureTable, height_gradient, sample_texture
-from .intersect import Geometry, any_hit, closest_hit, intersect_triangle, shear_ray
-from .shading import LIGHT_AREA, Lights, Materials, fresnel_dielectric, light_sample, phong, reflect, refract
+from .textures import TextureTable, sample_texture
+from .intersect import Geometry, closest_hit
+from .lighting import direct_light, environment_lookup
+from .surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
+from .shading import Lights, Materials, fresnel_dielectric, reflect, refract
 
 RAY_PRIMARY = 0
 RAY_SHADOW = 1
@@ -73,13 +74,6 @@ class RayStack:
 
 
 @wp.func
-def offset_origin(p: wp.vec3, n: wp.vec3, scale: float) -> wp.vec3:
-    """Move p off its surface along n by RAY_OFFSET_REL × max(|p|_inf, scene extent)."""
-    m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
-    return p + (wp.static(numerics.RAY_OFFSET_REL) * m) * n
-
-
-@wp.func
 def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
     """Stratified jitter in the pixel: a jittered grid for square spp, else a jittered lattice."""
     r = int(wp.floor(wp.sqrt(float(spp)) + 0.5))
@@ -89,216 +83,6 @@ def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
         return wp.vec2((float(s % r) + jx) / float(r), (float(s / r) + jy) / float(r))
     fy = float(s) * 0.6180339887 + jy / float(spp)
     return wp.vec2((float(s) + jx) / float(spp), fy - wp.floor(fy))
-
-
-@wp.func
-def max3(v: wp.vec3) -> float:
-    return wp.max(wp.max(v[0], v[1]), v[2])
-
-
-@wp.func
-def bumped_normal(g: Geometry, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
-                  n: wp.vec3, ng: wp.vec3) -> wp.vec3:
-    """The shading normal perturbed by a height map (Blinn: n − s·(h_u·T + h_v·B)) or set from a
-    tangent-space normal map (T·x + B·y + n·z with (x, y, z) = 2·texel − 1). T and B are the
-    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n."""
-    p0 = g.vertices[f[0]]
-    p1 = g.vertices[f[1]]
-    p2 = g.vertices[f[2]]
-    t0 = g.uvs[f[0]]
-    t1 = g.uvs[f[1]]
-    t2 = g.uvs[f[2]]
-    e1 = p1 - p0
-    e2 = p2 - p0
-    d1 = t1 - t0
-    d2 = t2 - t0
-    det = d1[0] * d2[1] - d2[0] * d1[1]
-    if det == 0.0:
-        return n
-    tu = (e1 * d2[1] - e2 * d1[1]) / det   # ∂p/∂u
-    tv = (e2 * d1[0] - e1 * d2[0]) / det   # ∂p/∂v
-    tu = tu - wp.dot(tu, n) * n
-    tv = tv - wp.dot(tv, n) * n
-    uv = (1.0 - bu - bv) * t0 + bu * t1 + bv * t2
-    out = n
-    if mats.bump_tex[m] >= 0:
-        gr = height_gradient(tex, mats.bump_tex[m], uv)
-        s = mats.bump_scale[m]
-        # ∂p/∂u has length |∂p/∂u|: the height gradient per unit length is h_u / |∂p/∂u|²·∂p/∂u
-        lu = wp.max(wp.dot(tu, tu), 1.0e-30)
-        lv = wp.max(wp.dot(tv, tv), 1.0e-30)
-        out = n - s * (gr[0] / lu * tu + gr[1] / lv * tv)
-    else:
-        c = sample_texture(tex, mats.normal_tex[m], uv)
-        x = 2.0 * c[0] - 1.0
-        y = 2.0 * c[1] - 1.0
-        z = 2.0 * c[2] - 1.0
-        out = x * wp.normalize(tu) + y * wp.normalize(tv) + z * n
-    out = wp.normalize(out)
-    if wp.dot(out, ng) <= 0.0:
-        return n  # never turn the shading normal below the surface
-    return out
-
-
-@wp.func
-def terminator_point(p: wp.vec3, v0: wp.vec3, v1: wp.vec3, v2: wp.vec3, n0: wp.vec3, n1: wp.vec3, n2: wp.vec3,
-                     b0: float, b1: float, b2: float, ng: wp.vec3) -> wp.vec3:
-    """The shading point lifted onto the smooth surface the vertex normals describe (Hanika,
-    "Hacking the shadow terminator", Ray Tracing Gems II ch. 4): p projected onto each vertex's
-    tangent plane, interpolated. Shadow rays from there do not catch the facets' own silhouette,
-    so smooth objects lose the faceted dark band at the terminator. Falls back to p when the
-    lifted point would lie behind the facet."""
-    t0 = p - wp.min(wp.dot(p - v0, n0), 0.0) * n0
-    t1 = p - wp.min(wp.dot(p - v1, n1), 0.0) * n1
-    t2 = p - wp.min(wp.dot(p - v2, n2), 0.0) * n2
-    q = b0 * t0 + b1 * t1 + b2 * t2
-    if wp.dot(q - p, ng) < 0.0:
-        return p
-    return q
-
-
-@wp.func
-def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
-                 view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, baked: bool, state: wp.uint32,
-                 scale: float, shadows: bool, area: bool):
-    """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
-    shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast, the
-    advanced random state)."""
-    out = wp.vec3(0.0)
-    rays = int(0)
-    p_out = offset_origin(p_shadow, ng, scale)
-    for li in range(lights.count):
-        if lights.kind[li] == LIGHT_AREA:
-            if area and not baked:  # a radiosity bake already holds the light of emitters
-                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks, shininess, state,
-                                                shadows, scale)
-                rays += n_rays
-                out += acc
-            continue
-        l, dist, lscale = light_sample(lights, li, p)
-        if max3(lscale) <= 0.0:
-            continue  # (a light behind the shading normal gets n·l ≤ 0 in phong())
-        contrib = phong(kd, ks, shininess, ns, l, view)
-        if max3(contrib) <= 0.0:
-            continue
-        if shadows:
-            if lights.occludable[li] != 0:
-                rays += 1
-                if any_hit(g, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
-                    continue
-        out += wp.cw_mul(lscale, contrib)
-    return out, rays, state
-
-
-@wp.func
-def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
-    """Bilinear lat-long lookup (y up): u = ½ + atan2(d_x, −d_z)/2π across, v = acos(d_y)/π down;
-    wraps around in u, clamps in v."""
-    h = env.shape[0]
-    w = env.shape[1]
-    u = 0.5 + wp.atan2(d[0], -d[2]) / (2.0 * wp.pi)
-    v = wp.acos(wp.clamp(d[1], -1.0, 1.0)) / wp.pi
-    x = u * float(w) - 0.5
-    y = wp.clamp(v * float(h) - 0.5, 0.0, float(h - 1))
-    x0 = int(wp.floor(x))
-    y0 = int(wp.floor(y))
-    fx = x - float(x0)
-    fy = y - float(y0)
-    xa = ((x0 % w) + w) % w
-    xb = (xa + 1) % w
-    ya = y0
-    yb = wp.min(y0 + 1, h - 1)
-    top = (1.0 - fx) * env[ya, xa] + fx * env[ya, xb]
-    bottom = (1.0 - fx) * env[yb, xa] + fx * env[yb, xb]
-    return (1.0 - fy) * top + fy * bottom
-
-
-@wp.func
-def area_light(g: Geometry, lights: Lights, li: int, p: wp.vec3, p_out: wp.vec3, ng: wp.vec3, ns: wp.vec3,
-               view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, state: wp.uint32, shadows: bool,
-               scale: float):
-    """Phong light from an area light: N stratified samples by area over its triangles.
-
-    Each sample q on the emitter (radiance L_e, area A) acts as a point light of intensity
-    L_e·A·cos θ_q / N, so the sum estimates ∫ L_e·cos θ_q/d² (k_d (n·l) + k_s (r·v)^n) dA.
-    Returns (RGB contribution, shadow rays cast, the advanced random state).
-    """
-    n_s = lights.samples[li]
-    start = lights.area_start[li]
-    count = lights.area_count[li]
-    acc = wp.vec3(0.0)
-    rays = int(0)
-    for s in range(n_s):
-        # stratified in the cumulative-area table, then uniform on the chosen triangle
-        u = (float(s) + wp.randf(state)) / float(n_s)
-        lo = int(0)
-        hi = count - 1
-        while lo < hi:
-            mid = (lo + hi) / 2
-            if lights.area_cdf[start + mid] < u:
-                lo = mid + 1
-            else:
-                hi = mid
-        tri = lights.area_tris[start + lo]
-        f = g.faces[tri]
-        a = g.vertices[f[0]]
-        b = g.vertices[f[1]]
-        c = g.vertices[f[2]]
-        r1 = wp.sqrt(wp.randf(state))
-        r2 = wp.randf(state)
-        q = (1.0 - r1) * a + r1 * (1.0 - r2) * b + r1 * r2 * c
-        to = q - p
-        dist = wp.length(to)
-        if dist <= 0.0:
-            continue
-        l = to / dist
-        nq = wp.normalize(wp.cross(b - a, c - a))
-        cos_q = wp.abs(wp.dot(l, nq))
-        if wp.dot(ng, l) <= 0.0:
-            continue
-        contrib = phong(kd, ks, shininess, ns, l, view)
-        if max3(contrib) <= 0.0:
-            continue
-        if shadows:
-            rays += 1
-            # the shadow ray runs between the two offset surface points (the lamp is geometry too)
-            q_off = offset_origin(q, wp.where(wp.dot(nq, l) > 0.0, -nq, nq), scale)
-            seg = q_off - p_out
-            seg_len = wp.length(seg)
-            if seg_len > 0.0:
-                if any_hit(g, p_out, seg / seg_len, seg_len):
-                    continue
-        acc += contrib * (cos_q / (dist * dist))
-    return wp.cw_mul(lights.intensity[li], acc) * (lights.area_total[li] / float(n_s)), rays, state
-
-
-@wp.func
-def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
-                          entering: bool) -> wp.vec2:
-    """(ior, 1) of another transparent surface that the ray crosses the other way (leaving it where
-    it enters this one, or entering it where it leaves this one) within the offset distance of p:
-    glass touching glass, where the interface is glass-to-glass. Else (1, 0): air."""
-    eps = 2.0 * wp.static(numerics.RAY_OFFSET_REL) * wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
-    o = p - eps * d
-    r = shear_ray(o, d)
-    query = wp.bvh_query_ray(g.bvh, o, d)
-    item = int(0)
-    out = wp.vec2(1.0, 0.0)
-    while wp.bvh_query_next(query, item, 2.0 * eps):
-        idx = g.items[item]
-        if idx == skip:
-            continue
-        m = g.tri_material[idx]
-        if max3(mats.kt[m]) <= 0.0:
-            continue
-        f = g.faces[idx]
-        n = wp.cross(g.vertices[f[1]] - g.vertices[f[0]], g.vertices[f[2]] - g.vertices[f[0]])
-        if (wp.dot(d, n) < 0.0) == entering:
-            continue  # same sense as this face (e.g. its neighbour across an edge): not an interface pair
-        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], 2.0 * eps)
-        if res[0] > 0.0:
-            out = wp.vec2(mats.ior[m], 1.0)
-    return out
 
 
 _cache: dict[tuple, object] = {}

@@ -36,7 +36,7 @@ import os
 import numpy as np
 import trimesh
 
-from .schema import SceneError, Table
+from .schema import Table
 
 PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
 SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
