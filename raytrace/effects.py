@@ -19,6 +19,8 @@ effect             on when
 ``environment``    the scene has an environment image (escaping rays look it up; else background)
 ``textures``       some material used by an object has kd_texture or ks_texture
 ``bump``           some material has a bump_texture (height map) or normal_texture
+``glass_contact``  two transparent objects touch (their boxes meet): glass-to-glass interfaces are
+                   then looked for at every refraction
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
 
@@ -41,7 +43,7 @@ import numpy as np
 from .integrator import Effects
 
 KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "gouraud", "supersampling", "baked",
-                  "area_lights", "environment", "textures", "bump")
+                  "area_lights", "environment", "textures", "bump", "glass_contact")
 EFFECTS = KERNEL_EFFECTS + ("radiosity",)
 UNAVAILABLE: dict[str, str] = {}
 
@@ -140,6 +142,7 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0]
     d["textures"] = (Decision(True, "textured materials: " + _names(textured)) if textured
                      else Decision(False, "no material uses a texture"))
+    d["glass_contact"] = glass_contact(scene) if d["refraction"].on else Decision(False, "no refraction")
     bumped = [m.name for m in mats if m.bump_tex >= 0 or m.normal_tex >= 0]
     d["bump"] = (Decision(True, "bump- or normal-mapped materials: " + _names(bumped)) if bumped
                  else Decision(False, "no material has a bump_texture or normal_texture"))
@@ -181,6 +184,18 @@ MISSING = {
     "supersampling": "edges will alias (one sample per pixel)",
     "baked": "baked meshes will be shaded as plain surfaces",
 }
+
+
+def glass_contact(scene) -> Decision:
+    """On when two transparent objects' bounding boxes meet (within a relative 1e-6)."""
+    glassy = [o for o in scene.objects if np.any(scene.materials[o.material].kt > 0)]
+    lo, hi = scene.bounds
+    tol = 1e-6 * (float(np.linalg.norm(hi - lo)) or 1.0)
+    for i, a in enumerate(glassy):
+        for b in glassy[i + 1:]:
+            if np.all(a.vertices.min(0) <= b.vertices.max(0) + tol) and np.all(b.vertices.min(0) <= a.vertices.max(0) + tol):
+                return Decision(True, f"transparent objects '{a.name}' and '{b.name}' touch")
+    return Decision(False, "no two transparent objects touch")
 
 
 def _names(names: list[str]) -> str:

@@ -48,6 +48,7 @@ class Effects:
     textures: bool = False
     gouraud: bool = False
     bump: bool = False
+    glass_contact: bool = False
 
 
 @wp.struct
@@ -96,7 +97,7 @@ def make_render_kernel(effects: Effects):
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
     GOURAUD = effects.gouraud
-    ENV, TEX, BUMP = effects.environment, effects.textures, effects.bump
+    ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
 
     def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -229,8 +230,10 @@ def make_render_kernel(effects: Effects):
                             if max3(kt) > 0.0:
                                 # the media on both sides: this object's glass and, where another
                                 # dielectric's face coincides with this one, that glass (else air)
-                                other = coincident_dielectric(g, mats, p, d, h.tri, st.offset_scale, entering)
-                                n_other = wp.where(other[1] != 0.0, other[0], 1.0)
+                                n_other = float(1.0)
+                                if wp.static(CONTACT):
+                                    other = coincident_dielectric(g, mats, p, d, h.tri, st.offset_scale, entering)
+                                    n_other = wp.where(other[1] != 0.0, other[0], 1.0)
                                 eta = n_other / mats.ior[m]
                                 if not entering:
                                     eta = mats.ior[m] / n_other
