@@ -26,9 +26,10 @@ def _parser():
     b.add_argument("--max-patch-area", type=float, help="largest patch, scene units² (default: (diagonal/16)²/2)")
     b.add_argument("--form-factors", choices=("analytic", "montecarlo"), default="analytic",
                    help="point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo")
-    b.add_argument("--samples", type=int, default=4, help="sample points per patch = visibility rays per pair (default 4)")
-    b.add_argument("--solver", choices=("direct", "jacobi", "gauss-seidel", "progressive"), default="gauss-seidel")
-    b.add_argument("--tol", type=float, default=1e-4, help="relative residual to stop at (default 1e-4)")
+    b.add_argument("--samples", type=int, help="sample points per patch = visibility rays per pair (default 4)")
+    b.add_argument("--solver", choices=("direct", "jacobi", "gauss-seidel", "progressive"),
+                   help="linear solver (default gauss-seidel)")
+    b.add_argument("--tol", type=float, help="relative residual to stop at (default 1e-4)")
     b.add_argument("--max-iters", type=int, default=10000, help="iteration cap (default 10000)")
     b.add_argument("--exposure", type=float, default=0.0, help="stops applied to the vertex colours and preview")
     b.add_argument("--tonemap", choices=("clamp", "reinhard"), default="clamp", help="display mapping (default clamp)")
@@ -37,8 +38,11 @@ def _parser():
     b.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present)")
     b.add_argument("--stats", metavar="STATS.json", help="write timings, residuals and energy figures as JSON")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
-    from . import bench
+    from raytrace import quality
+    quality.add_quality_args(b)
+    from . import bench, study
     bench.add_bench_parser(sub)
+    study.add_study_parser(sub)
     return p
 
 
@@ -49,6 +53,9 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from . import bench
             return bench.run_bench(args)
+        if args.command == "study":
+            from . import study
+            return study.run_study(args)
         return _bake(args)
     except SceneError as e:
         print(f"radiosity: error: {e}", file=sys.stderr)
@@ -73,12 +80,23 @@ def _bake(args) -> int:
     out = args.output or os.path.splitext(os.path.basename(path))[0] + "_radiosity.glb"
     if os.path.splitext(out)[1].lower() not in (".glb", ".ply"):
         raise ValueError(f"{out}: the baked mesh must be .glb or .ply")
-    if args.samples < 1 or args.max_iters < 1 or args.tol <= 0:
+    from raytrace import quality
+    fixed = {k: v for k, v in (("max_patch_area", args.max_patch_area), ("samples", args.samples),
+                               ("solver", args.solver), ("tol", args.tol)) if v is not None}
+    choice = quality.from_args(args, "bake", scene=scene, fixed=fixed)
+    settings = {"max_patch_area": args.max_patch_area, "samples": 4, "solver": "gauss-seidel", "tol": 1e-4}
+    if choice is not None:
+        settings.update({k: choice["solve_kwargs"][k] for k in settings if k in choice["solve_kwargs"]})
+        if not args.quiet:
+            print(quality.summary(choice), file=sys.stderr)
+    settings.update(fixed)
+    if settings["samples"] < 1 or args.max_iters < 1 or settings["tol"] <= 0:
         raise ValueError("--samples and --max-iters must be ≥ 1 and --tol > 0")
-    sol = solve(scene, max_patch_area=args.max_patch_area, form_factor_method=args.form_factors,
-                samples=args.samples, solver=args.solver, tol=args.tol, max_iters=args.max_iters,
-                device=args.device, progress=not args.quiet)
+    sol = solve(scene, form_factor_method=args.form_factors, max_iters=args.max_iters, device=args.device,
+                progress=not args.quiet, **settings)
     pt, st = sol.patches, sol.stats
+    if choice is not None:
+        st["quality"] = choice
     groups = pt.object * (len(scene.materials) + 1) + pt.material
     verts, faces, values = bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal, pt.area)
     colors = bake.to_display(values, exposure=args.exposure, tonemap=args.tonemap)
@@ -102,7 +120,7 @@ def _bake(args) -> int:
               f"solve {st['solve_s']:.2f} s ({st['iterations']} iterations, residual {st['residual']:.2e}), "
               f"total {st['total_s']:.2f} s", file=sys.stderr)
     if not st["converged"]:
-        print(f"radiosity: warning: NOT converged: residual {st['residual']:.3e} > tol {args.tol:g} after "
+        print(f"radiosity: warning: NOT converged: residual {st['residual']:.3e} > tol {settings['tol']:g} after "
               f"{st['iterations']} iterations; the written result is unconverged", file=sys.stderr)
         return EXIT_NOT_CONVERGED
     del np

@@ -14,7 +14,10 @@ knob               reference, error metric
 ``form-factors``   method (analytic, montecarlo) × samples, on two unit squares facing each other at
                    distance 1 and two sharing an edge at 90°: against the closed forms
                    (``radiosity.analytic``); the larger absolute error of the two object-to-object
-                   form factors (area-weighted over the patches).
+                   form factors (area-weighted over the patches). And analytic form factors on the
+                   Cornell box at 4× the default patch area: B against 64 samples at the same
+                   patches (relative RMSE at the fixed points), the sampling error alone in the
+                   patch-size metric.
 ``solver``         solver (jacobi, gauss-seidel, progressive) × tol on the Cornell box at the default
                    patch size, one F for all: against the direct solve of the same F; relative RMSE
                    of B, and the final residual. Time: the solve alone.
@@ -32,8 +35,8 @@ import time
 
 import numpy as np
 
-from raytrace.study import (best_of, describe_fit, emit, finish_series, fit_power, new_result, parse_values,
-                            relative_rmse)
+from raytrace.study import (best_of, describe_fit, emit, finish_series, fit_power, fit_power_vs_truth, new_result,
+                            parse_values, relative_rmse, timed_rounds)
 
 KNOBS = ("patch-size", "form-factors", "solver")
 DEFAULT_SCENE = "cornell_box_classic.toml"
@@ -195,10 +198,11 @@ def study_patch_size(scene=None, values=None, reference=None, repeat=2, device=N
                                        f"({ref_frac * a0:.4g}, {ref.stats['patches']} patches, run once, "
                                        f"{ref_s:.1f} s); furnace: B = E/(1 − ρ)"}
     rows = []
-    for f in fracs:
-        dt, sol = best_of(lambda: radiosity.solve(sc, max_patch_area=f * a0, device=device), repeat)
+    timed = timed_rounds([lambda f=f: radiosity.solve(sc, max_patch_area=f * a0, device=device) for f in fracs], repeat)
+    for f, (dt, sol) in zip(fracs, timed):
         st = sol.stats
-        rows.append({"x": math.sqrt(f), "area_fraction": f, "max_patch_area": f * a0, "patches": st["patches"],
+        rows.append({"x": math.sqrt(f), "label_x": f"{f:g}×", "area_fraction": f, "max_patch_area": f * a0,
+                     "patches": st["patches"],
                      "time_s": dt, "form_factor_s": st["form_factor_s"], "solve_s": st["solve_s"],
                      "other_s": max(dt - st["form_factor_s"] - st["solve_s"], 1e-6),
                      "error": relative_rmse(point_values(sol, tri_ids, pts), ref_vals),
@@ -209,6 +213,8 @@ def study_patch_size(scene=None, values=None, reference=None, repeat=2, device=N
     s = finish_series({"name": "cornell", "x_name": "patch edge / default edge", "rows": rows,
                        "label": "Cornell box vs fine reference (analytic FF, 4 samples)"},
                       default=math.sqrt(PROJECT_DEFAULTS["patch-size"]))
+    s["fits"]["error_true"] = fit_power_vs_truth([r["x"] for r in rows], [r["error"] for r in rows],
+                                                 math.sqrt(ref_frac))
     P = [r["patches"] for r in rows]
     s["fits"]["time_vs_patches"] = fit_power(P, [r["time_s"] for r in rows])
     s["fits"]["form_factor_s_vs_patches"] = fit_power(P, [r["form_factor_s"] for r in rows])
@@ -233,23 +239,27 @@ def _furnace_series(method, repeat, device, progress, rho=0.8, L=1.0) -> dict:
     a0 = _default_area(sc)
     exact = math.pi * L / (1.0 - rho)
     rows = []
-    for f in FURNACE_VALUES:
-        with np.errstate(all="ignore"):
-            dt, sol = best_of(lambda: radiosity.solve(sc, max_patch_area=f * a0, form_factor_method=method,
-                                                      samples=4, solver="direct", device=device), repeat)
+    with np.errstate(all="ignore"):
+        timed = timed_rounds([lambda f=f: radiosity.solve(sc, max_patch_area=f * a0, form_factor_method=method,
+                                                          samples=4, solver="direct", device=device)
+                              for f in FURNACE_VALUES], repeat)
+    for f, (dt, sol) in zip(FURNACE_VALUES, timed):
         B = sol.B
         err = relative_rmse(B, np.full_like(B, exact)) if np.isfinite(B).all() else float("inf")
-        rows.append({"x": math.sqrt(f), "area_fraction": f, "patches": sol.stats["patches"], "time_s": dt,
+        rows.append({"x": math.sqrt(f), "label_x": f"{f:g}×", "area_fraction": f, "patches": sol.stats["patches"],
+                     "time_s": dt,
                      "error": err, "row_sum_error": sol.stats["row_sum_error"]})
         if progress:
             print(f"  furnace ({method}) {f:g}× default: {rows[-1]['patches']} patches, error {err:.3g}",
                   file=sys.stderr)
     return finish_series({"name": f"furnace-{method}", "x_name": "patch edge / default edge", "rows": rows,
-                          "label": f"white furnace 1×2×3, ρ = {rho:g}, vs E/(1−ρ) ({method} FF, 4 samples, direct)"})
+                          "label": f"white furnace 1×2×3, ρ = {rho:g}, vs E/(1−ρ) ({method} FF, 4 samples, direct)"},
+                         knee=False)
 
 
 def study_form_factors(values=None, methods=("analytic", "montecarlo"), patch_area=FF_PATCH_AREA, repeat=3,
-                       device=None, progress=False) -> dict:
+                       device=None, progress=False, scene=None, cornell=True, cornell_fraction=4.0,
+                       cornell_reference=64, points=4000) -> dict:
     import radiosity
     import raytrace
     samples = sorted({int(v) for v in (values or DEFAULT_VALUES["form-factors"])})
@@ -268,14 +278,18 @@ def study_form_factors(values=None, methods=("analytic", "montecarlo"), patch_ar
                           f"summed), best of {repeat}, kernels compiled first")
     from raytrace.accel import Accel
     accels = {k: Accel(sc, device) for k, (sc, _) in configs.items()}
+    jobs = [(method, n, k) for method in methods for n in samples for k in configs]
+    timed = dict(zip(jobs, timed_rounds(
+        [lambda method=method, n=n, k=k: radiosity.form_factors(configs[k][0], max_patch_area=patch_area, method=method,
+                                                               samples=n, accel=accels[k]) for method, n, k in jobs],
+        repeat)))
     for method in methods:
         rows = []
         for n in samples:
             row = {"x": n, "time_s": 0.0}
             errs = []
             for k, (sc, exact) in configs.items():
-                dt, out = best_of(lambda: radiosity.form_factors(sc, max_patch_area=patch_area, method=method,
-                                                                 samples=n, accel=accels[k]), repeat)
+                dt, out = timed[(method, n, k)]
                 pt, F, _ = out
                 e = abs(object_ff(pt, F) - exact)
                 row[f"error_{k}"] = e
@@ -287,11 +301,47 @@ def study_form_factors(values=None, methods=("analytic", "montecarlo"), patch_ar
             if progress:
                 print(f"  {method} {n} samples: {row['time_s']:.3f} s, error {row['error']:.3g}", file=sys.stderr)
         res["series"].append(finish_series({"name": method, "x_name": "samples", "rows": rows,
-                                            "label": f"{method} form factors"},
+                                            "label": f"{method} form factors vs closed forms (max |ΔF|)"},
                                            default=PROJECT_DEFAULTS["form-factors"] if method == "analytic" else None))
-    res["error_label"] = "max |F - F_exact|"
-    res["time_label"] = "time (s): form factors of both configurations, best of repeats"
+    if cornell:
+        res["series"].append(_cornell_samples_series(scene, samples, cornell_fraction, cornell_reference, repeat,
+                                                     device, progress, points))
+        res["reference"]["description"] += (f"; Cornell box: B with {cornell_reference} samples at the same "
+                                            f"patches ({cornell_fraction:g}× the default area)")
+        res["metric"] += ("; Cornell box: relative RMSE of B at fixed points (the patch containing each) against "
+                          f"{cornell_reference} samples")
+    res["error_label"] = "max |F - F_exact|  (Cornell: relative RMSE of B)"
+    res["time_label"] = "time (s): form factors (squares) / radiosity.solve (Cornell), best of repeats"
     return res
+
+
+def _cornell_samples_series(scene, samples, fraction, ref_samples, repeat, device, progress, points) -> dict:
+    """Analytic form factors on the Cornell box: B against many samples at the same patches, so only
+    the sampling of the form factors errs (the patch-size study measures the rest)."""
+    import radiosity
+    import raytrace
+    from raytrace.scene import shipped_scene
+    sc = raytrace.load_scene(scene or shipped_scene(DEFAULT_SCENE))
+    area = fraction * _default_area(sc)
+    ref = radiosity.solve(sc, max_patch_area=area, samples=ref_samples, device=device)
+    tri_ids, pts = fixed_points(sc, points)
+    ref_vals = point_values(ref, tri_ids, pts)
+    samples = [n for n in samples if n < ref_samples]
+    timed = timed_rounds([lambda n=n: radiosity.solve(sc, max_patch_area=area, samples=n, device=device)
+                          for n in samples], repeat)
+    rows = []
+    for n, (dt, sol) in zip(samples, timed):
+        rows.append({"x": n, "time_s": dt, "form_factor_s": sol.stats["form_factor_s"], "patches": sol.stats["patches"],
+                     "error": relative_rmse(point_values(sol, tri_ids, pts), ref_vals)})
+        if progress:
+            print(f"  Cornell box, {n} samples: {dt:.3f} s, error {rows[-1]['error']:.3g}", file=sys.stderr)
+    s = finish_series({"name": "cornell", "x_name": "samples", "rows": rows,
+                       "label": f"Cornell box B vs {ref_samples} samples ({ref.stats['patches']} patches, analytic)"},
+                      default=PROJECT_DEFAULTS["form-factors"])
+    s["reference"] = {"samples": ref_samples, "area_fraction": fraction, "patches": ref.stats["patches"]}
+    s["fits"]["error_true"] = fit_power_vs_truth(samples, [r["error"] for r in rows], ref_samples)
+    s["fits"]["form_factor_s"] = fit_power(samples, [r["form_factor_s"] for r in rows])
+    return s
 
 
 def study_solver(scene=None, values=None, solvers=("jacobi", "gauss-seidel", "progressive"), fraction=1.0,
@@ -324,11 +374,14 @@ def study_solver(scene=None, values=None, solvers=("jacobi", "gauss-seidel", "pr
     res["series"].append({"name": "direct", "x_name": "tol", "label": "direct (the reference)",
                           "rows": [{"x": "direct", "time_s": t_direct, "error": None, "residual": direct.residual,
                                     "iterations": 1}], "fits": {}, "knee": None})
+    jobs = [(name, tol) for name in solvers for tol in tols]
+    timed = dict(zip(jobs, timed_rounds(
+        [lambda name=name, tol=tol: solver_mod.solve(F, rho, E, method=name, tol=tol, max_iters=100000, areas=pt.area)
+         for name, tol in jobs], repeat)))
     for name in solvers:
         rows = []
         for tol in tols:
-            dt, sol = best_of(lambda: solver_mod.solve(F, rho, E, method=name, tol=tol, max_iters=100000,
-                                                       areas=pt.area), repeat)
+            dt, sol = timed[(name, tol)]
             rows.append({"x": tol, "time_s": dt, "error": relative_rmse(sol.B, direct.B), "residual": sol.residual,
                          "iterations": sol.iterations, "converged": bool(sol.converged)})
             if progress:
@@ -343,12 +396,13 @@ def study_solver(scene=None, values=None, solvers=("jacobi", "gauss-seidel", "pr
 
 
 def run_sweep(knob, scene=None, values=None, reference=None, repeat=None, device=None, progress=False,
-              methods=None, solvers=None, patch_area=None, points=4000, furnace=True) -> dict:
+              methods=None, solvers=None, patch_area=None, points=4000, furnace=True, cornell=True) -> dict:
     if knob == "patch-size":
         return study_patch_size(scene, values, reference, repeat or 2, device, points, furnace, progress)
     if knob == "form-factors":
         return study_form_factors(values, tuple(methods or ("analytic", "montecarlo")),
-                                  patch_area or FF_PATCH_AREA, repeat or 3, device, progress)
+                                  patch_area or FF_PATCH_AREA, repeat or 3, device, progress, scene=scene,
+                                  cornell=cornell, points=points)
     if knob == "solver":
         return study_solver(scene, values, tuple(solvers or ("jacobi", "gauss-seidel", "progressive")),
                             patch_area or 1.0, repeat or 2, device, progress)
@@ -381,6 +435,7 @@ def add_study_parser(subparsers):
                         "solver: patch area as a multiple of the default (default 1)")
     p.add_argument("--points", type=int, default=4000, help="patch-size: fixed points B is compared at (default 4000)")
     p.add_argument("--no-furnace", action="store_true", help="patch-size: skip the white-furnace series")
+    p.add_argument("--no-cornell", action="store_true", help="form-factors: skip the Cornell-box series")
     p.add_argument("--repeat", type=int, help="time each setting as the best of this many runs "
                                               "(default 3 for form-factors, else 2)")
     p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
@@ -424,7 +479,8 @@ def run_study(args) -> int:
             raise ValueError("--points must be at least 10")
         result = run_sweep(args.knob, args.scene, values, args.reference, args.repeat, args.device,
                            progress=not args.quiet, methods=methods, solvers=solvers, patch_area=args.patch_area,
-                           points=args.points, furnace=not args.no_furnace)
+                           points=args.points, furnace=not args.no_furnace,
+                           cornell=not getattr(args, "no_cornell", False))
     except (ValueError, OSError, SceneError) as e:
         print(f"radiosity study: error: {e}", file=sys.stderr)
         return 2

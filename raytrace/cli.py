@@ -1,4 +1,4 @@
-"""The ``raytrace`` command: ``render``, ``info``, ``verify`` and ``bench`` (a thin layer over the API).
+"""The ``raytrace`` command: ``render``, ``info``, ``verify``, ``bench`` and ``study`` (a thin layer over the API).
 
 ``main(argv)`` can be called in-process; it returns the exit status instead of exiting:
 0 success, 1 verification disagreement, 2 a bad scene or bad arguments.
@@ -37,6 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--stats", metavar="STATS.json", help="write timings, ray counts and effects as JSON")
     effect_arg(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
+    from . import quality
+    quality.add_quality_args(r)
 
     i = sub.add_parser("info", help="describe a scene: objects, triangles, materials, lights, bounds")
     scene_arg(i)
@@ -53,8 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     v.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
 
-    from . import bench
+    from . import bench, study
     bench.add_bench_parser(sub)
+    study.add_study_parser(sub)
     return p
 
 
@@ -79,8 +82,9 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from .schema import SceneError
     try:
-        from . import bench
-        return {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench}[args.command](args)
+        from . import bench, study
+        return {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench,
+                "study": study.run_study}[args.command](args)
     except SceneError as e:
         print(f"raytrace: error: {e}", file=sys.stderr)
         return 2
@@ -115,9 +119,21 @@ def _render(args) -> int:
         ext = os.path.splitext(target)[1].lower()
         if ext not in (".png", ".hdr", ".npy", ".exr"):
             raise ValueError(f"{target}: unsupported image type '{ext}' (use .png, .hdr, .npy or .exr)")
-    res = raytrace.render(scene, width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
+    from . import quality
+    fixed = {k: getattr(args, k) for k in ("spp", "max_depth") if getattr(args, k) is not None}
+    choice = quality.from_args(args, "render", scene=scene, width=args.width, height=args.height, fixed=fixed)
+    spp, max_depth = args.spp, args.max_depth
+    if choice is not None:
+        scene = quality.apply_scene(scene, choice)
+        spp = spp or choice["render_kwargs"].get("spp")
+        max_depth = max_depth if max_depth is not None else choice["render_kwargs"].get("max_depth")
+        if not args.quiet:
+            print(quality.summary(choice), file=sys.stderr)
+    res = raytrace.render(scene, width=args.width, height=args.height, spp=spp, max_depth=max_depth,
                           cutoff=args.cutoff, device=args.device, seed=args.seed, progress=not args.quiet,
                           force=parse_effects(args.effect))
+    if choice is not None:
+        res.stats["quality"] = choice
     exposure = scene.render["exposure"] if args.exposure is None else args.exposure
     save_image(out, res.image, exposure)
     if args.hdr:

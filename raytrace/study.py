@@ -8,22 +8,29 @@ a plot (log–log error against time).
 =================  ===================  ==============================================================
 knob               default scene        reference, error metric
 =================  ===================  ==============================================================
-``spp``            ``edge_rich.toml``   the same scene at ``--reference`` spp (default 1024) with
-                                        another seed; relative RMSE of linear radiance
+``spp``            ``edge_rich.toml``   the same scene at ``--reference`` spp (default 1024), two
+                                        other seeds averaged; relative RMSE of linear radiance
 ``depth``          ``mirror_corridor``  max_depth ``--reference`` (default 96) with cut-off 0, same
                                         primary rays; relative RMSE of linear radiance
 ``cutoff``         ``mirror_corridor``  cut-off 0 at max_depth 96; relative RMSE of linear radiance
-``shadow-samples``                      skipped: the ray tracer has no area lights yet
+``shadow-samples`` ``cornell_box_``     ``--reference`` (default 1024) shadow rays per area light, two
+                   ``classic.toml``     seeds averaged, the same primary rays; relative RMSE of linear
+                                        radiance. Skipped (exit 0, saying so) for a scene without
+                                        area lights
 =================  ===================  ==============================================================
 
 Relative RMSE of linear radiance: ``sqrt(mean((img - ref)^2)) / sqrt(mean(ref^2))`` over every
 pixel and channel.
 
-Cost models (numpy least squares): ``time = a·x^b`` and ``error = c·x^d`` in log–log space for
-spp and cut-off; for depth ``time = a + b·depth`` and ``error = c·r^depth`` (each bounce keeps a
-share r of the light, so the truncated tail falls geometrically). Every series also gets the
-trade-off exponent k of ``error ∝ time^k``, the slope of the plotted curve, and its knee (the point
-of the log–log curve farthest from the chord between its ends, after scaling both axes to [0, 1]).
+Cost models (numpy least squares): ``error = c·x^d`` in log–log space for spp (one fit for square
+spp, a jittered grid, one for the others, a jittered lattice, and one over all), cut-off and shadow
+samples, ``time = a + b·x`` for spp and shadow samples (a fixed cost plus a cost per sample; the
+log–log exponent ``time = a·x^b`` is reported beside it) and ``time = a·x^b`` for the cut-off. For
+depth ``error = c·r^depth`` (each bounce keeps a share r of the light, so the truncated tail falls
+geometrically), the rays traced a geometric series ``a + b·(1 − q^depth)/(1 − q)`` and time linear
+in the rays. Every series also gets the trade-off exponent k of ``error ∝ time^k``, the slope of the
+plotted curve, and its knee (the point of the log–log curve farthest below the chord between its
+ends, after scaling both axes to [0, 1]; none for a straight line).
 
 The helpers here (fits, knee, tables, plots, machine description) are shared with
 :mod:`radiosity.study`.
@@ -43,16 +50,18 @@ import time
 import numpy as np
 
 KNOBS = ("spp", "depth", "cutoff", "shadow-samples")
-DEFAULT_SCENES = {"spp": "edge_rich.toml", "depth": "mirror_corridor.toml", "cutoff": "mirror_corridor.toml"}
+DEFAULT_SCENES = {"spp": "edge_rich.toml", "depth": "mirror_corridor.toml", "cutoff": "mirror_corridor.toml",
+                  "shadow-samples": "cornell_box_classic.toml"}
 DEFAULT_VALUES = {
     "spp": [1, 2, 3, 4, 5, 6, 8, 9, 12, 16, 24, 25, 32, 36, 48, 64],
     "depth": [0, 1, 2, 3, 4, 5, 6, 8, 12, 16, 24],
     "cutoff": [0.3, 0.1, 0.03, 0.01, 0.003, 0.001, 3e-4, 1e-4, 1e-5],
+    "shadow-samples": [1, 2, 4, 8, 16, 32, 64],
 }
-DEFAULT_REFERENCE = {"spp": 1024, "depth": 96, "cutoff": 0.0}
-PROJECT_DEFAULTS = {"spp": 4, "depth": 5, "cutoff": 1e-3}   # render()'s defaults (the Cornell scene asks depth 6)
-SHADOW_SAMPLES_SKIP = ("no area lights yet: emissive surfaces are drawn with their radiance, not sampled as "
-                       "lights (raytrace/effects.py, area_lights), so there is no shadow-sample count to sweep")
+DEFAULT_REFERENCE = {"spp": 1024, "depth": 96, "cutoff": 0.0, "shadow-samples": 1024}
+PROJECT_DEFAULTS = {"spp": 4, "depth": 5, "cutoff": 1e-3, "shadow-samples": 16}   # render()'s and the scene format's
+SHADOW_SAMPLES_SKIP = ("the scene has no area lights ([[lights]] type = \"area\"), so there is no shadow-sample "
+                       "count to sweep")
 METRIC_IMAGE = "relative RMSE of linear radiance: sqrt(mean((img - ref)^2)) / sqrt(mean(ref^2))"
 
 
@@ -117,7 +126,51 @@ def fit_linear(x, y) -> dict | None:
             "n": int(len(x)), "x_range": [float(x.min()), float(x.max())]}
 
 
-FITTERS = {"power": fit_power, "exp": fit_exp, "linear": fit_linear}
+def fit_power_vs_truth(x, y, x_ref) -> dict | None:
+    """The error law against the true answer when the reference itself is a setting x_ref of the
+    same knob: least squares (in logs) of ``y = c·sqrt(x^(2d) + x_ref^(2d))``, i.e. the sweep's
+    error ``c·x^d`` and the reference's ``c·x_ref^d`` adding in quadrature (independent errors:
+    patch meshes that are not nested, sample sets that differ). Reported as ``y = a·x^b``."""
+    x, y = _usable(x, y)
+    if len(x) < 3 or not x_ref or x_ref <= 0:
+        return None
+    ly = np.log(y)
+    best = None
+    for d in np.concatenate([np.linspace(-3.0, -0.02, 150), np.linspace(0.02, 3.0, 150)]):
+        g = 0.5 * np.log(x ** (2 * d) + float(x_ref) ** (2 * d))
+        lc = float(np.mean(ly - g))
+        sse = float(((ly - lc - g) ** 2).sum())
+        if best is None or sse < best[0]:
+            best = (sse, d, lc, lc + g)
+    _, d, lc, yhat = best
+    return {"model": "power", "a": float(math.exp(lc)), "b": float(d), "r2": _r2(ly, yhat), "n": int(len(x)),
+            "x_range": [float(x.min()), float(x.max())], "x_ref": float(x_ref),
+            "reference_error": float(math.exp(lc) * float(x_ref) ** d)}
+
+
+def fit_saturating(x, y) -> dict | None:
+    """Least squares of ``y = a + b·(1 − q^x)/(1 − q)`` (q on a grid in (0, 1), then a and b linear):
+    a geometric series, e.g. the rays traced up to depth x when each bounce keeps a share q."""
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if len(x) < 3 or np.ptp(x) == 0:
+        return None
+    best = None
+    for q in np.linspace(0.005, 0.995, 199):
+        g = (1.0 - q ** x) / (1.0 - q)
+        A = np.stack([np.ones_like(x), g], 1)
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        sse = float(((A @ coef - y) ** 2).sum())
+        if best is None or sse < best[0]:
+            best = (sse, q, coef, A @ coef)
+    _, q, (a, b), yhat = best
+    return {"model": "saturating", "a": float(a), "b": float(b), "q": float(q), "r2": _r2(y, yhat),
+            "n": int(len(x)), "x_range": [float(x.min()), float(x.max())]}
+
+
+FITTERS = {"power": fit_power, "exp": fit_exp, "linear": fit_linear, "saturating": fit_saturating}
 
 
 def evaluate(fit: dict, x):
@@ -128,6 +181,8 @@ def evaluate(fit: dict, x):
         y = fit["a"] * x ** fit["b"]
     elif m == "exp":
         y = fit["a"] * fit["r"] ** x
+    elif m == "saturating":
+        y = fit["a"] + fit["b"] * (1.0 - fit["q"] ** x) / (1.0 - fit["q"])
     else:
         y = fit["a"] + fit["b"] * x
     return float(y) if y.ndim == 0 else y
@@ -141,8 +196,12 @@ def describe_fit(fit: dict | None, y: str, x: str) -> str:
         s = f"{y} = {fit['a']:.4g}·{x}^{fit['b']:.3f}"
     elif fit["model"] == "exp":
         s = f"{y} = {fit['a']:.4g}·{fit['r']:.4f}^{x}"
+    elif fit["model"] == "saturating":
+        s = f"{y} = {fit['a']:.4g} + {fit['b']:.4g}·(1 − {fit['q']:.3f}^{x})/(1 − {fit['q']:.3f})"
     else:
         s = f"{y} = {fit['a']:.4g} + {fit['b']:.4g}·{x}"
+    if fit.get("x_ref") is not None:
+        s += f" against the truth, the reference {x} = {fit['x_ref']:g} erring ≈ {fit['reference_error']:.3g}"
     return f"{s} (R² {fit['r2']:.3f})"
 
 
@@ -201,27 +260,53 @@ def machine() -> dict:
 
 
 def best_of(fn, repeat: int, slow_s: float = 2.0, min_total_s: float = 0.5):
-    """(best seconds, result of the best run) over at least ``repeat`` calls of ``fn()``.
+    """(best seconds, result of the best run) over at least ``repeat`` calls of ``fn()``; see
+    :func:`timed_rounds`."""
+    return timed_rounds([fn], repeat, slow_s, min_total_s)[0]
 
-    One call is enough when it takes longer than ``slow_s`` (noise is then a small share); fast
-    settings are repeated until ``min_total_s`` has been spent (at most 4·repeat calls), since on a
-    shared machine their best time is the noisiest."""
-    best_t, best_r, spent, i = math.inf, None, 0.0, 0
-    while True:
-        t0 = time.perf_counter()
-        r = fn()
-        dt = time.perf_counter() - t0
-        spent += dt
-        i += 1
-        if dt < best_t:
-            best_t, best_r = dt, r
-        if dt > slow_s or (i >= max(1, repeat) and (spent >= min_total_s or i >= 4 * max(1, repeat))):
+
+def timed_rounds(fns, repeat: int, slow_s: float = 2.0, min_total_s: float = 0.5) -> list:
+    """[(best seconds, result of the best run)] for each of ``fns``, timed round-robin.
+
+    Every round calls each function once, so a burst of load from other work on a shared machine
+    falls on one run of many settings instead of all runs of one. ``repeat`` rounds at least;
+    a setting slower than ``slow_s`` is not repeated (noise is then a small share), and a fast one
+    is repeated (up to 4·repeat calls) until it has used ``min_total_s``, since the best time of a
+    short run is the noisiest."""
+    n = len(fns)
+    best = [(math.inf, None)] * n
+    spent = [0.0] * n
+    calls = [0] * n
+    repeat = max(1, int(repeat))
+    for rnd in range(4 * repeat):
+        active = [i for i in range(n)
+                  if calls[i] == 0 or (best[i][0] <= slow_s and
+                                       (rnd < repeat or spent[i] < min_total_s))]
+        if not active:
             break
-    return best_t, best_r
+        for i in active:
+            t0 = time.perf_counter()
+            r = fns[i]()
+            dt = time.perf_counter() - t0
+            spent[i] += dt
+            calls[i] += 1
+            if dt < best[i][0]:
+                best[i] = (dt, r)
+    return best
+
+
+def _chmod_default(path: str) -> None:
+    """atomic_write's temporary file is private (0600): give the result the usual mode."""
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.chmod(path, 0o666 & ~umask)
+    except OSError:  # pragma: no cover
+        pass
 
 
 def finish_series(series: dict, time_model: str = "power", error_model: str = "power",
-                  x_key: str = "x", default=None) -> dict:
+                  x_key: str = "x", default=None, knee: bool = True) -> dict:
     """Add the fits (time and error against x, error against time) and the knee to a series."""
     rows = series["rows"]
     x = [r[x_key] for r in rows]
@@ -236,7 +321,7 @@ def finish_series(series: dict, time_model: str = "power", error_model: str = "p
         series["fits"]["time_power"] = fit_power(x, t)   # the log–log exponent, for comparison
     if error_model != "power":
         series["fits"]["error_power"] = fit_power(x, e)
-    k = knee_index(t, e)
+    k = knee_index(t, e) if knee else None
     series["knee"] = ({"x": rows[k][x_key], "time_s": rows[k]["time_s"], "error": rows[k]["error"]}
                       if k is not None else None)
     if default is not None:
@@ -273,6 +358,7 @@ def write_table(path: str, result: dict) -> str:
         with open(p, "w", newline="") as fh:
             fh.write(text)
     atomic_write(path, write)
+    _chmod_default(path)
     return path
 
 
@@ -291,8 +377,8 @@ def table_csv(result: dict) -> str:
         xn = s.get("x_name", "x")
         if not f:
             continue
-        extra = "".join(f"{describe_fit(f[k], y, xn)}; " for k, y in (("time_power", "time_s"), ("error_power", "error"))
-                        if f.get(k))
+        more = (("time_power", "time_s"), ("error_power", "error"), ("error_true", "error"))
+        extra = "".join(f"{describe_fit(f[k], y, xn)}; " for k, y in more if f.get(k))
         buf.write(f"# fit [{s['name']}]: {describe_fit(f.get('time'), 'time_s', xn)}; "
                   f"{describe_fit(f.get('error'), 'error', xn)}; {extra}"
                   f"{describe_fit(f.get('tradeoff'), 'error', 'time_s')}\n")
@@ -322,8 +408,9 @@ def _cell(v):
 
 
 def plot(path: str, result: dict, quiet: bool = False) -> bool:
-    """Log–log error against time, one line per series, each point labelled with its setting and
-    the knee ringed. Returns False (and says so) when matplotlib is not installed."""
+    """Left: log–log error against time, one line per series, each point labelled with its
+    setting and the knee ringed. Right: error against the knob's setting. Returns False (and says
+    so) when matplotlib is not installed."""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -331,7 +418,8 @@ def plot(path: str, result: dict, quiet: bool = False) -> bool:
     except ImportError:
         print(f"note: matplotlib is not installed, plot {path} skipped (pip install matplotlib)", file=sys.stderr)
         return False
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=110)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.6), dpi=100)
+    log_x = True
     for s in result["series"]:
         rows = [r for r in s["rows"] if r.get("error") and r["error"] > 0 and r.get("time_s")]
         if not rows:
@@ -340,21 +428,36 @@ def plot(path: str, result: dict, quiet: bool = False) -> bool:
         e = [r["error"] for r in rows]
         line, = ax.loglog(t, e, "o-", ms=4, label=s.get("label", s["name"]))
         for r in rows:
-            ax.annotate(_short(r["x"]), (r["time_s"], r["error"]), textcoords="offset points", xytext=(3, 3),
-                        fontsize=7, color=line.get_color())
+            ax.annotate(_short(r.get("label_x", r["x"])), (r["time_s"], r["error"]), textcoords="offset points",
+                        xytext=(3, 3), fontsize=7, color=line.get_color())
         k = s.get("knee")
         if k:
             ax.loglog([k["time_s"]], [k["error"]], "o", ms=11, mfc="none", mec=line.get_color())
+        xs = [r["x"] for r in rows]
+        if all(isinstance(x, (int, float)) for x in xs):
+            bx.plot(xs, e, "o-", ms=4, color=line.get_color(), label=s.get("label", s["name"]))
+            log_x &= min(xs) > 0 and max(xs) / min(xs) >= 8
+            d = s.get("default")
+            if isinstance(d, (int, float)):
+                bx.axvline(d, color=line.get_color(), ls=":", lw=1)
     ax.set_xlabel(result.get("time_label", "time (s, best of repeats)"))
     ax.set_ylabel(result.get("error_label", "error"))
-    m = result.get("machine", {})
-    ax.set_title(f"{result['tool']} --knob {result['knob']}  ({m.get('cores')}-core {m.get('arch')}, "
-                 f"{result.get('date')})", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="best")
+    bx.set_yscale("log")
+    if log_x:
+        bx.set_xscale("log")
+    names = {s.get("x_name", "x") for s in result["series"] if s.get("fits")}
+    bx.set_xlabel(" / ".join(sorted(names)) + "   (dotted: the project default)")
+    bx.set_ylabel(result.get("error_label", "error"))
+    bx.grid(True, which="both", alpha=0.3)
+    m = result.get("machine", {})
+    fig.suptitle(f"{result['tool']} --knob {result['knob']}   ({result.get('scene', '')}; {m.get('cores')}-core "
+                 f"{m.get('arch')}, {result.get('date')})", fontsize=9)
     fig.tight_layout()
     from .film import atomic_write
     atomic_write(path, lambda p: fig.savefig(p, format="png"))
+    _chmod_default(path)
     plt.close(fig)
     return True
 
@@ -376,7 +479,8 @@ def save_model(path: str, result: dict) -> None:
     key = f"{result['tool'].split()[0]}/{result['knob']}"
     keep = {k: result[k] for k in ("scene", "settings", "reference", "metric", "time", "date", "machine",
                                    "fits_all", "build_s", "notes") if k in result}
-    keep["series"] = [{k: s[k] for k in ("name", "x_name", "rows", "fits", "knee", "default", "label") if k in s}
+    keep["series"] = [{k: s[k] for k in ("name", "x_name", "rows", "fits", "knee", "default", "label", "reference")
+                       if k in s}
                       for s in result["series"]]
     data.setdefault("models", {})[key] = keep
     data["about"] = ("Measured accuracy/time curves: `raytrace study` and `radiosity study` with --save-model; "
@@ -387,6 +491,7 @@ def save_model(path: str, result: dict) -> None:
         with open(p, "w") as fh:
             fh.write(text)
     atomic_write(path, write)
+    _chmod_default(path)
 
 
 def report(result: dict, out=sys.stdout) -> None:
@@ -401,7 +506,8 @@ def report(result: dict, out=sys.stdout) -> None:
     for s in result["series"]:
         xn = s.get("x_name", "x")
         print(f"  [{s.get('label', s['name'])}]", file=out)
-        extra = [k for k in ("residual", "iterations", "patches", "rays") if any(k in r for r in s["rows"])]
+        extra = [k for k in ("area_fraction", "residual", "iterations", "patches", "rays")
+                 if any(k in r for r in s["rows"])]
         print(f"    {xn:>14} {'time_s':>10} {'error':>11}" + "".join(f" {k:>11}" for k in extra), file=out)
         for r in s["rows"]:
             cells = "".join(f" {_fmtnum(r.get(k)):>11}" for k in extra)
@@ -415,6 +521,8 @@ def report(result: dict, out=sys.stdout) -> None:
         print(f"    fit: {describe_fit(f.get('error'), 'error', xn)}", file=out)
         if f.get("error_power"):
             print(f"    fit: {describe_fit(f.get('error_power'), 'error', xn)}", file=out)
+        if f.get("error_true"):
+            print(f"    fit: {describe_fit(f.get('error_true'), 'error', xn)}", file=out)
         print(f"    fit: {describe_fit(f.get('tradeoff'), 'error', 'time_s')}", file=out)
         if s.get("knee"):
             d = s.get("default")
@@ -510,8 +618,8 @@ def study_spp(scene=None, values=None, reference=None, width=None, height=None, 
                                        f"the sweep uses seed 0), {W}×{H}, {ref_s:.2f} s each; its own noise "
                                        f"≈ {ref_noise:.2g} (half the RMSE between the two)"}
     rows = []
-    for v in values:
-        dt, r = best_of(_render_fn(sc, accel, width=W, height=H, spp=v, seed=0), repeat)
+    timed = timed_rounds([_render_fn(sc, accel, width=W, height=H, spp=v, seed=0) for v in values], repeat)
+    for v, (dt, r) in zip(values, timed):
         rows.append({"x": v, "time_s": dt, "trace_s": r.stats["trace_s"], "error": relative_rmse(r.image, ref),
                      "rays": r.stats["rays_total"], "pattern": spp_family(v)})
         if progress:
@@ -532,7 +640,8 @@ def study_spp(scene=None, values=None, reference=None, width=None, height=None, 
                         "which resolves near-axis-aligned edges better")
     fa = res["fits_all"]
     res["notes"].append(f"over all spp: {describe_fit(fa['time'], 'time_s', 'spp')}; "
-                        f"{describe_fit(fa['time_power'], 'time_s', 'spp')}; {describe_fit(fa['error'], 'error', 'spp')}")
+                        f"{describe_fit(fa['time_power'], 'time_s', 'spp')}; "
+                        f"{describe_fit(fa['error'], 'error', 'spp')}")
     return res
 
 
@@ -582,9 +691,10 @@ def study_depth(scene=None, values=None, reference=None, width=None, height=None
                         "description": desc + f", run once ({ref_s:.2f} s)"}
     rows = []
     for v in values:
-        kw = settings(v)
-        raytrace.render(sc, width=8, height=8, spp=spp, accel=accel, **kw)   # compile this variant
-        dt, r = best_of(_render_fn(sc, accel, width=W, height=H, spp=spp, seed=0, **kw), repeat)
+        raytrace.render(sc, width=8, height=8, spp=spp, accel=accel, **settings(v))   # compile this variant
+    timed = timed_rounds([_render_fn(sc, accel, width=W, height=H, spp=spp, seed=0, **settings(v)) for v in values],
+                         repeat)
+    for v, (dt, r) in zip(values, timed):
         rows.append({"x": v, "time_s": dt, "trace_s": r.stats["trace_s"], "error": relative_rmse(r.image, ref.image),
                      "rays": r.stats["rays_total"], "planned_depth": r.stats["effects"]["depth"]["value"]})
         if progress:
@@ -592,15 +702,90 @@ def study_depth(scene=None, values=None, reference=None, width=None, height=None
     if knob == "depth":
         s = finish_series({"name": "depth", "x_name": "max_depth", "label": f"max_depth ({_rel(path)})",
                            "rows": rows}, time_model="linear", error_model="exp", default=PROJECT_DEFAULTS["depth"])
-        s["fits"]["trace"] = fit_linear([r["x"] for r in rows], [r["trace_s"] for r in rows])
+        xs = [r["x"] for r in rows]
+        s["fits"]["trace"] = fit_linear(xs, [r["trace_s"] for r in rows])
+        s["fits"]["rays"] = fit_saturating(xs, [r["rays"] for r in rows])
+        s["fits"]["time_vs_rays"] = fit_linear([r["rays"] for r in rows], [r["time_s"] for r in rows])
         w = max(float(np.max(m.kr + m.kt)) for m in sc.materials)
         res["notes"].append(f"largest per-bounce weight in the scene: {w:g}; the truncated tail falls as "
                             f"r^depth with r fitted (expect about {w:g})")
+        rf = s["fits"]["rays"]
+        if rf:
+            res["notes"].append(f"rays traced: {describe_fit(rf, 'rays', 'depth')}: each bounce level keeps a share "
+                                f"{rf['q']:.2f} of the rays, so the cost saturates at "
+                                f"×{(rf['a'] + rf['b'] / (1 - rf['q'])) / max(rf['a'], 1):.2f} of depth 0's; "
+                                f"{describe_fit(s['fits']['time_vs_rays'], 'time_s', 'rays')}")
     else:
         s = finish_series({"name": "cutoff", "x_name": "cutoff", "label": f"cut-off ({_rel(path)})", "rows": rows},
                           default=PROJECT_DEFAULTS["cutoff"])
     res["series"].append(s)
     res["error_label"] = "relative RMSE of linear radiance"
+    return res
+
+
+def with_shadow_samples(scene, n: int):
+    """A copy of ``scene`` whose every area light casts ``n`` shadow rays per shading point."""
+    import copy
+    sc = copy.copy(scene)
+    sc.lights = [copy.copy(x) for x in scene.lights]
+    for x in sc.lights:
+        if x.kind == "area":
+            x.samples = int(n)
+    return sc
+
+
+def study_shadow_samples(scene=None, values=None, reference=None, width=None, height=None, repeat=3, device=None,
+                         spp=1, progress=False) -> dict:
+    """Shadow rays per area light: error against many samples (two seeds averaged), the same
+    primary rays (spp 1 through the pixel centres unless ``spp`` says otherwise)."""
+    import raytrace
+    from .accel import Accel
+    from .scene import shipped_scene
+    path = scene or shipped_scene(DEFAULT_SCENES["shadow-samples"])
+    sc = raytrace.load_scene(path)
+    if not any(x.kind == "area" for x in sc.lights):
+        return skipped_result("shadow-samples", SHADOW_SAMPLES_SKIP + f" in {_rel(path)}")
+    values = sorted({int(v) for v in (values or DEFAULT_VALUES["shadow-samples"])})
+    ref_n = int(reference or DEFAULT_REFERENCE["shadow-samples"])
+    W, H = int(width or 128), int(height or 128)
+    spp = int(spp or 1)
+    accel = Accel(sc, device)
+    res = new_result("raytrace study", "shadow-samples", scene=_rel(path),
+                     settings={"width": W, "height": H, "spp": spp, "device": accel.device, "seed": 0,
+                               "area_lights": [x.object for x in sc.lights if x.kind == "area"]},
+                     metric=METRIC_IMAGE,
+                     time=f"wall seconds of raytrace.render() with a prebuilt BVH, best of {repeat} "
+                          "(kernels compiled by an 8×8 warm-up render first)")
+    raytrace.render(with_shadow_samples(sc, 1), width=8, height=8, spp=spp, accel=accel)
+    t0 = time.perf_counter()
+    ref_sc = with_shadow_samples(sc, ref_n)
+    ref_a = raytrace.render(ref_sc, width=W, height=H, spp=spp, seed=1, accel=accel).image
+    ref_s = time.perf_counter() - t0
+    ref_b = raytrace.render(ref_sc, width=W, height=H, spp=spp, seed=2, accel=accel).image
+    ref = 0.5 * (ref_a.astype(np.float64) + ref_b)
+    ref_noise = relative_rmse(ref_a, ref_b) / 2.0
+    res["reference"] = {"kind": "most accurate setting run once", "setting": {"samples": ref_n, "seeds": [1, 2]},
+                        "time_s": ref_s, "noise": ref_noise,
+                        "description": f"the same scene with {ref_n} shadow samples per area light, the mean of two "
+                                       f"renders (seeds 1 and 2; the sweep uses seed 0), {spp} spp, {W}×{H}, "
+                                       f"{ref_s:.2f} s each; its own noise ≈ {ref_noise:.2g}"}
+    scenes = [with_shadow_samples(sc, v) for v in values]
+    timed = timed_rounds([_render_fn(x, accel, width=W, height=H, spp=spp, seed=0) for x in scenes], repeat)
+    rows = []
+    for v, (dt, r) in zip(values, timed):
+        rows.append({"x": v, "time_s": dt, "trace_s": r.stats["trace_s"], "error": relative_rmse(r.image, ref),
+                     "rays": r.stats["rays_total"], "shadow_rays": r.stats["rays"].get("shadow")})
+        if progress:
+            print(f"  shadow samples {v}: {dt:.3f} s, error {rows[-1]['error']:.4g}", file=sys.stderr)
+    s = finish_series({"name": "shadow-samples", "x_name": "shadow samples", "rows": rows,
+                       "label": f"shadow samples per area light ({_rel(path)})"},
+                      time_model="linear", default=PROJECT_DEFAULTS["shadow-samples"])
+    res["series"].append(s)
+    res["error_label"] = "relative RMSE of linear radiance"
+    res["notes"].append("shadow samples are stratified only in the choice of the emitter's triangle, then uniform on "
+                        "it, so they behave as independent samples (error ∝ N^-1/2 expected)")
+    res["notes"].append(f"the reference's own noise ({ref_noise:.2g}) is a floor under the measured error; it comes "
+                        "from a few pixels next to the emitter, where area sampling (1/d²) has a heavy tail")
     return res
 
 
@@ -629,7 +814,8 @@ def run_sweep(knob: str, scene=None, values=None, reference=None, width=None, he
         return study_depth(scene, values, reference, width, height, repeat, device, spp=spp or 1, knob=knob,
                            progress=progress)
     if knob == "shadow-samples":
-        return skipped_result(knob, SHADOW_SAMPLES_SKIP)
+        return study_shadow_samples(scene, values, reference, width, height, repeat, device, spp=spp or 1,
+                                    progress=progress)
     raise ValueError(f"unknown knob '{knob}' (use {', '.join(KNOBS)})")
 
 
@@ -646,17 +832,20 @@ def add_study_parser(subparsers):
                     "linear radiance), fit time = a·x^b and error = c·x^d (depth: linear time, error = c·r^depth) "
                     "and write a table and a log-log plot. Knobs: spp (edge_rich.toml against 1024 spp), "
                     "depth and cutoff (mirror_corridor.toml against max_depth 96, cut-off 0), "
-                    "shadow-samples (skipped: no area lights yet).")
+                    "shadow-samples (cornell_box_classic.toml's area light against 1024 shadow rays).")
     p.add_argument("scene", nargs="?", help="scene file (.toml); default: edge_rich.toml for spp, "
-                                            "mirror_corridor.toml for depth and cutoff")
+                                            "mirror_corridor.toml for depth and cutoff, cornell_box_classic.toml "
+                                            "for shadow-samples")
     p.add_argument("--knob", choices=KNOBS, default="spp", help="what to sweep (default spp)")
     p.add_argument("--values", help="comma-separated settings to sweep (default: spp 1,2,4,…,64; "
                                     "depth 0,1,2,3,4,5,6,8,12,16,24; cutoff 0.3,0.1,…,1e-5)")
     p.add_argument("--reference", type=float,
-                   help="the reference setting: spp (default 1024), max_depth (default 96) or cut-off (default 0)")
-    p.add_argument("--width", type=int, help="image width (default: the scene's)")
-    p.add_argument("--height", type=int, help="image height (default: the scene's)")
-    p.add_argument("--spp", type=int, help="samples per pixel for the depth and cutoff sweeps (default 1)")
+                   help="the reference setting: spp (default 1024), max_depth (default 96), cut-off (default 0) "
+                        "or shadow samples (default 1024)")
+    p.add_argument("--width", type=int, help="image width (default: the scene's; 128 for shadow-samples)")
+    p.add_argument("--height", type=int, help="image height (default: the scene's; 128 for shadow-samples)")
+    p.add_argument("--spp", type=int, help="samples per pixel for the depth, cutoff and shadow-samples sweeps "
+                                           "(default 1)")
     p.add_argument("--repeat", type=int, default=3, help="time each setting as the best of this many runs (default 3)")
     p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
     p.add_argument("-o", "--output", metavar="OUT.csv|OUT.json", help="write the table here")
@@ -682,6 +871,8 @@ def run_study(args) -> int:
         values = parse_values(args.values, cast)
         if values and args.knob in ("spp",) and min(values) < 1:
             raise ValueError("--values: spp must be ≥ 1")
+        if values and args.knob == "shadow-samples" and min(values) < 1:
+            raise ValueError("--values: shadow samples must be ≥ 1")
         if values and args.knob == "depth" and min(values) < 0:
             raise ValueError("--values: max_depth must be ≥ 0")
         result = run_sweep(args.knob, args.scene, values, args.reference, args.width, args.height, args.repeat,
