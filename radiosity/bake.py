@@ -17,8 +17,6 @@ Conventions
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -118,15 +116,13 @@ def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    """Write bytes through the project's one atomic writer (temporary file, then rename)."""
+    from raytrace.film import atomic_write
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
             fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(str(path), write)
 
 
 def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8) -> list:

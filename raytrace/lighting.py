@@ -71,7 +71,9 @@ def area_light(g: Geometry, lights: Lights, li: int, p: wp.vec3, p_out: wp.vec3,
             continue
         l = to / dist
         nq = wp.normalize(wp.cross(b - a, c - a))
-        cos_q = wp.abs(wp.dot(l, nq))
+        cos_q = -wp.dot(l, nq)
+        if cos_q <= 0.0:
+            continue  # an area light emits from its front face only (its winding's normal)
         if wp.dot(ng, l) <= 0.0:
             continue
         contrib = phong(kd, ks, shininess, ns, l, view)
