@@ -75,15 +75,35 @@ class RayStack:
 
 
 @wp.func
-def sample_offset(s: int, spp: int, state: wp.uint32) -> wp.vec2:
-    """Stratified jitter in the pixel: a jittered grid for square spp, else a jittered lattice."""
+def lattice_step(spp: int) -> int:
+    """The step p, coprime with spp and near spp/φ, of the rank-1 lattice (s, s·p mod spp)."""
+    p = wp.max(int(float(spp) * 0.6180339887), 1)
+    done = bool(False)
+    while not done:
+        a = p
+        b = spp
+        while b != 0:
+            t = a % b
+            a = b
+            b = t
+        if a == 1:
+            done = True
+        else:
+            p += 1
+    return p
+
+
+@wp.func
+def sample_offset(s: int, spp: int, step: int, state: wp.uint32):
+    """Stratified jitter in the pixel, and the advanced random state: a jittered grid for square
+    spp, else a jittered rank-1 lattice (N-rooks: every column and every row of the spp × spp grid
+    holds exactly one sample, so the samples' mean is the pixel centre in expectation)."""
     r = int(wp.floor(wp.sqrt(float(spp)) + 0.5))
     jx = wp.randf(state)
     jy = wp.randf(state)
     if r * r == spp:
-        return wp.vec2((float(s % r) + jx) / float(r), (float(s / r) + jy) / float(r))
-    fy = float(s) * 0.6180339887 + jy / float(spp)
-    return wp.vec2((float(s) + jx) / float(spp), fy - wp.floor(fy))
+        return wp.vec2((float(s % r) + jx) / float(r), (float(s / r) + jy) / float(r)), state
+    return wp.vec2((float(s) + jx) / float(spp), (float((s * step) % spp) + jy) / float(spp)), state
 
 
 _cache: dict[tuple, object] = {}
@@ -114,10 +134,13 @@ def make_render_kernel(effects: Effects):
         n_shadow = int(0)
         n_reflect = int(0)
         n_refract = int(0)
+        step = int(1)
+        if wp.static(JITTER):
+            step = lattice_step(st.spp)
         for s in range(st.spp):
             jitter = wp.vec2(0.5, 0.5)
             if wp.static(JITTER):
-                jitter = sample_offset(s, st.spp, state)
+                jitter, state = sample_offset(s, st.spp, step, state)
             o, d = camera_ray(cam, float(px) + jitter[0], float(py) + jitter[1])
             stack.origin[tid, 0] = o
             stack.direction[tid, 0] = d
