@@ -6,8 +6,8 @@ Occlusion is not handled here: callers multiply by their own visibility.
 
 * ``lambert_point_triangle`` -- differential area (point ``p``, normal ``n``)
   to triangle, by Lambert's contour formula; returns ``|F|``.
-* ``point_to_point_kernel`` -- the Monte Carlo area-to-area estimator term
-  ``cos_i cos_j A_j / (pi r^2)``, zero when either side faces away.
+* ``point_to_point_kernel`` -- the Monte Carlo area-to-area estimator term with Wallace's disk
+  approximation, ``cos_i cos_j A_j / (pi r^2 + A_j)``, zero when either side faces away.
 """
 
 import warp as wp
@@ -65,7 +65,7 @@ def lambert_point_triangle(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp
 
 @wp.func
 def point_to_point_kernel(p_i: wp.vec3, n_i: wp.vec3, p_j: wp.vec3, n_j: wp.vec3, area_j: float) -> float:
-    """``cos_i cos_j area_j / (pi r^2)``, or 0 if back-facing or coincident.
+    """``cos_i cos_j area_j / (pi r^2 + area_j)``, or 0 if back-facing or coincident.
 
     ``n_i``, ``n_j`` are unit normals; ``r`` is the distance from ``p_i`` to
     ``p_j``. Averaging this over uniform sample pairs estimates ``F_ij``.
@@ -78,5 +78,8 @@ def point_to_point_kernel(p_i: wp.vec3, n_i: wp.vec3, p_j: wp.vec3, n_j: wp.vec3
         ci = wp.dot(n_i, d)
         cj = -wp.dot(n_j, d)
         if ci > 0.0 and cj > 0.0:
-            f = ci * cj * area_j * _INV_PI / (r2 * r2)
+            # Wallace's disk approximation, cos_i·cos_j·A_j/(π r² + A_j): the point-to-disk form
+            # factor of a disk of area A_j. It equals cos·cos·A_j/(π r²) far away and stays ≤ 1
+            # as r → 0, so touching patches no longer give unbounded estimates.
+            f = (ci * cj / r2) * area_j / (wp.pi * r2 + area_j)
     return f

@@ -3,8 +3,9 @@
 * ``analytic_kernel``: for each sample point p_k on patch i, Lambert's point-to-polygon form factor
   to patch j clipped to the half-space in front of patch i (exact and finite for touching patches),
   times the visibility of one shadow ray from p_k to the sample point q_k of patch j; averaged over k.
-* ``montecarlo_kernel``: A_j · mean_k cos_i·cos_j/(π·r²)·V(p_k, q_k) — the area-to-area estimator,
-  which blows up for touching patches (r → 0); kept as the second method and for comparison.
+* ``montecarlo_kernel``: mean_k cos_i·cos_j·A_j/(π·r² + A_j)·V(p_k, q_k) — the area-to-area
+  estimator with Wallace's disk approximation (bounded by 1 for touching patches, where the plain
+  cos·cos/(π r²) kernel blows up); the second method, and the one to compare against.
 
 A receiver that faces away from p contributes 0 (one-sided patches).
 """

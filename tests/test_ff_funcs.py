@@ -77,10 +77,16 @@ def test_point_to_point_hand_value():
     d = np.array([0.0, 3.0, 4.0])
     r = 5.0
     nj = -d / r
-    # cos_i = 4/5, cos_j = 1, area 0.5: F = 0.8 * 1 * 0.5 / (pi * 25)
-    expected = 0.8 * 0.5 / (np.pi * 25.0)
+    # cos_i = 4/5, cos_j = 1, area 0.5: F = 0.8 * 1 * 0.5 / (pi * 25 + 0.5) (disk approximation)
+    expected = 0.8 * 0.5 / (np.pi * 25.0 + 0.5)
     _, f = _run([(0, 0, 0)], [(0, 0, 1)], TRIS[0], pj=[d], nj=[nj], area_j=0.5)
     assert f[0] == pytest.approx(expected, rel=1e-6)
+
+
+def test_point_to_point_stays_bounded_for_touching_points():
+    # facing points 1e-4 apart with a receiver of area 1: cos·cos·A/(π r²) would be 3e7
+    _, f = _run([(0, 0, 0)], [(0, 0, 1)], TRIS[0], pj=[(0, 0, 1e-4)], nj=[(0, 0, -1)], area_j=1.0)
+    assert 0.99 < f[0] <= 1.0
 
 
 def test_point_to_point_back_facing_and_coincident_are_zero():
