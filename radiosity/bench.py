@@ -8,7 +8,6 @@ radiance (same camera, same pixels) against it, with the time that setting took.
 """
 from __future__ import annotations
 
-import json
 import platform
 import time
 
@@ -79,10 +78,6 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
 def run_bench(args) -> int:
     res = run(args.scene, args.areas, args.reference_area, args.size, args.device)
     if args.json:
-        from raytrace.film import atomic_write
-
-        def write(p):
-            with open(p, "w") as fh:
-                json.dump(res, fh, indent=2)
-        atomic_write(args.json, write)
+        from raytrace.film import write_json
+        write_json(args.json, res)
     return 0

@@ -6,7 +6,6 @@ tolerance (the result is still written, and says so), 2 a bad scene or bad argum
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -48,28 +47,18 @@ def _parser():
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    from raytrace.schema import SceneError
-    try:
-        if args.command == "bench":
-            from . import bench
-            return bench.run_bench(args)
-        if args.command == "study":
-            from . import study
-            return study.run_study(args)
-        return _bake(args)
-    except SceneError as e:
-        print(f"radiosity: error: {e}", file=sys.stderr)
-        return 2
-    except (ValueError, OSError) as e:
-        print(f"radiosity: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
-        return 2
+    from raytrace.cli import run_guarded
+
+    from . import bench, study
+    commands = {"bake": _bake, "bench": bench.run_bench, "study": study.run_study}
+    return run_guarded("radiosity", commands[args.command], args)
 
 
 def _bake(args) -> int:
     import numpy as np
 
     import raytrace
-    from raytrace.film import atomic_write
+    from raytrace.film import write_json
     from raytrace.scene import shipped_scene
 
     from . import bake
@@ -111,10 +100,7 @@ def _bake(args) -> int:
         st["preview"] = args.preview
         st["preview_s"] = res.stats["time_s"]
     if args.stats:
-        def write(p):
-            with open(p, "w") as fh:
-                json.dump(st, fh, indent=2, default=float)
-        atomic_write(args.stats, write)
+        write_json(args.stats, st)
     if not args.quiet:
         print(f"wrote {', '.join(st['output'])}: {st['patches']} patches, form factors {st['form_factor_s']:.2f} s, "
               f"solve {st['solve_s']:.2f} s ({st['iterations']} iterations, residual {st['residual']:.2e}), "

@@ -11,7 +11,6 @@ cancels in the ratio ours/Embree (> 1: we are faster).
 """
 from __future__ import annotations
 
-import json
 import platform
 import time
 
@@ -108,10 +107,6 @@ def run_bench(args) -> int:
         raise ValueError("--rays and --repeat must be at least 1")
     res = run(args.rays, args.repeat, args.device)
     if args.json:
-        from .film import atomic_write
-
-        def write(p):
-            with open(p, "w") as fh:
-                json.dump(res, fh, indent=2)
-        atomic_write(args.json, write)
+        from .film import write_json
+        write_json(args.json, res)
     return 0

@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -78,19 +77,25 @@ def parse_effects(items) -> dict:
     return out
 
 
-def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+def run_guarded(prog: str, command, args) -> int:
+    """Run ``command(args)``; a bad scene or bad arguments become one line on stderr and status 2."""
     from .schema import SceneError
     try:
-        from . import bench, study
-        return {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench,
-                "study": study.run_study}[args.command](args)
+        return command(args)
     except SceneError as e:
-        print(f"raytrace: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
     except (ValueError, OSError) as e:
-        print(f"raytrace: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+        print(f"{prog}: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return 2
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from . import bench, study
+    commands = {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench,
+                "study": study.run_study}
+    return run_guarded("raytrace", commands[args.command], args)
 
 
 def _scene_path(args) -> str:
@@ -141,12 +146,8 @@ def _render(args) -> int:
     s = res.stats
     s["scene"], s["output"], s["exposure"] = path, out, exposure
     if args.stats:
-        from .film import atomic_write
-
-        def write(p):
-            with open(p, "w") as fh:
-                json.dump(s, fh, indent=2)
-        atomic_write(args.stats, write)
+        from .film import write_json
+        write_json(args.stats, s)
     if not args.quiet:
         on = [k for k, v in s["effects"].items() if isinstance(v, dict) and v.get("on")]
         mrays = (s["rays_per_s"] or 0) / 1e6

@@ -50,6 +50,16 @@ def atomic_write(path: str, write):
         raise
 
 
+def write_json(path: str, data, default=float):
+    """Write ``data`` as indented JSON, atomically (stats files, benchmark results)."""
+    import json
+
+    def write(p):
+        with open(p, "w") as fh:
+            json.dump(data, fh, indent=2, default=default)
+    atomic_write(path, write)
+
+
 def save_image(path: str, image: np.ndarray, exposure: float = 0.0):
     """Write ``image`` (H, W, 3 linear radiance) as PNG (display-mapped) or an HDR format (linear)."""
     ext = os.path.splitext(os.fspath(path))[1].lower()
