@@ -92,17 +92,29 @@ def visible(g: Geometry, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, sca
     return 1.0
 
 
+@wp.func
+def pair_indices(pair: int, n: int, F: wp.array(dtype=float)) -> wp.vec2i:
+    """(i, j) of a flat pair index, after zeroing F[pair]; (-1, -1) past the end or for i == j
+    (a planar patch does not see itself)."""
+    if pair >= n * n:
+        return wp.vec2i(-1, -1)
+    F[pair] = 0.0
+    i = pair / n
+    j = pair % n
+    if i == j:
+        return wp.vec2i(-1, -1)
+    return wp.vec2i(i, j)
+
+
 @wp.kernel
 def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
     pair = first_pair + wp.tid()
-    if pair >= n * n:
-        return
-    i = pair / n
-    j = pair % n
-    F[pair] = 0.0
-    if i == j:
+    ij = pair_indices(pair, n, F)
+    i = ij[0]
+    j = ij[1]
+    if i < 0:
         return
     a = corners[j, 0]
     b = corners[j, 1]
@@ -129,12 +141,10 @@ def montecarlo_kernel(g: Geometry, normals: wp.array(dtype=wp.vec3), areas: wp.a
                       points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
                       use_visibility: int, F: wp.array(dtype=float)):
     pair = first_pair + wp.tid()
-    if pair >= n * n:
-        return
-    i = pair / n
-    j = pair % n
-    F[pair] = 0.0
-    if i == j:
+    ij = pair_indices(pair, n, F)
+    i = ij[0]
+    j = ij[1]
+    if i < 0:
         return
     ni = normals[i]
     nj = normals[j]

@@ -414,6 +414,8 @@ def run_sweep(knob, scene=None, values=None, reference=None, repeat=None, device
 # ------------------------------------------------------------------------------------------------
 
 def add_study_parser(subparsers):
+    from raytrace.study import add_output_args
+
     """Add ``radiosity study`` to an argparse subparsers object; it runs :func:`run_study`."""
     p = subparsers.add_parser(
         "study", help="measure error against time for one accuracy knob (table + log-log plot)",
@@ -438,13 +440,7 @@ def add_study_parser(subparsers):
     p.add_argument("--no-cornell", action="store_true", help="form-factors: skip the Cornell-box series")
     p.add_argument("--repeat", type=int, help="time each setting as the best of this many runs "
                                               "(default 3 for form-factors, else 2)")
-    p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
-    p.add_argument("-o", "--output", metavar="OUT.csv|OUT.json", help="write the table here")
-    p.add_argument("--plot", metavar="OUT.png", help="write the log-log plot of error against time here (matplotlib)")
-    p.add_argument("--save-model", metavar="MODELS.json",
-                   help="merge the measured curve and fits into this cost-model file (raytrace/cost_models.json "
-                        "is the one --quality and --time-budget read)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print no table")
+    add_output_args(p)
     p.set_defaults(func=run_study)
     return p
 

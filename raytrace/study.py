@@ -823,6 +823,17 @@ def run_sweep(knob: str, scene=None, values=None, reference=None, width=None, he
 # command line
 # ------------------------------------------------------------------------------------------------
 
+def add_output_args(p):
+    """The options every study shares: device, table and plot output, cost-model file, quiet."""
+    p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
+    p.add_argument("-o", "--output", metavar="OUT.csv|OUT.json", help="write the table here")
+    p.add_argument("--plot", metavar="OUT.png", help="write the log-log plot of error against time here (matplotlib)")
+    p.add_argument("--save-model", metavar="MODELS.json",
+                   help="merge the measured curve and fits into this cost-model file (raytrace/cost_models.json "
+                        "is the one --quality and --time-budget read)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print no table")
+
+
 def add_study_parser(subparsers):
     """Add ``raytrace study`` to an argparse subparsers object; it runs :func:`run_study`."""
     p = subparsers.add_parser(
@@ -847,13 +858,7 @@ def add_study_parser(subparsers):
     p.add_argument("--spp", type=int, help="samples per pixel for the depth, cutoff and shadow-samples sweeps "
                                            "(default 1)")
     p.add_argument("--repeat", type=int, default=3, help="time each setting as the best of this many runs (default 3)")
-    p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
-    p.add_argument("-o", "--output", metavar="OUT.csv|OUT.json", help="write the table here")
-    p.add_argument("--plot", metavar="OUT.png", help="write the log-log plot of error against time here (matplotlib)")
-    p.add_argument("--save-model", metavar="MODELS.json",
-                   help="merge the measured curve and fits into this cost-model file (raytrace/cost_models.json "
-                        "is the one --quality and --time-budget read)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print no table")
+    add_output_args(p)
     p.set_defaults(func=run_study)
     return p
 
