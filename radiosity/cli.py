@@ -25,6 +25,9 @@ def _parser():
     b.add_argument("--max-patch-area", type=float, help="largest patch, scene units² (default: (diagonal/16)²/2)")
     b.add_argument("--form-factors", choices=("analytic", "montecarlo"), default="analytic",
                    help="point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo")
+    b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
+                   help="form-factor storage: the dense P×P matrix, or clustered (patch to patch nearby, patch "
+                        "to cluster far away; O(P^1.5), solved with jacobi); auto: dense up to 4000 patches")
     b.add_argument("--samples", type=int, help="sample points per patch = visibility rays per pair (default 4)")
     b.add_argument("--solver", choices=("direct", "jacobi", "gauss-seidel", "progressive"),
                    help="linear solver (default gauss-seidel)")
@@ -82,8 +85,11 @@ def _bake(args) -> int:
     if settings["samples"] < 1 or args.max_iters < 1 or settings["tol"] <= 0:
         raise ValueError("--samples and --max-iters must be ≥ 1 and --tol > 0")
     sol = solve(scene, form_factor_method=args.form_factors, max_iters=args.max_iters, device=args.device,
-                progress=not args.quiet, **settings)
+                progress=not args.quiet, matrix=args.matrix, **settings)
     pt, st = sol.patches, sol.stats
+    if not args.quiet:
+        for note in st["notes"]:
+            print(f"radiosity: {note}", file=sys.stderr)
     if choice is not None:
         st["quality"] = choice
     groups = pt.object * (len(scene.materials) + 1) + pt.material

@@ -106,25 +106,22 @@ def pair_indices(pair: int, n: int, F: wp.array(dtype=float)) -> wp.vec2i:
     return wp.vec2i(i, j)
 
 
-@wp.kernel
-def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                    points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
-                    use_visibility: int, F: wp.array(dtype=float)):
-    pair = first_pair + wp.tid()
-    ij = pair_indices(pair, n, F)
-    i = ij[0]
-    j = ij[1]
-    if i < 0:
-        return
+@wp.func
+def point_polygon_ff(g: Geometry, src_points: wp.array2d(dtype=wp.vec3), src_normals: wp.array(dtype=wp.vec3),
+                     i: int, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                     points: wp.array2d(dtype=wp.vec3), j: int, scale: float, use_visibility: int) -> float:
+    """F from source patch i to receiver triangle j: the mean over i's sample points p_k of the clipped
+    Lambert form factor to j, each times the visibility of the ray p_k → q_k (q_k: j's k-th point).
+    Source and receiver may come from different patch sets (fine patches to clusters)."""
     a = corners[j, 0]
     b = corners[j, 1]
     c = corners[j, 2]
-    ni = normals[i]
+    ni = src_normals[i]
     nj = normals[j]
-    s = points.shape[1]
+    s = src_points.shape[1]
     total = float(0.0)
     for k in range(s):
-        p = points[i, k]
+        p = src_points[i, k]
         if wp.dot(p - a, nj) <= 0.0:
             continue  # p is behind the receiver
         f = lambert_clipped(p, ni, a, b, c)
@@ -133,7 +130,48 @@ def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp
         if use_visibility != 0:
             f = f * visible(g, p, ni, points[j, k], nj, scale)
         total += f
-    F[pair] = total / float(s)
+    return total / float(s)
+
+
+@wp.kernel
+def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                    points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
+                    use_visibility: int, F: wp.array(dtype=float)):
+    pair = first_pair + wp.tid()
+    ij = pair_indices(pair, n, F)
+    if ij[0] < 0:
+        return
+    F[pair] = point_polygon_ff(g, points, normals, ij[0], corners, normals, points, ij[1], scale, use_visibility)
+
+
+@wp.kernel
+def far_field_kernel(g: Geometry, points: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                     cluster_of: wp.array(dtype=wp.int32), far: wp.array2d(dtype=wp.int8),
+                     c_corners: wp.array2d(dtype=wp.vec3), c_normals: wp.array(dtype=wp.vec3),
+                     c_points: wp.array2d(dtype=wp.vec3), scale: float, m: int, first_pair: int,
+                     use_visibility: int, F: wp.array(dtype=float)):
+    """F[i·m + J]: patch i to cluster J, for the cluster pairs marked far (0 elsewhere)."""
+    pair = first_pair + wp.tid()
+    if pair >= F.shape[0]:
+        return
+    F[pair] = 0.0
+    i = pair / m
+    cj = pair % m
+    if far[cluster_of[i], cj] == wp.int8(0):
+        return
+    F[pair] = point_polygon_ff(g, points, normals, i, c_corners, c_normals, c_points, cj, scale, use_visibility)
+
+
+@wp.kernel
+def pair_list_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                     points: wp.array2d(dtype=wp.vec3), src: wp.array(dtype=wp.int32),
+                     dst: wp.array(dtype=wp.int32), scale: float, first_pair: int, use_visibility: int,
+                     F: wp.array(dtype=float)):
+    """F[k]: patch src[k] to patch dst[k] (the near field of clustered form factors)."""
+    k = first_pair + wp.tid()
+    if k >= src.shape[0]:
+        return
+    F[k] = point_polygon_ff(g, points, normals, src[k], corners, normals, points, dst[k], scale, use_visibility)
 
 
 @wp.kernel

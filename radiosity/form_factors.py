@@ -34,29 +34,46 @@ class ScenePatches:
     material: np.ndarray   # (P,) material index
     triangle: np.ndarray   # (P,) scene triangle id the patch was cut from
     max_area: float
+    cluster: np.ndarray | None = None        # (P,) cluster of each patch (clustered form factors)
+    clusters: "ScenePatches | None" = None   # the clusters, themselves triangles cut into patches
 
     @property
     def count(self) -> int:
         return len(self.area)
 
 
-def scene_patches(scene, max_patch_area: float | None = None, objects=None) -> ScenePatches:
+def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None) -> ScenePatches:
     """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
 
     Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices. ``objects``
-    (indices) limits the patches to those objects; the others still block visibility.
+    (indices) limits the patches to those objects; the others still block visibility. With
+    ``group``, patches are also gathered into clusters of about ``group`` patches
+    (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``.
     """
     verts = scene.flat()[0]
     max_area = max_patch_area or patches_mod.default_max_area(verts)
-    parts, base = [], 0
+    parts, base, n_cl = [], 0, 0
     keep = set(range(len(scene.objects)) if objects is None else objects)
     for oi, o in enumerate(scene.objects):
         if oi in keep:
-            p = patches_mod.subdivide(o.vertices, o.faces, max_area=max_area)
-            parts.append((p, oi, o.material, base))
+            if group is None:
+                p, cl, of = patches_mod.subdivide(o.vertices, o.faces, max_area=max_area), None, None
+            else:
+                p, cl, of = patches_mod.subdivide_nested(o.vertices, o.faces, max_area, group)
+                of = of + n_cl
+                n_cl += cl.count
+            parts.append((p, oi, o.material, base, cl, of))
         base += len(o.faces)
     if not parts:
         raise ValueError("no surfaces to cut into patches")
+    fine = _gather([(p, oi, m, b) for p, oi, m, b, _, _ in parts], max_area)
+    if group is not None:
+        fine.clusters = _gather([(cl, oi, m, b) for _, oi, m, b, cl, _ in parts], max_area)
+        fine.cluster = np.concatenate([of for *_, of in parts])
+    return fine
+
+
+def _gather(parts, max_area) -> ScenePatches:
     cat = lambda f: np.concatenate([f(p, oi, m, b) for p, oi, m, b in parts])  # noqa: E731
     return ScenePatches(
         corners=cat(lambda p, *_: p.corners), area=cat(lambda p, *_: p.area),

@@ -155,3 +155,63 @@ def subdivide(vertices, faces, max_area=None, max_edge=None) -> Patches:
         centroid=corners.mean(axis=1),
         dropped_faces=int(len(f) - len(keep)),
     )
+
+
+def subdivide_nested(vertices, faces, max_area: float, group: float):
+    """Patches of area <= ``max_area`` grouped into clusters of about ``group`` patches each.
+
+    Each triangle gets the ``k x k`` grid of :func:`subdivide` (``k = ceil(sqrt(area/max_area))``),
+    rounded up to ``k_c * b`` so that its ``k_c x k_c`` cluster grid nests exactly: every cluster is
+    a triangle cut into ``b x b`` patches (``b`` within one of ``sqrt(group)``, chosen per triangle
+    so that ``k_c * b`` exceeds ``k`` the least). Returns ``(patches, clusters,
+    cluster_of)``: two :class:`Patches` and, per patch, the index of its cluster; the patches of one
+    cluster are contiguous and in cluster order.
+    """
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    tri = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    longest = np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max(axis=1) if len(f) else np.zeros(0)
+    keep = np.flatnonzero(np.isfinite(area) & (area > 1e-12 * longest ** 2) & (area > 0))  # as subdivide
+    dropped = int(len(f) - len(keep))
+    if len(keep) == 0:
+        empty = _patches(np.zeros((0, 3, 3)), np.zeros(0, np.int64), dropped)
+        return empty, empty, np.zeros(0, np.int64)
+    k = np.maximum(1, np.ceil(np.sqrt(area[keep] / float(max_area)) * (1.0 - 1e-12))).astype(np.int64)
+    b_target = max(1, int(round(np.sqrt(max(group, 1.0)))))
+    # b per triangle from b_target − 1 … b_target + 1, whichever overshoots k the least
+    cands = np.unique(np.clip([b_target - 1, b_target, b_target + 1], min(2, b_target), None))
+    kcs = np.ceil(k[:, None] / cands[None, :]).astype(np.int64)
+    bs = np.ceil(k[:, None] / kcs).astype(np.int64)
+    best = np.argmin(kcs * bs * 8 + np.abs(cands[None, :] - b_target), axis=1)
+    kc = kcs[np.arange(len(k)), best]
+    b = bs[np.arange(len(k)), best]
+    clusters_c, clusters_f, fine_c, fine_f, fine_cl = [], [], [], [], []
+    n_cl = 0
+    for kk, bb in sorted(set(zip(kc.tolist(), b.tolist()))):
+        sel = keep[(kc == kk) & (b == bb)]
+        cc = np.einsum("skm,tmd->tskd", _template(kk), tri[sel]).reshape(-1, 3, 3)
+        fc = np.einsum("skm,tmd->tskd", _template(bb), cc).reshape(-1, 3, 3)
+        clusters_c.append(cc)
+        clusters_f.append(np.repeat(sel, kk * kk))
+        fine_c.append(fc)
+        fine_f.append(np.repeat(sel, kk * kk * bb * bb))
+        fine_cl.append(n_cl + np.repeat(np.arange(len(cc)), bb * bb))
+        n_cl += len(cc)
+    cl_corners, cl_face = np.concatenate(clusters_c), np.concatenate(clusters_f)
+    fi_corners, fi_face, fi_cl = np.concatenate(fine_c), np.concatenate(fine_f), np.concatenate(fine_cl)
+    # order clusters by parent face (like subdivide), patches by their cluster
+    order = np.argsort(cl_face, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    fi_cl = rank[fi_cl]
+    fine_order = np.argsort(fi_cl, kind="stable")
+    return (_patches(fi_corners[fine_order], fi_face[fine_order], dropped),
+            _patches(cl_corners[order], cl_face[order], dropped), fi_cl[fine_order])
+
+
+def _patches(corners, parent, dropped) -> Patches:
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    dbl = np.linalg.norm(cross, axis=1)
+    return Patches(corners=corners, parent_face=parent.astype(np.int64), area=0.5 * dbl,
+                   normal=cross / np.maximum(dbl, np.finfo(float).tiny)[:, None], centroid=corners.mean(axis=1), dropped_faces=dropped)

@@ -15,7 +15,8 @@ from raytrace.accel import Accel
 from raytrace.scene import load_scene
 
 from . import solver as solver_mod
-from .form_factors import ScenePatches, compute_form_factors, scene_patches
+from . import clustered
+from .form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -35,17 +36,36 @@ class RadiositySolution:
         return self.B / np.pi
 
 
-def form_factors(scene, max_patch_area=None, method="analytic", samples=4, device=None, progress=False,
-                 seed=0, accel=None, objects=None):
-    """The patches of ``scene`` and their dense (P, P) form-factor matrix, with timing.
+#: ``matrix="auto"`` stores the dense (P, P) form factors up to this many patches (122 MiB) and
+#: switches to clustered form factors (:mod:`radiosity.clustered`) beyond.
+DENSE_MAX_PATCHES = 4000
+MATRICES = ("auto", "dense", "clustered")
 
+
+def form_factors(scene, max_patch_area=None, method="analytic", samples=4, device=None, progress=False,
+                 seed=0, accel=None, objects=None, matrix="dense"):
+    """The patches of ``scene`` and their form factors, with timing.
+
+    ``matrix``: "dense" gives a (P, P) array; "clustered" a
+    :class:`radiosity.clustered.ClusteredFormFactors`; "auto" picks by :data:`DENSE_MAX_PATCHES`.
     Returns ``(patches, F, seconds)``.
     """
+    if matrix not in MATRICES:
+        raise ValueError(f"unknown matrix '{matrix}' (use {', '.join(MATRICES)})")
     scene = load_scene(scene)
     accel = accel or Accel(scene, device)
     pt = scene_patches(scene, max_patch_area, objects)
+    if matrix == "auto":
+        matrix = "clustered" if pt.count > DENSE_MAX_PATCHES and method == "analytic" else "dense"
     t0 = time.perf_counter()
-    F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
+    if matrix == "clustered":
+        if method != "analytic":
+            raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
+        pt = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
+        F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
+                              accel, progress=progress)
+    else:
+        F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
     return pt, F, time.perf_counter() - t0
 
 
@@ -69,7 +89,8 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
 
 
 def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, solver="gauss-seidel",
-          tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None) -> RadiositySolution:
+          tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None,
+          matrix="auto") -> RadiositySolution:
     """Solve the radiosity of ``scene``.
 
     Parameters
@@ -84,13 +105,18 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         Convergence tolerance on the relative residual (see :mod:`radiosity.solver`) and the cap.
     objects : list of int, optional
         Only these objects take part in the exchange (the rest still block light).
+    matrix : "auto" | "dense" | "clustered"
+        How form factors are stored (:func:`form_factors`). The clustered operator is solved with
+        Jacobi whatever ``solver`` says (the others need the dense matrix); ``stats["notes"]``
+        says so.
 
     Returns
     -------
     RadiositySolution
         With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
-        reciprocity_error, row_sum_error (None unless the scene is closed), power_emitted,
-        power_absorbed, objects (per object name: area and mean B).
+        reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
+        is closed), power_emitted, power_absorbed, objects (per object name: area and mean B),
+        matrix, clusters, form_factor_mib, notes.
     """
     t_start = time.perf_counter()
     if solver not in SOLVERS:
@@ -98,7 +124,14 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     scene = load_scene(scene)
     accel = Accel(scene, device)
     pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
-                               seed=seed, accel=accel, objects=objects)
+                               seed=seed, accel=accel, objects=objects, matrix=matrix)
+    dense = isinstance(F, np.ndarray)
+    notes = []
+    if not dense and solver != "jacobi":
+        notes.append(f"{pt.count} patches: clustered form factors, solved with jacobi ({solver} needs the dense matrix)")
+        solver = "jacobi"
+    elif not dense:
+        notes.append(f"{pt.count} patches: clustered form factors ({pt.clusters.count} clusters)")
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
@@ -115,7 +148,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     solve_s = time.perf_counter() - t0
     eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
-    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - F.sum(axis=1), 0, None)[:, None]).sum(axis=0)
+    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - solver_mod.row_sums(F), 0, None)[:, None]).sum(axis=0)
     emitted = np.asarray(eb["power_emitted"])
     absorbed = np.asarray(eb["power_absorbed"])
     balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
@@ -133,8 +166,12 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "form_factors": form_factor_method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
         "form_factor_s": ff_s, "solve_s": solve_s,
         "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),
-        "reciprocity_error": solver_mod.reciprocity_error(F, pt.area),
-        "reciprocity_error_total": reciprocity_total(F, pt.area),
+        "reciprocity_error": solver_mod.reciprocity_error(F, pt.area) if dense else None,
+        "reciprocity_error_total": reciprocity_total(F, pt.area) if dense else None,
+        "matrix": "dense" if dense else "clustered",
+        "clusters": None if dense else pt.clusters.count,
+        "form_factor_mib": F.nbytes / 2 ** 20,
+        "notes": notes,
         "escape_fraction": esc, "closed": esc == 0.0,
         "row_sum_error": solver_mod.row_sum_error(F) if esc == 0.0 else None,
         "power_emitted": emitted.tolist(),

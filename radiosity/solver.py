@@ -33,7 +33,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Solution", "solve", "energy_balance", "reciprocity_error", "row_sum_error"]
+__all__ = ["Solution", "solve", "energy_balance", "reciprocity_error", "row_sum_error", "row_sums"]
 
 METHODS = ("direct", "jacobi", "gauss-seidel", "progressive")
 _TINY = np.finfo(np.float64).tiny
@@ -98,7 +98,8 @@ def solve(
     ----------
     F : array_like, shape (n, n), or None
         Form factors ``F[i, j]`` from patch i to patch j. May be None only
-        for ``method="progressive"`` with a ``row_provider``.
+        for ``method="progressive"`` with a ``row_provider``; may be a
+        matrix-free operator (``shape``, ``@``, ``row_sums()``) for "jacobi".
     rho : array_like, shape (n, 3) or (n,)
         Diffuse reflectance [dimensionless].
     E : array_like, shape (n, 3) or (n,)
@@ -130,7 +131,11 @@ def solve(
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if F is None and not (method == "progressive" and row_provider is not None):
         raise ValueError("F may be None only for method='progressive' with a row_provider")
-    if F is not None:
+    if F is not None and _is_operator(F):
+        if method != "jacobi":
+            raise ValueError(f"method {method!r} needs the dense form-factor matrix; "
+                             "a matrix-free operator (clustered form factors) is solved with 'jacobi'")
+    elif F is not None:
         F = np.asarray(F, dtype=np.float64)
         if F.ndim != 2 or F.shape[0] != F.shape[1]:
             raise ValueError(f"F must be square, got shape {F.shape}")
@@ -181,6 +186,17 @@ def solve(
     if progress:
         progress(it, res)
     return Solution(B, it, res, res <= tol, method, history)
+
+
+def _is_operator(F) -> bool:
+    """True for a matrix-free stand-in for F (anything with ``shape``, ``@`` and ``row_sums()``,
+    such as :class:`radiosity.clustered.ClusteredFormFactors`) rather than an array."""
+    return hasattr(F, "row_sums") and not isinstance(F, np.ndarray)
+
+
+def row_sums(F) -> np.ndarray:
+    """``sum_j F_ij`` for a dense F or an operator."""
+    return F.row_sums() if _is_operator(F) else np.asarray(F, dtype=np.float64).sum(axis=1)
 
 
 def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale, every, stride):
@@ -244,7 +260,8 @@ def energy_balance(F, rho, E, B, areas) -> dict:
         / max(max emitted, tiny)``. For a closed, reciprocal F at the exact
         solution the two powers are equal.
     """
-    F = np.asarray(F, dtype=np.float64)
+    if not _is_operator(F):
+        F = np.asarray(F, dtype=np.float64)
     n = F.shape[0]
     rho, E, B = (_as_n3(x, n, name) for x, name in ((rho, "rho"), (E, "E"), (B, "B")))
     A = np.asarray(areas, dtype=np.float64).reshape(n, 1)
@@ -264,4 +281,4 @@ def reciprocity_error(F, areas) -> float:
 
 def row_sum_error(F) -> float:
     """``max_i |sum_j F_ij - 1|`` [dimensionless]; 0 for a closed scene."""
-    return float(np.abs(np.asarray(F, dtype=np.float64).sum(axis=1) - 1.0).max())
+    return float(np.abs(row_sums(F) - 1.0).max())

@@ -18,6 +18,18 @@ BOX_PAD_REL = 1e-6
 #: zero-thickness box along their normal).
 BOX_PAD_ABS_REL = 1e-7
 
+#: The BVH's slab test scales each box's exit distance by this before comparing it with the entry
+#: distance: 1 + 8·u in float32 (u = 2**-24), above the 1 + 2·γ₃ (γₙ = n·u/(1 − n·u)) that bounds
+#: the rounding of (lo − o)·(1/d) (Ize, "Robust BVH ray traversal", JCGT 2013). With the padded
+#: boxes above, a box the ray touches is never culled.
+BOX_TFAR_SCALE = 1.0000005
+
+#: Ray direction components smaller than this in magnitude are replaced by ±this before the BVH
+#: slab test takes 1/d, so the reciprocal stays finite and an origin on a box plane gives
+#: 0·1e30 = 0, not 0·∞ = NaN. The tilt this introduces (1e-30 per unit length) is far below the
+#: box padding.
+RAY_INV_DIR_MIN = 1e-30
+
 #: Secondary rays (shadow, reflection, refraction) start this far off the surface along the
 #: geometric normal, as a fraction of max(|p|_inf, scene diagonal). A few hundred ulps of the
 #: larger of the two: enough to clear the rounding error of the hit point, small enough not to
@@ -67,3 +79,14 @@ FF_R2_MIN = 1e-30
 #: small one is accurate; equal-sized patches keep their own estimates (rows then sum to 1 exactly
 #: in a closed scene).
 FF_RECIPROCAL_AREA_RATIO = 4.0
+
+#: Clustered form factors: clusters I and J interact patch-to-patch (the near field) when their
+#: centroids are closer than this many times the sum of their radii (centroid to farthest corner);
+#: farther apart, each patch exchanges with the whole cluster J at once and sees J's mean
+#: radiosity. Larger values are more accurate and cost more near-field pairs (see
+#: docs/performance.md, "Radiosity").
+CLUSTER_FAR_RATIO = 2.0
+
+#: A cluster counts as behind another's plane (so the two cannot exchange light) when none of its
+#: corners lies farther than this fraction of the scene's diagonal in front of that plane.
+CLUSTER_PLANE_REL = 1e-6

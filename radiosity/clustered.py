@@ -1,0 +1,160 @@
+"""Clustered form factors: the near field patch to patch, the far field patch to cluster.
+
+Patches are gathered into clusters (triangles cut into b×b patches, see
+:func:`radiosity.patches.subdivide_nested`). For each pair of clusters (I, J):
+
+* one lies wholly behind the other's plane: no exchange, nothing is computed;
+* near (centroids closer than ``numerics.CLUSTER_FAR_RATIO`` × the sum of their radii): every patch
+  i of I gets its own F_ij to every patch j of J (a sparse list of pairs);
+* far: every patch i of I gets one form factor F_iJ to the whole cluster J, and gathers J's
+  area-weighted mean radiosity: Σ_{j∈J} F_ij·B_j ≈ F_iJ·B̄_J, exact when F_ij ∝ A_j across J,
+  which holds the better the farther J is.
+
+Storage and work are O(P·C + P·near) instead of O(P²) for P patches in C clusters; with
+C ≈ √(P·k) both terms stay near P^1.5. The operator :class:`ClusteredFormFactors` stands in for the
+dense matrix in ``F @ B`` (Jacobi iterations, energy balance, row sums).
+"""
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from raytrace import numerics
+from raytrace.accel import Accel
+from raytrace.parallel import launch_chunked
+from raytrace.progress import Progress
+
+from .ff_kernels import far_field_kernel, pair_list_kernel
+
+#: Patches per cluster when none is given: the P·C far field and the near field, which grows with
+#: the patches per cluster, cost about the same at √(P / NEAR_CLUSTERS).
+NEAR_CLUSTERS = 30
+
+
+def default_group(patch_count: int) -> float:
+    """Patches per cluster that balance the far field against the near field for ``patch_count``."""
+    return float(np.clip(np.sqrt(patch_count / NEAR_CLUSTERS), 4.0, 256.0))
+
+
+class ClusteredFormFactors:
+    """The (P, P) form-factor matrix as a near-field pair list plus a (P, C) far field.
+
+    ``F @ B`` for B of shape (P,) or (P, k) gives what the dense matrix would, up to the far-field
+    approximation (module docstring). Also ``shape``, ``row_sums()`` and ``nbytes``.
+    """
+
+    def __init__(self, far, cluster, area, near):
+        self.far = far                      # (P, C) float64, F_iJ (0 where J is not far from i)
+        self.cluster = cluster              # (P,) cluster of each patch
+        self.area = np.asarray(area, np.float64)
+        self.cluster_area = np.bincount(cluster, weights=self.area, minlength=far.shape[1])
+        self.near = near                    # (P, P) scipy.sparse CSR: F_ij of the near pairs
+        self.shape = (far.shape[0], far.shape[0])
+
+    @property
+    def nbytes(self) -> int:
+        nr = self.near
+        return int(self.far.nbytes + nr.data.nbytes + nr.indices.nbytes + nr.indptr.nbytes)
+
+    def __matmul__(self, B):
+        B = np.asarray(B, np.float64)
+        flat = B.ndim == 1
+        Bm = B[:, None] if flat else B
+        m = self.far.shape[1]
+        mean = np.stack([np.bincount(self.cluster, weights=self.area * Bm[:, c], minlength=m)
+                         for c in range(Bm.shape[1])], 1)
+        out = self.far @ (mean / np.maximum(self.cluster_area, np.finfo(float).tiny)[:, None])
+        out += self.near @ Bm
+        return out[:, 0] if flat else out
+
+    def row_sums(self) -> np.ndarray:
+        return self @ np.ones(self.shape[0])
+
+
+def classify(clusters, extent: float, far_ratio: float = numerics.CLUSTER_FAR_RATIO):
+    """(near, far) boolean (C, C) matrices over cluster pairs; pairs that cannot exchange light
+    (one wholly behind the other's plane, or I == J) are in neither."""
+    c, corners, nrm = clusters.centroid, clusters.corners, clusters.normal
+    radius = np.linalg.norm(corners - c[:, None], axis=2).max(axis=1)
+    tol = numerics.CLUSTER_PLANE_REL * extent
+    m = len(c)
+    near = np.zeros((m, m), bool)
+    far = np.zeros((m, m), bool)
+    step = max(1, (1 << 22) // max(m, 1))
+    for s in range(0, m, step):
+        r = slice(s, s + step)
+        # corners of J in front of I's plane: max_k (x_Jk − c_I)·n_I > tol
+        h = np.einsum("jkd,id->ijk", corners, nrm[r]) - (c[r] * nrm[r]).sum(1)[:, None, None]
+        j_front = h.max(axis=2) > tol
+        h2 = np.einsum("ikd,jd->ijk", corners[r], nrm) - (c * nrm).sum(1)[None, :, None]
+        i_front = h2.max(axis=2) > tol
+        live = j_front & i_front
+        live[np.arange(r.start, min(r.stop, m)) - s, np.arange(r.start, min(r.stop, m))] = False
+        dist = np.linalg.norm(c[r, None] - c[None], axis=2)
+        close = dist < far_ratio * (radius[r, None] + radius[None])
+        near[r] = live & close
+        far[r] = live & ~close
+    return near, far
+
+
+def near_pairs(cluster, near):
+    """(src, dst, indptr) of every near patch pair, sorted by source patch (CSR order): patch i's
+    receivers are ``dst[indptr[i]:indptr[i + 1]]``. Patches of a cluster must be contiguous."""
+    n, m = len(cluster), near.shape[0]
+    counts = np.bincount(cluster, minlength=m)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    ci, cj = np.nonzero(near)                        # row-major: grouped by source cluster
+    # every receiver patch of each near cluster pair, concatenated per source cluster
+    lens = counts[cj]
+    recv = np.repeat(first[cj], lens) + (np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens))
+    per_cluster = np.bincount(ci, weights=lens, minlength=m).astype(np.int64)   # receivers of cluster I
+    start = np.concatenate([[0], np.cumsum(per_cluster)[:-1]])
+    L = per_cluster[cluster]                         # receivers of each patch
+    indptr = np.concatenate([[0], np.cumsum(L)])
+    local = np.arange(indptr[-1], dtype=np.int64) - np.repeat(indptr[:-1], L)
+    src = np.repeat(np.arange(n, dtype=np.int32), L)
+    dst = recv[np.repeat(start[cluster], L) + local]
+    return src, dst.astype(np.int32), indptr
+
+
+def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, progress: bool = False,
+            far_ratio: float = numerics.CLUSTER_FAR_RATIO) -> ClusteredFormFactors:
+    """Clustered form factors of the patches ``pt`` (which carry ``.cluster`` and ``.clusters``),
+    with ``points`` (P, s, 3) and ``cluster_points`` (C, s, 3) sample points in world space."""
+    cl = pt.clusters
+    dev = accel.device
+    n, m = pt.count, cl.count
+    near, far = classify(cl, accel.extent, far_ratio)
+    src, dst, _ = near_pairs(pt.cluster, near)
+    local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
+    vec = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3, device=dev)  # noqa: E731
+    corners, normals, pts = local(pt.corners), vec(pt.normal), local(points)
+    c_corners, c_normals, c_pts = local(cl.corners), vec(cl.normal), local(cluster_points)
+    cluster_of = wp.array(pt.cluster.astype(np.int32), dtype=wp.int32, device=dev)
+    far_w = wp.array(far.astype(np.int8), dtype=wp.int8, device=dev)
+    vis = int(visibility)
+    far_F = wp.zeros(n * m, dtype=float, device=dev)
+    near_F = wp.zeros(len(src), dtype=float, device=dev)
+    src_w = wp.array(src, dtype=wp.int32, device=dev)
+    dst_w = wp.array(dst, dtype=wp.int32, device=dev)
+    bar = Progress("form factors (clustered)", n * m + len(src), enabled=progress)
+    launch_chunked(far_field_kernel, n * m,
+                   lambda off, cnt: [accel.geometry, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
+                                     accel.extent, m, off, vis, far_F],
+                   dev, chunk=max(4096, min(n * m // 64 + 1, 1 << 20)), on_done=bar.update)
+    if len(src):
+        launch_chunked(pair_list_kernel, len(src),
+                       lambda off, cnt: [accel.geometry, corners, normals, pts, src_w, dst_w, accel.extent, off, vis,
+                                         near_F],
+                       dev, chunk=max(4096, min(len(src) // 64 + 1, 1 << 20)), on_done=lambda d: bar.update(n * m + d))
+    bar.close()
+    return ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
+                                sparse_near(src, dst, near_F.numpy(), n))
+
+
+def sparse_near(src, dst, values, n: int):
+    """CSR matrix of the non-zero near-field form factors (``src`` sorted, as from :func:`near_pairs`)."""
+    from scipy.sparse import csr_matrix
+    keep = values != 0.0
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src[keep], minlength=n))])
+    return csr_matrix((values[keep].astype(np.float64), dst[keep], indptr), shape=(n, n))
