@@ -1,24 +1,20 @@
 """The acceleration structure: one BVH over every triangle of the scene, and ray queries on it.
 
 Host side only: it re-centres the scene (float64) so kernels work near the origin, pads every
-triangle box outward (see :mod:`raytrace.numerics`), builds a ``wp.Bvh`` and launches the query
-kernels of :mod:`raytrace.query_kernels`.
+triangle box outward (see :mod:`raytrace.numerics`), builds our BVH (:mod:`raytrace.bvh_build`)
+and launches the query kernels of :mod:`raytrace.query_kernels`.
 """
 from __future__ import annotations
 
 import numpy as np
 import warp as wp
 
-from . import numerics
+from . import bvh_build, numerics
+from .bvh_traverse import BvhNode, LeafTri
 from .intersect import Geometry
 from .parallel import launch_chunked
 from .query_kernels import any_hit_kernel, closest_hit_kernel
 from .scene import Scene, load_scene
-
-
-#: Triangles per BVH leaf (Warp's SAH builder). Measured on the 100k-triangle bench mesh, one
-#: thread: leaf size 1 → 0.70 Mrays/s, 2 → 0.77, 4 → 0.76, 8 → 0.79 (closest hit, random rays).
-LEAF_SIZE = 2
 
 
 def default_device() -> str:
@@ -70,8 +66,13 @@ class Accel:
         self.degenerate = int((~keep).sum())
         lowers, uppers = padded_boxes(tri[self.items], self.extent)
         d = self.device
+        built = bvh_build.build(lowers, uppers, "cpu")
+        self.bvh_depth, self.bvh_nodes = built.depth, built.node_count
+        slots = self.items[built.order]
+        leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
-            items=wp.array(self.items, dtype=wp.int32, device=d),
+            nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
+            leaf_tris=wp.array(leaf, dtype=LeafTri, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),
             normals=wp.array(normals.astype(np.float32), dtype=wp.vec3, device=d),
@@ -80,16 +81,13 @@ class Accel:
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
-            lowers=wp.array(lowers, dtype=wp.vec3, device=d),
-            uppers=wp.array(uppers, dtype=wp.vec3, device=d),
         )
-        self.bvh = wp.Bvh(self._arrays["lowers"], self._arrays["uppers"], constructor="sah", leaf_size=LEAF_SIZE)
         g = Geometry()
-        g.bvh = self.bvh.id
-        for k in ("items", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
+        for k in ("nodes", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
                   "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
+        self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)
 
     def to_local(self, points: np.ndarray) -> np.ndarray:
         """World points (…, 3) → the re-centred float32 frame the kernels use."""
@@ -106,18 +104,36 @@ def padded_boxes(tri: np.ndarray, extent: float):
 
 
 def _rays(accel: Accel, origins, directions, tmax):
-    o = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
-    dvec = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    """The rays as float64 device arrays (no copy on the CPU when they already are contiguous
+    float64) and tmax as one value or one per ray; the kernels re-centre and normalise them."""
+    o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+    dvec = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
     if o.shape != dvec.shape:
         raise ValueError(f"origins {o.shape} and directions {dvec.shape} differ in shape")
-    norm = np.linalg.norm(dvec, axis=1, keepdims=True)
-    if np.any(norm == 0) or not np.all(np.isfinite(dvec)) or not np.all(np.isfinite(o)):
-        raise ValueError("directions must be non-zero and every component finite")
-    tm = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(o),))
+    tm = np.asarray(tmax, dtype=np.float64)
+    tm = tm.reshape(1) if tm.size == 1 else np.ascontiguousarray(np.broadcast_to(tm, (len(o),)))
     dev = accel.device
-    return (wp.array(accel.to_local(o), dtype=wp.vec3, device=dev),
-            wp.array((dvec / norm).astype(np.float32), dtype=wp.vec3, device=dev),
-            wp.array(np.minimum(tm, np.finfo(np.float32).max).astype(np.float32), dtype=float, device=dev))
+    cpu = dev == "cpu"
+    return (wp.array(o, dtype=wp.vec3d, device=dev, copy=not cpu),
+            wp.array(dvec, dtype=wp.vec3d, device=dev, copy=not cpu),
+            wp.array(tm, dtype=wp.float64, device=dev, copy=not cpu))
+
+
+def _out(shape, dtype, wp_dtype, device):
+    """A numpy output array and the Warp array kernels write it through (the same memory on the CPU)."""
+    host = np.empty(shape, dtype=dtype)
+    if device == "cpu":
+        return host, wp.array(host, dtype=wp_dtype, device=device, copy=False)
+    return host, wp.empty(shape[0], dtype=wp_dtype, device=device)
+
+
+def _check(bad) -> None:
+    if bad.numpy()[0]:
+        raise ValueError("directions must be non-zero and every component finite")
+
+
+def _center(accel: Accel):
+    return wp.vec3d(*(float(c) for c in accel.center))
 
 
 def trace(scene, origins, directions, tmax=np.inf, device: str | None = None, accel: Accel | None = None):
@@ -141,15 +157,17 @@ def trace(scene, origins, directions, tmax=np.inf, device: str | None = None, ac
     """
     accel = accel or Accel(load_scene(scene), device)
     o, d, tm = _rays(accel, origins, directions, tmax)
-    n, dev = o.shape[0], accel.device
-    t = wp.zeros(n, dtype=float, device=dev)
-    tri = wp.zeros(n, dtype=wp.int32, device=dev)
-    uv = wp.zeros(n, dtype=wp.vec2, device=dev)
-    launch_chunked(closest_hit_kernel, n, lambda off, cnt: [accel.geometry, o, d, tm, off, t, tri, uv], dev)
-    tri_np = tri.numpy()
-    t_np = np.where(tri_np >= 0, t.numpy(), np.inf).astype(np.float32)
-    obj = np.where(tri_np >= 0, accel.tri_object[np.maximum(tri_np, 0)], -1).astype(np.int32)
-    return {"t": t_np, "triangle": tri_np, "barycentric": uv.numpy(), "object": obj}
+    n, dev, c = o.shape[0], accel.device, _center(accel)
+    (t_np, t), (tri_np, tri), (uv_np, uv), (obj, ob) = (
+        _out((n,), np.float32, float, dev), _out((n,), np.int32, wp.int32, dev),
+        _out((n, 2), np.float32, wp.vec2, dev), _out((n,), np.int32, wp.int32, dev))
+    bad = wp.zeros(1, dtype=wp.int32, device=dev)
+    launch_chunked(closest_hit_kernel, n,
+                   lambda off, cnt: [accel.geometry, accel.tri_object_dev, o, d, tm, c, off, t, tri, uv, ob, bad], dev)
+    _check(bad)
+    if dev != "cpu":
+        t_np, tri_np, uv_np, obj = t.numpy(), tri.numpy(), uv.numpy(), ob.numpy()
+    return {"t": t_np, "triangle": tri_np, "barycentric": uv_np, "object": obj}
 
 
 def occluded(scene, origins, directions, tmax=np.inf, device: str | None = None, accel: Accel | None = None):
@@ -157,6 +175,9 @@ def occluded(scene, origins, directions, tmax=np.inf, device: str | None = None,
     accel = accel or Accel(load_scene(scene), device)
     o, d, tm = _rays(accel, origins, directions, tmax)
     n, dev = o.shape[0], accel.device
-    out = wp.zeros(n, dtype=wp.int32, device=dev)
-    launch_chunked(any_hit_kernel, n, lambda off, cnt: [accel.geometry, o, d, tm, off, out], dev)
-    return out.numpy().astype(bool)
+    c = _center(accel)
+    host, out = _out((n,), np.uint8, wp.uint8, dev)
+    bad = wp.zeros(1, dtype=wp.int32, device=dev)
+    launch_chunked(any_hit_kernel, n, lambda off, cnt: [accel.geometry, o, d, tm, c, off, out, bad], dev)
+    _check(bad)
+    return (host if dev == "cpu" else out.numpy()).view(bool)

@@ -11,20 +11,24 @@ The distance t is taken from the plane equation, t = (v0 − o)·n / (d·n), onc
 have accepted the hit: unlike the sheared-space t of the paper it stays accurate for slivers,
 whose edge functions nearly cancel.
 
-Scene queries traverse a ``wp.Bvh`` built over *padded* triangle boxes (see
-:mod:`raytrace.numerics`), so the BVH's float32 slab test cannot cull a box the triangle test
-would have hit. Zero-area triangles are left out of the BVH (they cannot be hit); ``items`` maps
-a BVH item to its triangle id. Ties in t go to the lower triangle id, whatever order the BVH
-visits them in.
+Scene queries traverse our own BVH (built by :mod:`raytrace.bvh_build`, layout and slab test in
+:mod:`raytrace.bvh_traverse`) over *padded* triangle boxes (see :mod:`raytrace.numerics`), so the
+float32 slab test cannot cull a box the triangle test would have hit. The traversal visits the
+nearer child first and skips every box that the ray enters beyond the current hit. Zero-area
+triangles are left out of the BVH (they cannot be hit); each leaf slot carries its triangle's id
+and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH visits them in.
 """
 import warp as wp
+
+from . import numerics
+from .bvh_traverse import MISS, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, safe_inv, vec_stack_f, vec_stack_i
 
 
 @wp.struct
 class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
-    bvh: wp.uint64
-    items: wp.array(dtype=wp.int32)       # BVH item → triangle id
+    nodes: wp.array(dtype=BvhNode)        # the BVH's inner nodes, the root first
+    leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
@@ -160,17 +164,53 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     h.t = tmax
     h.tri = -1
     r = shear_ray(o, d)
-    query = wp.bvh_query_ray(g.bvh, o, d)
-    item = int(0)
-    while wp.bvh_query_next(query, item, h.t):
-        idx = g.items[item]
-        f = g.faces[idx]
-        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], h.t)
-        if res[0] > 0.0 and (res[0] < h.t or (res[0] == h.t and (h.tri < 0 or idx < h.tri))):
-            h.t = res[0]
-            h.tri = idx
-            h.u = res[1]
-            h.v = res[2]
+    inv = safe_inv(d)
+    st_ref = vec_stack_i()
+    st_t = vec_stack_f()
+    sp = int(0)
+    ref = int(0)
+    while True:
+        if ref >= 0:
+            nd = g.nodes[ref]
+            t0 = box_entry(nd.lo0, nd.hi0, o, inv, h.t)
+            t1 = box_entry(nd.lo1, nd.hi1, o, inv, h.t)
+            if t0 < MISS:
+                if t1 < MISS:
+                    if t1 < t0:
+                        st_ref[sp] = nd.c0
+                        st_t[sp] = t0
+                        ref = nd.c1
+                    else:
+                        st_ref[sp] = nd.c1
+                        st_t[sp] = t1
+                        ref = nd.c0
+                    sp += 1
+                else:
+                    ref = nd.c0
+                continue
+            if t1 < MISS:
+                ref = nd.c1
+                continue
+        else:
+            s0 = leaf_start(ref)
+            for k in range(s0, s0 + leaf_count(ref)):
+                lt = g.leaf_tris[k]
+                res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, h.t)
+                if res[0] > 0.0 and (res[0] < h.t or (res[0] == h.t and (h.tri < 0 or lt.tri < h.tri))):
+                    h.t = res[0]
+                    h.tri = lt.tri
+                    h.u = res[1]
+                    h.v = res[2]
+        # pop the nearest pending entry that still starts before the current hit
+        found = bool(False)
+        tcut = h.t * wp.static(numerics.BOX_TFAR_SCALE)
+        while sp > 0 and not found:
+            sp -= 1
+            if st_t[sp] <= tcut:
+                ref = st_ref[sp]
+                found = True
+        if not found:
+            break
     return h
 
 
@@ -178,11 +218,39 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
 def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
-    query = wp.bvh_query_ray(g.bvh, o, d)
-    item = int(0)
-    while wp.bvh_query_next(query, item, tmax):
-        f = g.faces[g.items[item]]
-        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], tmax)
-        if res[0] > 0.0 and res[0] < tmax:
-            return True
+    inv = safe_inv(d)
+    st_ref = vec_stack_i()
+    sp = int(0)
+    ref = int(0)
+    while True:
+        if ref >= 0:
+            nd = g.nodes[ref]
+            t0 = box_entry(nd.lo0, nd.hi0, o, inv, tmax)
+            t1 = box_entry(nd.lo1, nd.hi1, o, inv, tmax)
+            if t0 < MISS:
+                if t1 < MISS:
+                    if t1 < t0:
+                        st_ref[sp] = nd.c0
+                        ref = nd.c1
+                    else:
+                        st_ref[sp] = nd.c1
+                        ref = nd.c0
+                    sp += 1
+                else:
+                    ref = nd.c0
+                continue
+            if t1 < MISS:
+                ref = nd.c1
+                continue
+        else:
+            s0 = leaf_start(ref)
+            for k in range(s0, s0 + leaf_count(ref)):
+                lt = g.leaf_tris[k]
+                res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, tmax)
+                if res[0] > 0.0 and res[0] < tmax:
+                    return True
+        if sp == 0:
+            break
+        sp -= 1
+        ref = st_ref[sp]
     return False

@@ -3,6 +3,7 @@ both sides of a glass surface, perturbed shading normals, and the shadow-termina
 import warp as wp
 
 from . import numerics
+from .bvh_traverse import MISS, box_entry, leaf_count, leaf_start, safe_inv, vec_stack_i
 from .intersect import Geometry, intersect_triangle, shear_ray
 from .shading import Materials
 from .textures import TextureTable, height_gradient, sample_texture
@@ -29,23 +30,46 @@ def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, 
     eps = 2.0 * wp.static(numerics.RAY_OFFSET_REL) * wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
     o = p - eps * d
     r = shear_ray(o, d)
-    query = wp.bvh_query_ray(g.bvh, o, d)
-    item = int(0)
+    inv = safe_inv(d)
+    reach = 2.0 * eps
     out = wp.vec2(1.0, 0.0)
-    while wp.bvh_query_next(query, item, 2.0 * eps):
-        idx = g.items[item]
-        if idx == skip:
-            continue
-        m = g.tri_material[idx]
-        if max3(mats.kt[m]) <= 0.0:
-            continue
-        f = g.faces[idx]
-        n = wp.cross(g.vertices[f[1]] - g.vertices[f[0]], g.vertices[f[2]] - g.vertices[f[0]])
-        if (wp.dot(d, n) < 0.0) == entering:
-            continue  # same sense as this face (e.g. its neighbour across an edge): not an interface pair
-        res = intersect_triangle(r, g.vertices[f[0]], g.vertices[f[1]], g.vertices[f[2]], 2.0 * eps)
-        if res[0] > 0.0:
-            out = wp.vec2(mats.ior[m], 1.0)
+    st_ref = vec_stack_i()
+    sp = int(0)
+    ref = int(0)
+    while True:
+        if ref >= 0:
+            nd = g.nodes[ref]
+            hit0 = box_entry(nd.lo0, nd.hi0, o, inv, reach) < MISS
+            hit1 = box_entry(nd.lo1, nd.hi1, o, inv, reach) < MISS
+            if hit0 and hit1:
+                st_ref[sp] = nd.c1
+                sp += 1
+            if hit0:
+                ref = nd.c0
+                continue
+            if hit1:
+                ref = nd.c1
+                continue
+        else:
+            s0 = leaf_start(ref)
+            for k in range(s0, s0 + leaf_count(ref)):
+                lt = g.leaf_tris[k]
+                idx = lt.tri
+                if idx == skip:
+                    continue
+                m = g.tri_material[idx]
+                if max3(mats.kt[m]) <= 0.0:
+                    continue
+                n = wp.cross(lt.p1 - lt.p0, lt.p2 - lt.p0)
+                if (wp.dot(d, n) < 0.0) == entering:
+                    continue  # same sense as this face (e.g. its neighbour across an edge): not an interface pair
+                res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, reach)
+                if res[0] > 0.0:
+                    out = wp.vec2(mats.ior[m], 1.0)
+        if sp == 0:
+            break
+        sp -= 1
+        ref = st_ref[sp]
     return out
 
 

@@ -1,0 +1,217 @@
+"""Warp kernels of our BVH builder (see :mod:`raytrace.bvh_build` for the host side).
+
+A top-down binned-SAH build over item boxes. One thread builds one subtree from a task (a range
+of the item permutation ``idx``, the parent node and the side it hangs from), depth first with an
+explicit stack, partitioning ``idx`` in place. The host runs the top of the tree on one thread
+until the remaining tasks are small, then the tasks on every core.
+
+Inner node ``n`` keeps both children's boxes (``lo0``/``hi0`` and ``lo1``/``hi1``) and references
+(``c0``/``c1``): a reference ``>= 0`` is an inner node, ``< 0`` a leaf ``-(start·8 + count − 1) − 1``
+over ``idx[start:start + count]`` (1 ≤ count ≤ 8).
+"""
+import warp as wp
+
+#: Bins per axis of the SAH sweep.
+NBINS = 16
+#: Slots of the builder's task stack (a subtree's depth can grow by one per level).
+BUILD_STACK = 64
+
+vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
+
+BIG = 3.0e38
+
+
+@wp.func
+def half_area(lo: wp.vec3, hi: wp.vec3) -> float:
+    e = hi - lo
+    return e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+
+
+@wp.func
+def leaf_ref(start: int, count: int) -> int:
+    return -(start * 8 + count - 1) - 1
+
+
+@wp.func
+def bin_of(c: float, cmin: float, scale: float) -> int:
+    b = int((c - cmin) * scale)
+    return wp.clamp(b, 0, NBINS - 1)
+
+
+@wp.kernel
+def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: wp.array(dtype=wp.vec3),
+                 idx: wp.array(dtype=wp.int32),
+                 task_start: wp.array(dtype=wp.int32), task_count: wp.array(dtype=wp.int32),
+                 task_parent: wp.array(dtype=wp.int32), task_side: wp.array(dtype=wp.int32),
+                 task_depth: wp.array(dtype=wp.int32), task_node_base: wp.array(dtype=wp.int32),
+                 offset: int, emit_below: int, leaf_max: int, sah_depth_max: int, trav_cost: float,
+                 out_start: wp.array(dtype=wp.int32), out_count: wp.array(dtype=wp.int32),
+                 out_parent: wp.array(dtype=wp.int32), out_side: wp.array(dtype=wp.int32),
+                 out_depth: wp.array(dtype=wp.int32), out_n: wp.array(dtype=wp.int32),
+                 n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
+                 n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
+                 n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+                 nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32),
+                 bcnt: wp.array2d(dtype=wp.int32), blo: wp.array2d(dtype=wp.vec3), bhi: wp.array2d(dtype=wp.vec3),
+                 rcost: wp.array2d(dtype=float)):
+    tid = wp.tid() + offset
+    st_s = vec_stack_i()
+    st_c = vec_stack_i()
+    st_p = vec_stack_i()
+    st_side = vec_stack_i()
+    st_d = vec_stack_i()
+    st_s[0] = task_start[tid]
+    st_c[0] = task_count[tid]
+    st_p[0] = task_parent[tid]
+    st_side[0] = task_side[tid]
+    st_d[0] = task_depth[tid]
+    sp = int(1)
+    node_next = task_node_base[tid]
+    deepest = int(0)
+    while sp > 0:
+        sp -= 1
+        s = st_s[sp]
+        c = st_c[sp]
+        p = st_p[sp]
+        side = st_side[sp]
+        depth = st_d[sp]
+        deepest = wp.max(deepest, depth)
+        if p >= 0 and c <= emit_below:
+            k = wp.atomic_add(out_n, 0, 1)
+            out_start[k] = s
+            out_count[k] = c
+            out_parent[k] = p
+            out_side[k] = side
+            out_depth[k] = depth
+            continue
+        if p >= 0 and c == 1:
+            if side == 0:
+                n_c0[p] = leaf_ref(s, 1)
+            else:
+                n_c1[p] = leaf_ref(s, 1)
+            continue
+        # node box and centroid bounds
+        blo_n = wp.vec3(BIG)
+        bhi_n = wp.vec3(-BIG)
+        cmin = wp.vec3(BIG)
+        cmax = wp.vec3(-BIG)
+        for i in range(s, s + c):
+            j = idx[i]
+            blo_n = wp.min(blo_n, lo[j])
+            bhi_n = wp.max(bhi_n, hi[j])
+            cmin = wp.min(cmin, cen[j])
+            cmax = wp.max(cmax, cen[j])
+        ext = cmax - cmin
+        scale = wp.vec3(0.0)
+        for a in range(3):
+            if ext[a] > 0.0:
+                scale[a] = float(NBINS) * 0.99999 / ext[a]
+        best_cost = float(BIG)
+        best_axis = int(-1)
+        best_bin = int(0)
+        if depth < sah_depth_max:
+            for q in range(3 * NBINS):
+                bcnt[tid, q] = 0
+                blo[tid, q] = wp.vec3(BIG)
+                bhi[tid, q] = wp.vec3(-BIG)
+            for i in range(s, s + c):
+                j = idx[i]
+                cj = cen[j]
+                lj = lo[j]
+                hj = hi[j]
+                for a in range(3):
+                    if scale[a] > 0.0:
+                        q = a * NBINS + bin_of(cj[a], cmin[a], scale[a])
+                        bcnt[tid, q] = bcnt[tid, q] + 1
+                        blo[tid, q] = wp.min(blo[tid, q], lj)
+                        bhi[tid, q] = wp.max(bhi[tid, q], hj)
+            for a in range(3):
+                if scale[a] > 0.0:
+                    rl = wp.vec3(BIG)
+                    rh = wp.vec3(-BIG)
+                    rn = int(0)
+                    for bb in range(NBINS - 1):
+                        b = NBINS - 1 - bb
+                        q = a * NBINS + b
+                        rl = wp.min(rl, blo[tid, q])
+                        rh = wp.max(rh, bhi[tid, q])
+                        rn += bcnt[tid, q]
+                        rcost[tid, q] = wp.where(rn > 0, half_area(rl, rh) * float(rn), 0.0)
+                    ll = wp.vec3(BIG)
+                    lh = wp.vec3(-BIG)
+                    ln = int(0)
+                    for b in range(1, NBINS):
+                        q = a * NBINS + b - 1
+                        ll = wp.min(ll, blo[tid, q])
+                        lh = wp.max(lh, bhi[tid, q])
+                        ln += bcnt[tid, q]
+                        if ln > 0 and ln < c:
+                            cost = half_area(ll, lh) * float(ln) + rcost[tid, q + 1]
+                            if cost < best_cost:
+                                best_cost = cost
+                                best_axis = a
+                                best_bin = b
+        area = half_area(blo_n, bhi_n)
+        split_cost = trav_cost + best_cost / wp.max(area, 1.0e-30)
+        if p >= 0 and c <= leaf_max and float(c) <= split_cost:
+            if side == 0:
+                n_c0[p] = leaf_ref(s, c)
+            else:
+                n_c1[p] = leaf_ref(s, c)
+            continue
+        nl = int(0)
+        l0 = wp.vec3(BIG)
+        h0 = wp.vec3(-BIG)
+        l1 = wp.vec3(BIG)
+        h1 = wp.vec3(-BIG)
+        if best_axis >= 0:
+            i = s
+            jj = s + c - 1
+            while i <= jj:
+                j = idx[i]
+                if bin_of(cen[j][best_axis], cmin[best_axis], scale[best_axis]) < best_bin:
+                    l0 = wp.min(l0, lo[j])
+                    h0 = wp.max(h0, hi[j])
+                    i += 1
+                else:
+                    l1 = wp.min(l1, lo[j])
+                    h1 = wp.max(h1, hi[j])
+                    idx[i] = idx[jj]
+                    idx[jj] = j
+                    jj -= 1
+            nl = i - s
+        else:
+            # no SAH split (too deep, or every centroid equal): halve the range as it stands
+            nl = c // 2
+            for i in range(s, s + nl):
+                l0 = wp.min(l0, lo[idx[i]])
+                h0 = wp.max(h0, hi[idx[i]])
+            for i in range(s + nl, s + c):
+                l1 = wp.min(l1, lo[idx[i]])
+                h1 = wp.max(h1, hi[idx[i]])
+        n = node_next
+        node_next += 1
+        if p >= 0:
+            if side == 0:
+                n_c0[p] = n
+            else:
+                n_c1[p] = n
+        n_lo0[n] = l0
+        n_hi0[n] = h0
+        n_lo1[n] = l1
+        n_hi1[n] = h1
+        # right below left, so the left subtree is built (and numbered) first
+        st_s[sp] = s + nl
+        st_c[sp] = c - nl
+        st_p[sp] = n
+        st_side[sp] = 1
+        st_d[sp] = depth + 1
+        sp += 1
+        st_s[sp] = s
+        st_c[sp] = nl
+        st_p[sp] = n
+        st_side[sp] = 0
+        st_d[sp] = depth + 1
+        sp += 1
+    nodes_used[tid] = node_next - task_node_base[tid]
+    max_depth[tid] = deepest

@@ -1,0 +1,80 @@
+"""Node layout and traversal helpers of our BVH, as Warp types and functions (no host code).
+
+The tree is built by :mod:`raytrace.bvh_build`. Each inner node holds the boxes of both its
+children, so one node fetch (56 bytes) decides which children the ray enters and in which order.
+A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
+over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order).
+
+The slab test is made conservative (Ize, "Robust BVH ray traversal", JCGT 2013): the exit
+distance is scaled up by ``numerics.BOX_TFAR_SCALE`` before it is compared with the entry distance,
+so float32 rounding of the slab distances cannot cull a box the ray touches. Zero direction
+components use a finite reciprocal, so no 0·∞ = NaN arises for an origin on a box plane.
+"""
+import warp as wp
+
+from . import numerics
+
+#: Slots of the traversal stack. The builder keeps the depth below this (it checks), and an
+#: ordered traversal pushes at most one entry per level.
+TRAVERSAL_STACK = 64
+
+vec_stack_i = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.int32)
+vec_stack_f = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.float32)
+
+#: Entry distance meaning "the ray misses the box".
+MISS = 3.4e38
+
+
+@wp.struct
+class BvhNode:
+    """An inner node: the boxes and references of its two children."""
+    lo0: wp.vec3
+    c0: wp.int32
+    hi0: wp.vec3
+    c1: wp.int32
+    lo1: wp.vec3
+    hi1: wp.vec3
+
+
+@wp.struct
+class LeafTri:
+    """One triangle slot of a leaf: its vertices (float32, as in ``Geometry.vertices``) and id."""
+    p0: wp.vec3
+    p1: wp.vec3
+    p2: wp.vec3
+    tri: wp.int32
+
+
+@wp.func
+def safe_inv(d: wp.vec3) -> wp.vec3:
+    """Component-wise 1/d, with zero (and denormal) components replaced by ±1e30 (finite)."""
+    tiny = wp.static(numerics.RAY_INV_DIR_MIN)
+    x = wp.where(wp.abs(d[0]) < tiny, wp.where(d[0] < 0.0, -tiny, tiny), d[0])
+    y = wp.where(wp.abs(d[1]) < tiny, wp.where(d[1] < 0.0, -tiny, tiny), d[1])
+    z = wp.where(wp.abs(d[2]) < tiny, wp.where(d[2] < 0.0, -tiny, tiny), d[2])
+    return wp.vec3(1.0 / x, 1.0 / y, 1.0 / z)
+
+
+@wp.func
+def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -> float:
+    """Distance where the ray o + t·d (inv = 1/d) enters the box, clamped to ≥ 0; ``MISS`` when it
+    misses it or enters beyond tcur (both compared after the conservative scaling)."""
+    ax = (lo[0] - o[0]) * inv[0]
+    bx = (hi[0] - o[0]) * inv[0]
+    ay = (lo[1] - o[1]) * inv[1]
+    by = (hi[1] - o[1]) * inv[1]
+    az = (lo[2] - o[2]) * inv[2]
+    bz = (hi[2] - o[2]) * inv[2]
+    tn = wp.max(wp.max(wp.min(ax, bx), wp.min(ay, by)), wp.max(wp.min(az, bz), 0.0))
+    tf = wp.min(wp.min(wp.max(ax, bx), wp.max(ay, by)), wp.min(wp.max(az, bz), tcur))
+    return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
+
+
+@wp.func
+def leaf_start(ref: int) -> int:
+    return (-ref - 1) >> 3
+
+
+@wp.func
+def leaf_count(ref: int) -> int:
+    return ((-ref - 1) & 7) + 1
