@@ -56,6 +56,18 @@ def safe_inv(d: wp.vec3) -> wp.vec3:
 
 
 @wp.func
+def fmin(a: float, b: float) -> float:
+    """min as one instruction (minss): no NaN can reach the slab test (see ``safe_inv``), so the
+    NaN-aware ``wp.min`` is not needed there."""
+    return wp.where(a < b, a, b)
+
+
+@wp.func
+def fmax(a: float, b: float) -> float:
+    return wp.where(a > b, a, b)
+
+
+@wp.func
 def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -> float:
     """Distance where the ray o + t·d (inv = 1/d) enters the box, clamped to ≥ 0; ``MISS`` when it
     misses it or enters beyond tcur (both compared after the conservative scaling)."""
@@ -65,8 +77,8 @@ def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -
     by = (hi[1] - o[1]) * inv[1]
     az = (lo[2] - o[2]) * inv[2]
     bz = (hi[2] - o[2]) * inv[2]
-    tn = wp.max(wp.max(wp.min(ax, bx), wp.min(ay, by)), wp.max(wp.min(az, bz), 0.0))
-    tf = wp.min(wp.min(wp.max(ax, bx), wp.max(ay, by)), wp.min(wp.max(az, bz), tcur))
+    tn = fmax(fmax(fmin(ax, bx), fmin(ay, by)), fmax(fmin(az, bz), 0.0))
+    tf = fmin(fmin(fmax(ax, bx), fmax(ay, by)), fmin(fmax(az, bz), tcur))
     return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
 
 
