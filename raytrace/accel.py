@@ -10,7 +10,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build, numerics
-from .bvh_traverse import BvhNode, LeafTri
+from .bvh_traverse import Bvh4Node, BvhNode, LeafTri
 from .intersect import Geometry
 from .parallel import launch_chunked
 from .query_kernels import any_hit_kernel, closest_hit_kernel
@@ -68,10 +68,12 @@ class Accel:
         d = self.device
         built = bvh_build.build(lowers, uppers, "cpu")
         self.bvh_depth, self.bvh_nodes = built.depth, built.node_count
+        nodes4, self.bvh4_depth = bvh_build.collapse4(built.nodes)
         slots = self.items[built.order]
         leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
             nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
+            nodes4=wp.array(nodes4, dtype=Bvh4Node, device=d),
             leaf_tris=wp.array(leaf, dtype=LeafTri, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),
@@ -83,7 +85,7 @@ class Accel:
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
-        for k in ("nodes", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
+        for k in ("nodes", "nodes4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
                   "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g

@@ -14,7 +14,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build_kernels as bk
-from .bvh_traverse import TRAVERSAL_STACK, BvhNode, LeafTri
+from .bvh_traverse import ANY_STACK, TRAVERSAL_STACK, Bvh4Node, BvhNode, LeafTri
 from .parallel import launch_chunked, load_kernel, worker_count
 
 #: Most items in one leaf (the reference encoding allows up to 8).
@@ -79,11 +79,7 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
                   device=d)
 
     def scratch_for(k):
-        return [wp.zeros((k, 3 * bk.NBINS), dtype=wp.int32, device=d),
-                wp.zeros((k, 3 * bk.NBINS), dtype=wp.vec3, device=d),
-                wp.zeros((k, 3 * bk.NBINS), dtype=wp.vec3, device=d),
-                wp.zeros((k, 3 * bk.NBINS), dtype=float, device=d),
-                _i32(k, d), _i32(k, d)]
+        return [_i32(k, d), _i32(k, d)]
 
     root = [_i32(1, d, [v]) for v in (0, n, -1, 0, 0)]
     s1 = scratch_for(1)
@@ -114,6 +110,26 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
     for name, arr in zip(("lo0", "hi0", "lo1", "hi1", "c0", "c1"), node_arrays):
         nodes[name] = arr.numpy()[:n_nodes]
     return BuiltBvh(nodes, idx.numpy().copy(), depth, node_count)
+
+
+def collapse4(nodes: np.ndarray):
+    """The 4-wide tree (structured ``Bvh4Node`` array, root first) of a binary one, and its depth."""
+    d = "cpu"
+    arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
+    arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
+    n = len(nodes)
+    queue, depth = _i32(n, d), _i32(n, d)
+    out = [wp.zeros(n, dtype=wp.vec4, device=d) for _ in range(6)] + [wp.zeros(n, dtype=bk.vec4i, device=d)]
+    count = _i32(2, d)
+    load_kernel(bk.collapse4_kernel, d)
+    wp.launch(bk.collapse4_kernel, dim=1, inputs=[*arrs, queue, depth, *out, count], device=d)
+    m, deep = (int(x) for x in count.numpy())
+    if 3 * deep + 1 >= ANY_STACK:
+        raise RuntimeError(f"4-wide BVH depth {deep} does not fit the any-hit stack ({ANY_STACK})")
+    res = np.zeros(m, dtype=Bvh4Node.numpy_dtype())
+    for name, arr in zip(("lox", "loy", "loz", "hix", "hiy", "hiz", "child"), out):
+        res[name] = arr.numpy()[:m]
+    return res, deep
 
 
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:

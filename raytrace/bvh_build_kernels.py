@@ -17,6 +17,8 @@ NBINS = 16
 BUILD_STACK = 64
 
 vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
+vec_bins_i = wp.types.vector(length=3 * NBINS, dtype=wp.int32)
+vec_bins_f = wp.types.vector(length=3 * NBINS, dtype=wp.float32)
 
 BIG = 3.0e38
 
@@ -33,9 +35,9 @@ def leaf_ref(start: int, count: int) -> int:
 
 
 @wp.func
-def bin_of(c: float, cmin: float, scale: float) -> int:
+def bin_of(c: float, cmin: float, scale: float, nb: int) -> int:
     b = int((c - cmin) * scale)
-    return wp.clamp(b, 0, NBINS - 1)
+    return wp.clamp(b, 0, nb - 1)
 
 
 @wp.kernel
@@ -51,9 +53,7 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
                  n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
                  n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
                  n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
-                 nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32),
-                 bcnt: wp.array2d(dtype=wp.int32), blo: wp.array2d(dtype=wp.vec3), bhi: wp.array2d(dtype=wp.vec3),
-                 rcost: wp.array2d(dtype=float)):
+                 nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32)):
     tid = wp.tid() + offset
     st_s = vec_stack_i()
     st_c = vec_stack_i()
@@ -102,18 +102,23 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
             cmin = wp.min(cmin, cen[j])
             cmax = wp.max(cmax, cen[j])
         ext = cmax - cmin
+        nb = wp.min(NBINS, wp.max(4, c))  # fewer bins for small ranges: their set-up dominates there
         scale = wp.vec3(0.0)
         for a in range(3):
             if ext[a] > 0.0:
-                scale[a] = float(NBINS) * 0.99999 / ext[a]
+                scale[a] = float(nb) * 0.99999 / ext[a]
         best_cost = float(BIG)
         best_axis = int(-1)
         best_bin = int(0)
         if depth < sah_depth_max:
-            for q in range(3 * NBINS):
-                bcnt[tid, q] = 0
-                blo[tid, q] = wp.vec3(BIG)
-                bhi[tid, q] = wp.vec3(-BIG)
+            bcnt = vec_bins_i()
+            blx = vec_bins_f(BIG)
+            bly = vec_bins_f(BIG)
+            blz = vec_bins_f(BIG)
+            bhx = vec_bins_f(-BIG)
+            bhy = vec_bins_f(-BIG)
+            bhz = vec_bins_f(-BIG)
+            rcost = vec_bins_f()
             for i in range(s, s + c):
                 j = idx[i]
                 cj = cen[j]
@@ -121,32 +126,36 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
                 hj = hi[j]
                 for a in range(3):
                     if scale[a] > 0.0:
-                        q = a * NBINS + bin_of(cj[a], cmin[a], scale[a])
-                        bcnt[tid, q] = bcnt[tid, q] + 1
-                        blo[tid, q] = wp.min(blo[tid, q], lj)
-                        bhi[tid, q] = wp.max(bhi[tid, q], hj)
+                        q = a * NBINS + bin_of(cj[a], cmin[a], scale[a], nb)
+                        bcnt[q] = bcnt[q] + 1
+                        blx[q] = wp.min(blx[q], lj[0])
+                        bly[q] = wp.min(bly[q], lj[1])
+                        blz[q] = wp.min(blz[q], lj[2])
+                        bhx[q] = wp.max(bhx[q], hj[0])
+                        bhy[q] = wp.max(bhy[q], hj[1])
+                        bhz[q] = wp.max(bhz[q], hj[2])
             for a in range(3):
                 if scale[a] > 0.0:
                     rl = wp.vec3(BIG)
                     rh = wp.vec3(-BIG)
                     rn = int(0)
-                    for bb in range(NBINS - 1):
-                        b = NBINS - 1 - bb
+                    for bb in range(nb - 1):
+                        b = nb - 1 - bb
                         q = a * NBINS + b
-                        rl = wp.min(rl, blo[tid, q])
-                        rh = wp.max(rh, bhi[tid, q])
-                        rn += bcnt[tid, q]
-                        rcost[tid, q] = wp.where(rn > 0, half_area(rl, rh) * float(rn), 0.0)
+                        rl = wp.min(rl, wp.vec3(blx[q], bly[q], blz[q]))
+                        rh = wp.max(rh, wp.vec3(bhx[q], bhy[q], bhz[q]))
+                        rn += bcnt[q]
+                        rcost[q] = wp.where(rn > 0, half_area(rl, rh) * float(rn), 0.0)
                     ll = wp.vec3(BIG)
                     lh = wp.vec3(-BIG)
                     ln = int(0)
-                    for b in range(1, NBINS):
+                    for b in range(1, nb):
                         q = a * NBINS + b - 1
-                        ll = wp.min(ll, blo[tid, q])
-                        lh = wp.max(lh, bhi[tid, q])
-                        ln += bcnt[tid, q]
+                        ll = wp.min(ll, wp.vec3(blx[q], bly[q], blz[q]))
+                        lh = wp.max(lh, wp.vec3(bhx[q], bhy[q], bhz[q]))
+                        ln += bcnt[q]
                         if ln > 0 and ln < c:
-                            cost = half_area(ll, lh) * float(ln) + rcost[tid, q + 1]
+                            cost = half_area(ll, lh) * float(ln) + rcost[q + 1]
                             if cost < best_cost:
                                 best_cost = cost
                                 best_axis = a
@@ -169,7 +178,7 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
             jj = s + c - 1
             while i <= jj:
                 j = idx[i]
-                if bin_of(cen[j][best_axis], cmin[best_axis], scale[best_axis]) < best_bin:
+                if bin_of(cen[j][best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
                     l0 = wp.min(l0, lo[j])
                     h0 = wp.max(h0, hi[j])
                     i += 1
@@ -215,3 +224,86 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
         sp += 1
     nodes_used[tid] = node_next - task_node_base[tid]
     max_depth[tid] = deepest
+
+
+vec4i = wp.types.vector(length=4, dtype=wp.int32)
+
+
+@wp.kernel
+def collapse4_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
+                     n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
+                     n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+                     queue: wp.array(dtype=wp.int32), depth: wp.array(dtype=wp.int32),
+                     lox: wp.array(dtype=wp.vec4), loy: wp.array(dtype=wp.vec4), loz: wp.array(dtype=wp.vec4),
+                     hix: wp.array(dtype=wp.vec4), hiy: wp.array(dtype=wp.vec4), hiz: wp.array(dtype=wp.vec4),
+                     child: wp.array(dtype=vec4i), count: wp.array(dtype=wp.int32)):
+    """Binary tree → 4-wide tree, on one thread: each 4-wide node takes a binary node's two
+    children and keeps opening its inner child of largest area until it has four. ``queue[k]`` is
+    the binary node behind 4-wide node k; child 0 marks an empty slot (node 0 is the root)."""
+    qn = int(1)
+    queue[0] = 0
+    depth[0] = 0
+    k = int(0)
+    deepest = int(0)
+    while k < qn:
+        b = queue[k]
+        refs = vec4i(n_c0[b], n_c1[b], 0, 0)
+        l0 = n_lo0[b]
+        h0 = n_hi0[b]
+        l1 = n_lo1[b]
+        h1 = n_hi1[b]
+        sx = wp.vec4(l0[0], l1[0], 0.0, 0.0)
+        sy = wp.vec4(l0[1], l1[1], 0.0, 0.0)
+        sz = wp.vec4(l0[2], l1[2], 0.0, 0.0)
+        tx = wp.vec4(h0[0], h1[0], 0.0, 0.0)
+        ty = wp.vec4(h0[1], h1[1], 0.0, 0.0)
+        tz = wp.vec4(h0[2], h1[2], 0.0, 0.0)
+        m = int(2)
+        while m < 4:
+            best = int(-1)
+            best_a = float(-1.0)
+            for q in range(m):
+                if refs[q] >= 0:
+                    a = half_area(wp.vec3(sx[q], sy[q], sz[q]), wp.vec3(tx[q], ty[q], tz[q]))
+                    if a > best_a:
+                        best_a = a
+                        best = q
+            if best < 0:
+                break
+            c = refs[best]
+            refs[best] = n_c0[c]
+            sx[best] = n_lo0[c][0]
+            sy[best] = n_lo0[c][1]
+            sz[best] = n_lo0[c][2]
+            tx[best] = n_hi0[c][0]
+            ty[best] = n_hi0[c][1]
+            tz[best] = n_hi0[c][2]
+            refs[m] = n_c1[c]
+            sx[m] = n_lo1[c][0]
+            sy[m] = n_lo1[c][1]
+            sz[m] = n_lo1[c][2]
+            tx[m] = n_hi1[c][0]
+            ty[m] = n_hi1[c][1]
+            tz[m] = n_hi1[c][2]
+            m += 1
+        out = vec4i(0, 0, 0, 0)
+        for q in range(m):
+            r = refs[q]
+            if r >= 0:
+                queue[qn] = r
+                depth[qn] = depth[k] + 1
+                deepest = wp.max(deepest, depth[k] + 1)
+                out[q] = qn
+                qn += 1
+            else:
+                out[q] = r
+        lox[k] = sx
+        loy[k] = sy
+        loz[k] = sz
+        hix[k] = tx
+        hiy[k] = ty
+        hiz[k] = tz
+        child[k] = out
+        k += 1
+    count[0] = qn
+    count[1] = deepest

@@ -2,6 +2,8 @@
 
 The tree is built by :mod:`raytrace.bvh_build`. Each inner node holds the boxes of both its
 children, so one node fetch (56 bytes) decides which children the ray enters and in which order.
+Any-hit queries use the same tree collapsed to 4-wide nodes (``Bvh4Node``): measured, that is
+faster for shadow rays, and slower for closest hits, which keep the binary tree.
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
 over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order).
 
@@ -21,6 +23,11 @@ TRAVERSAL_STACK = 64
 vec_stack_i = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.int32)
 vec_stack_f = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.float32)
 
+#: Slots of the any-hit stack over the 4-wide tree: a node pushes up to 4 and pops 1, and the
+#: 4-wide tree is never deeper than the binary one.
+ANY_STACK = 3 * TRAVERSAL_STACK
+vec_any_stack = wp.types.vector(length=ANY_STACK, dtype=wp.int32)
+
 #: Entry distance meaning "the ray misses the box".
 MISS = 3.4e38
 
@@ -34,6 +41,22 @@ class BvhNode:
     c1: wp.int32
     lo1: wp.vec3
     hi1: wp.vec3
+
+
+vec4i = wp.types.vector(length=4, dtype=wp.int32)
+
+
+@wp.struct
+class Bvh4Node:
+    """A 4-wide inner node: its children's boxes, one coordinate of all four per vec4, and their
+    references (0: an empty slot, since the root is nobody's child)."""
+    lox: wp.vec4
+    loy: wp.vec4
+    loz: wp.vec4
+    hix: wp.vec4
+    hiy: wp.vec4
+    hiz: wp.vec4
+    child: vec4i
 
 
 @wp.struct
@@ -80,6 +103,23 @@ def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -
     tn = fmax(fmax(fmin(ax, bx), fmin(ay, by)), fmax(fmin(az, bz), 0.0))
     tf = fmin(fmin(fmax(ax, bx), fmax(ay, by)), fmin(fmax(az, bz), tcur))
     return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
+
+
+@wp.func
+def box4_entries(nd: Bvh4Node, o: wp.vec3, inv: wp.vec3, tcur: float) -> wp.vec4:
+    """``box_entry`` of the four children of a 4-wide node (``MISS`` for empty slots)."""
+    out = wp.vec4(MISS)
+    for q in range(4):
+        ax = (nd.lox[q] - o[0]) * inv[0]
+        bx = (nd.hix[q] - o[0]) * inv[0]
+        ay = (nd.loy[q] - o[1]) * inv[1]
+        by = (nd.hiy[q] - o[1]) * inv[1]
+        az = (nd.loz[q] - o[2]) * inv[2]
+        bz = (nd.hiz[q] - o[2]) * inv[2]
+        tn = fmax(fmax(fmin(ax, bx), fmin(ay, by)), fmax(fmin(az, bz), 0.0))
+        tf = fmin(fmin(fmax(ax, bx), fmax(ay, by)), fmin(fmax(az, bz), tcur))
+        out[q] = wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE) and nd.child[q] != 0, tn, MISS)
+    return out
 
 
 @wp.func

@@ -13,21 +13,23 @@ whose edge functions nearly cancel.
 
 Scene queries traverse our own BVH (built by :mod:`raytrace.bvh_build`, layout and slab test in
 :mod:`raytrace.bvh_traverse`) over *padded* triangle boxes (see :mod:`raytrace.numerics`), so the
-float32 slab test cannot cull a box the triangle test would have hit. The traversal visits the
-nearer child first and skips every box that the ray enters beyond the current hit. Zero-area
+float32 slab test cannot cull a box the triangle test would have hit. Closest-hit traversal visits
+the nearer child first and skips every box that the ray enters beyond the current hit; any-hit
+traversal runs over the 4-wide collapse of the same tree and stops at the first hit. Zero-area
 triangles are left out of the BVH (they cannot be hit); each leaf slot carries its triangle's id
 and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH visits them in.
 """
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import MISS, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, safe_inv, vec_stack_f, vec_stack_i
+from .bvh_traverse import MISS, Bvh4Node, BvhNode, box4_entries, LeafTri, box_entry, leaf_count, leaf_start, safe_inv, vec_any_stack, vec_stack_f, vec_stack_i
 
 
 @wp.struct
 class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
     nodes: wp.array(dtype=BvhNode)        # the BVH's inner nodes, the root first
+    nodes4: wp.array(dtype=Bvh4Node)      # the same tree, 4 wide (any-hit queries)
     leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
@@ -219,29 +221,17 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
     inv = safe_inv(d)
-    st_ref = vec_stack_i()
+    st_ref = vec_any_stack()
     sp = int(0)
     ref = int(0)
     while True:
         if ref >= 0:
-            nd = g.nodes[ref]
-            t0 = box_entry(nd.lo0, nd.hi0, o, inv, tmax)
-            t1 = box_entry(nd.lo1, nd.hi1, o, inv, tmax)
-            if t0 < MISS:
-                if t1 < MISS:
-                    if t1 < t0:
-                        st_ref[sp] = nd.c0
-                        ref = nd.c1
-                    else:
-                        st_ref[sp] = nd.c1
-                        ref = nd.c0
+            nd = g.nodes4[ref]
+            tq = box4_entries(nd, o, inv, tmax)
+            for q in range(4):
+                if tq[q] < MISS:
+                    st_ref[sp] = nd.child[q]
                     sp += 1
-                else:
-                    ref = nd.c0
-                continue
-            if t1 < MISS:
-                ref = nd.c1
-                continue
         else:
             s0 = leaf_start(ref)
             for k in range(s0, s0 + leaf_count(ref)):

@@ -1,0 +1,135 @@
+"""Our BVH (raytrace.bvh_build): tree invariants, and any-hit queries against Embree's occluded."""
+import numpy as np
+import pytest
+import trimesh
+
+import raytrace
+from raytrace import bvh_build
+from raytrace.accel import Accel, padded_boxes
+from raytrace.bvh_traverse import ANY_STACK, TRAVERSAL_STACK
+from raytrace.embree_ref import EmbreeReference
+from raytrace.scene import shipped_scene
+from raytrace.verify import camera_and_random_rays
+from conftest import mesh_scene
+
+
+def _leaf(ref):
+    k = -ref - 1
+    return k >> 3, (k & 7) + 1
+
+
+def walk_binary(b: bvh_build.BuiltBvh, lo, hi):
+    """Every item in exactly one leaf, every child box inside its parent's, leaves hold their items."""
+    seen = np.zeros(len(lo), int)
+    stack, depth = [(0, None, 0)], 0
+    while stack:
+        ref, box, dep = stack.pop()
+        depth = max(depth, dep)
+        if ref >= 0:
+            nd = b.nodes[ref]
+            for side in "01":
+                cl, ch = nd["lo" + side], nd["hi" + side]
+                if box is not None:
+                    assert np.all(cl >= box[0]) and np.all(ch <= box[1])
+                stack.append((int(nd["c" + side]), (cl, ch), dep + 1))
+        else:
+            s, c = _leaf(ref)
+            assert 1 <= c <= bvh_build.LEAF_MAX or len(lo) == 1
+            items = b.order[s:s + c]
+            seen[items] += 1
+            assert np.all(lo[items] >= box[0]) and np.all(hi[items] <= box[1])
+    assert len(lo) == 1 or np.all(seen == 1)
+    return depth
+
+
+def walk_wide(nodes4, order, lo, hi):
+    seen = np.zeros(len(lo), int)
+    stack = [(0, None)]
+    while stack:
+        ref, box = stack.pop()
+        if ref >= 0:
+            nd = nodes4[ref]
+            kids = [q for q in range(4) if nd["child"][q] != 0]
+            assert len(kids) >= 2
+            for q in kids:
+                cl = np.array([nd["lox"][q], nd["loy"][q], nd["loz"][q]])
+                ch = np.array([nd["hix"][q], nd["hiy"][q], nd["hiz"][q]])
+                if box is not None:
+                    assert np.all(cl >= box[0]) and np.all(ch <= box[1])
+                stack.append((int(nd["child"][q]), (cl, ch)))
+        else:
+            s, c = _leaf(ref)
+            items = order[s:s + c]
+            seen[items] += 1
+            assert np.all(lo[items] >= box[0]) and np.all(hi[items] <= box[1])
+    assert len(lo) == 1 or np.all(seen == 1)
+
+
+def triangle_sets():
+    ico = trimesh.creation.icosphere(5)
+    yield "icosphere5", ico.vertices[ico.faces]
+    rng = np.random.default_rng(2)
+    yield "soup", rng.random((3000, 3, 3)) * 2 - 1
+    one = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], float)
+    yield "one", one
+    yield "two", np.concatenate([one, one + 2])
+    yield "1000 copies (equal centroids)", np.repeat(one, 1000, axis=0)
+    k = np.arange(30)
+    s = 2.0 ** -k
+    line = np.stack([np.stack([s, -s, -s], 1), np.stack([s, s, -s], 1), np.stack([s, 0 * s, s], 1)], 1)
+    yield "exponential line", np.concatenate([line, -line])
+
+
+@pytest.mark.parametrize("name,tri", list(triangle_sets()), ids=[n for n, _ in triangle_sets()])
+def test_tree_invariants(name, tri):
+    lo, hi = padded_boxes(tri, float(np.linalg.norm(tri.max((0, 1)) - tri.min((0, 1)))) or 1.0)
+    b = bvh_build.build(lo, hi)
+    assert sorted(b.order.tolist()) == list(range(len(tri)))
+    depth = walk_binary(b, lo, hi)
+    assert depth <= b.depth < TRAVERSAL_STACK - 1
+    nodes4, depth4 = bvh_build.collapse4(b.nodes)
+    assert depth4 <= b.depth and 3 * depth4 + 1 < ANY_STACK
+    walk_wide(nodes4, b.order, lo, hi)
+
+
+def _scenes():
+    rng = np.random.default_rng(5)
+    v = rng.random((1500, 3)) * 2 - 1
+    yield "soup", mesh_scene(v, np.arange(1500).reshape(500, 3))
+    ico = trimesh.creation.icosphere(4)
+    yield "icosphere", mesh_scene(ico.vertices, ico.faces)
+    yield "cornell", raytrace.load_scene(shipped_scene("cornell_box.toml"))
+
+
+@pytest.mark.parametrize("name,scene", list(_scenes()), ids=[n for n, _ in _scenes()])
+def test_any_hit_agrees_with_embree_occluded(name, scene, report):
+    scene = raytrace.load_scene(scene)
+    accel = Accel(scene, "cpu")
+    o, d = camera_and_random_rays(scene, accel, 20000, seed=3)
+    rng = np.random.default_rng(7)
+    tmax = rng.random(len(o)) * accel.extent
+    ours = raytrace.occluded(scene, o, d, tmax, accel=accel)
+    emb = EmbreeReference((scene.triangles - accel.center).astype(np.float32))
+    ol, dl = accel.to_local(o), d.astype(np.float32)
+    ref = emb.scene.run(ol, dl, dists=tmax.astype(np.float32), query="OCCLUDED") != -1
+    # where they differ, the closest hit must lie within float32 reach of tmax (a boundary case)
+    hits = raytrace.trace(scene, o, d, accel=accel)
+    near_end = np.abs(hits["t"] - tmax) <= 1e-4 * accel.extent
+    bad = (ours != ref) & ~near_end
+    report(f"any-hit {name}: {len(o)} rays, ours occluded {ours.sum()}, Embree {ref.sum()}, "
+           f"differ {(ours != ref).sum()} (all within reach of tmax: {not bad.any()})")
+    assert not bad.any()
+    # and any-hit agrees with our own closest hit
+    assert np.array_equal(ours[~near_end], (hits["t"] < tmax)[~near_end])
+
+
+def test_rays_with_zero_or_non_finite_components_are_rejected():
+    scene = mesh_scene(*(lambda m: (m.vertices, m.faces))(trimesh.creation.box()))
+    accel = Accel(raytrace.load_scene(scene), "cpu")
+    o = np.zeros((3, 3))
+    for d in (np.array([[1.0, 0, 0], [0, 0, 0], [0, 1.0, 0]]), np.array([[1.0, 0, 0], [np.nan, 0, 0], [0, 1.0, 0]])):
+        for fn in (raytrace.trace, raytrace.occluded):
+            with pytest.raises(ValueError):
+                fn(scene, o, d, accel=accel)
+    with pytest.raises(ValueError):
+        raytrace.trace(scene, np.array([[np.inf, 0, 0]]), np.array([[1.0, 0, 0]]), accel=accel)
