@@ -133,3 +133,15 @@ def test_rays_with_zero_or_non_finite_components_are_rejected():
                 fn(scene, o, d, accel=accel)
     with pytest.raises(ValueError):
         raytrace.trace(scene, np.array([[np.inf, 0, 0]]), np.array([[1.0, 0, 0]]), accel=accel)
+
+
+def test_depth_cap_halves_ranges(monkeypatch):
+    """Past SAH_DEPTH_MAX the builder halves ranges, so the depth stays within cap + log2(n)."""
+    ico = trimesh.creation.icosphere(4)
+    tri = ico.vertices[ico.faces]
+    lo, hi = padded_boxes(tri, 2.0)
+    monkeypatch.setattr(bvh_build, "SAH_DEPTH_MAX", 2)
+    b = bvh_build.build(lo, hi)
+    assert walk_binary(b, lo, hi) <= 2 + int(np.ceil(np.log2(len(tri))))
+    nodes4, _ = bvh_build.collapse4(b.nodes)
+    walk_wide(nodes4, b.order, lo, hi)
