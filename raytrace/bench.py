@@ -7,7 +7,8 @@ For each mesh (a ~100k-triangle icosphere-and-torus mesh, and the Cornell box) a
 * Embree (embreex), one ``run`` call (``INTERSECT`` and ``OCCLUDED``) on the same float32 rays.
 
 Each is the best of ``--repeat`` runs after a warm-up, in one process, so machine noise mostly
-cancels in the ratio ours/Embree (> 1: we are faster).
+cancels in the ratio ours/Embree (> 1: we are faster). The time to build each mesh's ``Accel``
+(scene set-up and BVH) is reported too.
 """
 from __future__ import annotations
 
@@ -77,7 +78,11 @@ def run(rays=BENCH_RAYS, repeat=3, device=None, out=print):
 
     rows = []
     for name, scene in meshes().items():
+        Accel(scene, device)  # warm-up: kernel loads
+        t0 = time.perf_counter()
         accel = Accel(scene, device)
+        build_s = time.perf_counter() - t0
+        out(f"{name:<18} {scene.triangle_count} triangles: Accel (scene set-up and BVH build) {build_s:.3f} s")
         tri = (scene.triangles - accel.center).astype(np.float32)
         emb = EmbreeReference(tri)
         for kind, (o, d) in ray_sets(scene, accel, rays).items():
@@ -88,7 +93,7 @@ def run(rays=BENCH_RAYS, repeat=3, device=None, out=print):
             ours_a = _best(lambda: occluded(scene, o, d, accel=accel), repeat)
             emb_c = _best(lambda: emb.scene.run(ol, dl, output=1), repeat)
             emb_a = _best(lambda: emb.scene.run(ol, dl, query="OCCLUDED"), repeat)
-            row = {"mesh": name, "triangles": scene.triangle_count, "rays": kind, "n": n,
+            row = {"mesh": name, "triangles": scene.triangle_count, "accel_build_s": build_s, "rays": kind, "n": n,
                    "ours_closest_mrays": n / ours_c / 1e6, "embree_closest_mrays": n / emb_c / 1e6,
                    "ours_anyhit_mrays": n / ours_a / 1e6, "embree_anyhit_mrays": n / emb_a / 1e6}
             row["closest_ratio"] = row["ours_closest_mrays"] / row["embree_closest_mrays"]
