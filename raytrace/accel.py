@@ -85,8 +85,8 @@ class Accel:
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
-        for k in ("nodes", "nodes4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission",
-                  "uvs"):
+        for k in ("nodes", "nodes4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading",
+                  "tri_baked", "vertex_emission", "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)

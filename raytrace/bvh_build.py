@@ -5,6 +5,11 @@ the flat arrays the traversal of :mod:`raytrace.intersect` reads (layout in
 The build runs the top of the tree on one thread until every open range holds at most
 ``n / (8 · workers)`` items, then builds those subtrees on every core. It stops SAH splitting at
 depth ``SAH_DEPTH_MAX`` and halves ranges from there, so the depth stays below the traversal stack.
+:func:`collapse4` turns the binary tree into the 4-wide one of any-hit queries (one thread; about
+a tenth of the build time).
+
+Measured (one thread, the 100k-triangle bench mesh and the Cornell box): leaf sizes 2, 4 and 8 and
+traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 and 1 are kept.
 """
 from __future__ import annotations
 

@@ -22,7 +22,8 @@ and float32 vertices. Ties in t go to the lower triangle id, whatever order the 
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import MISS, Bvh4Node, BvhNode, box4_entries, LeafTri, box_entry, leaf_count, leaf_start, safe_inv, vec_any_stack, vec_stack_f, vec_stack_i
+from .bvh_traverse import (MISS, Bvh4Node, BvhNode, LeafTri, box4_entries, box_entry, leaf_count, leaf_start, safe_inv,
+                           vec_any_stack, vec_stack_f, vec_stack_i)
 
 
 @wp.struct

@@ -46,7 +46,8 @@ def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.v
 def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
                        directions: wp.array(dtype=wp.vec3d), tmax: wp.array(dtype=wp.float64), center: wp.vec3d,
                        offset: int, t_out: wp.array(dtype=float), tri_out: wp.array(dtype=wp.int32),
-                       uv_out: wp.array(dtype=wp.vec2), obj_out: wp.array(dtype=wp.int32), bad: wp.array(dtype=wp.int32)):
+                       uv_out: wp.array(dtype=wp.vec2), obj_out: wp.array(dtype=wp.int32),
+                       bad: wp.array(dtype=wp.int32)):
     i = wp.tid() + offset
     if i >= origins.shape[0]:
         return
