@@ -24,6 +24,7 @@ from raytrace.accel import Accel
 from raytrace.parallel import launch_chunked
 from raytrace.progress import Progress
 
+from . import shafts
 from .ff_kernels import far_field_kernel, pair_list_kernel
 
 #: Patches per cluster when none is given: the P·C far field and the near field, which grows with
@@ -50,6 +51,7 @@ class ClusteredFormFactors:
         self.cluster_area = np.bincount(cluster, weights=self.area, minlength=far.shape[1])
         self.near = near                    # (P, P) scipy.sparse CSR: F_ij of the near pairs
         self.shape = (far.shape[0], far.shape[0])
+        self.stats: dict = {}
 
     @property
     def nbytes(self) -> int:
@@ -118,21 +120,27 @@ def near_pairs(cluster, near):
 
 
 def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, progress: bool = False,
-            far_ratio: float = numerics.CLUSTER_FAR_RATIO) -> ClusteredFormFactors:
+            far_ratio: float = numerics.CLUSTER_FAR_RATIO, scene=None) -> ClusteredFormFactors:
     """Clustered form factors of the patches ``pt`` (which carry ``.cluster`` and ``.clusters``),
-    with ``points`` (P, s, 3) and ``cluster_points`` (C, s, 3) sample points in world space."""
+    with ``points`` (P, s, 3) and ``cluster_points`` (C, s, 3) sample points in world space.
+
+    With ``scene``, cluster pairs that no surface can come between (:mod:`radiosity.shafts`)
+    skip their visibility rays."""
     cl = pt.clusters
     dev = accel.device
     n, m = pt.count, cl.count
     near, far = classify(cl, accel.extent, far_ratio)
+    rays = np.full((m, m), bool(visibility))
+    if visibility and scene is not None:
+        rays &= ~shafts.unoccludable(cl, scene, accel.extent)
     src, dst, _ = near_pairs(pt.cluster, near)
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     vec = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3, device=dev)  # noqa: E731
     corners, normals, pts = local(pt.corners), vec(pt.normal), local(points)
     c_corners, c_normals, c_pts = local(cl.corners), vec(cl.normal), local(cluster_points)
     cluster_of = wp.array(pt.cluster.astype(np.int32), dtype=wp.int32, device=dev)
-    far_w = wp.array(far.astype(np.int8), dtype=wp.int8, device=dev)
-    vis = int(visibility)
+    far_w = wp.array((far * (1 + rays)).astype(np.int8), dtype=wp.int8, device=dev)
+    rays_w = wp.array(rays.astype(np.int8), dtype=wp.int8, device=dev)
     far_F = wp.zeros(n * m, dtype=float, device=dev)
     near_F = wp.zeros(len(src), dtype=float, device=dev)
     src_w = wp.array(src, dtype=wp.int32, device=dev)
@@ -140,16 +148,20 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     bar = Progress("form factors (clustered)", n * m + len(src), enabled=progress)
     launch_chunked(far_field_kernel, n * m,
                    lambda off, cnt: [accel.geometry, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
-                                     accel.extent, m, off, vis, far_F],
+                                     accel.extent, m, off, far_F],
                    dev, chunk=max(4096, min(n * m // 64 + 1, 1 << 20)), on_done=bar.update)
     if len(src):
         launch_chunked(pair_list_kernel, len(src),
-                       lambda off, cnt: [accel.geometry, corners, normals, pts, src_w, dst_w, accel.extent, off, vis,
-                                         near_F],
+                       lambda off, cnt: [accel.geometry, corners, normals, pts, src_w, dst_w, cluster_of, rays_w,
+                                         accel.extent, off, near_F],
                        dev, chunk=max(4096, min(len(src) // 64 + 1, 1 << 20)), on_done=lambda d: bar.update(n * m + d))
     bar.close()
-    return ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
-                                sparse_near(src, dst, near_F.numpy(), n))
+    op = ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
+                              sparse_near(src, dst, near_F.numpy(), n))
+    live = near | far
+    op.stats = {"cluster_pairs": int(live.sum()), "near_cluster_pairs": int(near.sum()),
+                "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None}
+    return op
 
 
 def sparse_near(src, dst, values, n: int):

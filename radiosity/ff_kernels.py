@@ -149,29 +149,35 @@ def far_field_kernel(g: Geometry, points: wp.array2d(dtype=wp.vec3), normals: wp
                      cluster_of: wp.array(dtype=wp.int32), far: wp.array2d(dtype=wp.int8),
                      c_corners: wp.array2d(dtype=wp.vec3), c_normals: wp.array(dtype=wp.vec3),
                      c_points: wp.array2d(dtype=wp.vec3), scale: float, m: int, first_pair: int,
-                     use_visibility: int, F: wp.array(dtype=float)):
-    """F[i·m + J]: patch i to cluster J, for the cluster pairs marked far (0 elsewhere)."""
+                     F: wp.array(dtype=float)):
+    """F[i·m + J]: patch i to cluster J where ``far[I, J]`` is 1 (no visibility rays needed) or 2
+    (with visibility rays); 0 elsewhere."""
     pair = first_pair + wp.tid()
     if pair >= F.shape[0]:
         return
     F[pair] = 0.0
     i = pair / m
     cj = pair % m
-    if far[cluster_of[i], cj] == wp.int8(0):
+    mode = int(far[cluster_of[i], cj])
+    if mode == 0:
         return
-    F[pair] = point_polygon_ff(g, points, normals, i, c_corners, c_normals, c_points, cj, scale, use_visibility)
+    F[pair] = point_polygon_ff(g, points, normals, i, c_corners, c_normals, c_points, cj, scale, mode - 1)
 
 
 @wp.kernel
 def pair_list_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                      points: wp.array2d(dtype=wp.vec3), src: wp.array(dtype=wp.int32),
-                     dst: wp.array(dtype=wp.int32), scale: float, first_pair: int, use_visibility: int,
-                     F: wp.array(dtype=float)):
-    """F[k]: patch src[k] to patch dst[k] (the near field of clustered form factors)."""
+                     dst: wp.array(dtype=wp.int32), cluster_of: wp.array(dtype=wp.int32),
+                     rays: wp.array2d(dtype=wp.int8), scale: float, first_pair: int, F: wp.array(dtype=float)):
+    """F[k]: patch src[k] to patch dst[k] (the near field of clustered form factors), with visibility
+    rays where ``rays[I, J]`` of their clusters is 1."""
     k = first_pair + wp.tid()
     if k >= src.shape[0]:
         return
-    F[k] = point_polygon_ff(g, points, normals, src[k], corners, normals, points, dst[k], scale, use_visibility)
+    i = src[k]
+    j = dst[k]
+    F[k] = point_polygon_ff(g, points, normals, i, corners, normals, points, j, scale,
+                            int(rays[cluster_of[i], cluster_of[j]]))
 
 
 @wp.kernel

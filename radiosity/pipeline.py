@@ -63,7 +63,7 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
             raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
         pt = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
         F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
-                              accel, progress=progress)
+                              accel, progress=progress, scene=scene)
     else:
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
     return pt, F, time.perf_counter() - t0
@@ -138,13 +138,10 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     if not E.any():
         raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
     t0 = time.perf_counter()
-    cb = None  # progress callback for the iterations
-    if progress:
+    def cb(it, res):  # progress of the iterations
         import sys
-
-        def cb(it, res):
-            sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
-    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area, progress=cb)
+        sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
+    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area, progress=cb if progress else None)
     solve_s = time.perf_counter() - t0
     eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
@@ -170,6 +167,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "reciprocity_error_total": reciprocity_total(F, pt.area) if dense else None,
         "matrix": "dense" if dense else "clustered",
         "clusters": None if dense else pt.clusters.count,
+        "cluster_pairs": None if dense else F.stats,
         "form_factor_mib": F.nbytes / 2 ** 20,
         "notes": notes,
         "escape_fraction": esc, "closed": esc == 0.0,

@@ -20,3 +20,14 @@ def test_radiosity_bench_writes_rows(tmp_path):
                            "--json", str(out)]) == 0
     row = json.loads(out.read_text())["results"][0]
     assert row["patches"] > 0 and row["rows_per_s"] > 0 and 0 <= row["rel_rmse_vs_reference"] < 1
+
+
+def test_radiosity_bench_clustered_rows(tmp_path):
+    out = tmp_path / "r.json"
+    assert radiosity_main(["bench", "--areas", "40000", "--reference-area", "20000", "--size", "16",
+                           "--matrix", "clustered", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    row = res["results"][0]
+    assert row["matrix"] == "clustered" and row["clusters"] < row["patches"]
+    assert row["form_factor_mib"] > 0 and row["visibility_rays_per_s"] > 0
+    assert res["target_20k"] is None   # no row reached 20,000 patches

@@ -129,3 +129,38 @@ def test_operator_is_solved_by_jacobi_only(cornell):
 def test_montecarlo_is_not_clustered():
     with pytest.raises(ValueError, match="analytically only"):
         radiosity.form_factors(plates(), 0.05, method="montecarlo", matrix="clustered")
+
+
+def _occluder_scene():
+    """Two facing plates with a convex box (one plane set), a many-faced sphere (box test) and a
+    tilted sheet between them: every kind of blocker of radiosity.shafts."""
+    quad = lambda name, size, tr: {"name": name, "type": "quad", "material": "m", "size": size,  # noqa: E731
+                                   "transforms": tr}
+    return load_scene({"camera": CAM, "materials": {"m": {"kd": 0.5}}, "objects": [
+        quad("floor", [2, 2], []),
+        quad("ceiling", [2, 2], [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 2]}]),
+        {"name": "box", "type": "box", "material": "m", "size": [0.4, 0.4, 0.4],
+         "transforms": [{"translate": [0.5, 0.5, 0.6]}]},
+        {"name": "ball", "type": "icosphere", "material": "m", "radius": 0.25, "subdivisions": 2,
+         "transforms": [{"translate": [-0.5, -0.4, 1.0]}]},
+        quad("sheet", [0.5, 0.5], [{"rotate": [1, 1, 0], "degrees": 50}, {"translate": [-0.4, 0.5, 1.4]}]),
+    ]})
+
+
+@pytest.mark.parametrize("which", ["classic", "occluders"])
+def test_shaft_culling_skips_only_rays_that_would_pass(which):
+    """Cluster pairs that shaft culling frees of visibility rays get the form factors the rays
+    would have given: the operator is the same with and without culling."""
+    if which == "classic":
+        scene, area = load_scene(shipped_scene("cornell_box_classic.toml")), 3000.0
+    else:
+        scene, area = _occluder_scene(), 0.01
+    accel = Accel(scene)
+    pt = scene_patches(scene, area, group=6)
+    pts, cpts = sample_points(pt, 4, 0), sample_points(pt.clusters, 4, 1)
+    culled = clustered.compute(pt, pts, cpts, accel, scene=scene)
+    traced = clustered.compute(pt, pts, cpts, accel)
+    skipped = culled.stats["cluster_pairs_without_rays"]
+    assert 0 < skipped < culled.stats["cluster_pairs"], culled.stats
+    B = np.random.default_rng(2).random((pt.count, 3))
+    np.testing.assert_allclose(culled @ B, traced @ B, rtol=1e-12, atol=1e-15)
