@@ -34,11 +34,63 @@ def add_bench_parser(sub):
     return b
 
 
+PATH_REFERENCE = "reference/cornell_box_classic_path_96.npz"   # Mitsuba 3 path, 8192 spp (JSON beside it)
+TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # issue 7: 1.3 % relative RMSE against a converged reference in 3.3 s
+REFERENCE_SPP = 16                       # our renders against the path-traced reference: box-filtered pixels
+
+
+def path_reference():
+    """(radiance (96, 96, 3), metadata) of the shipped path-traced reference of the classic box."""
+    import json
+    import os
+    path = os.path.join(os.path.dirname(__file__), PATH_REFERENCE)
+    with np.load(path) as z:
+        ref = z["radiance"].astype(np.float64)
+    with open(os.path.splitext(path)[0] + ".json") as f:
+        return ref, json.load(f)
+
+
+def emitter_free_pixels(scene, size, device=None):
+    """(size, size) bool: pixels that see no emissive surface, nor do their 8 neighbours (a pixel's
+    box-filtered footprint can catch an emitter its sample points miss). The panel's radiance is
+    ~200× the walls', so its outline pixels would otherwise carry the error figure."""
+    from dataclasses import replace
+
+    import raytrace
+    zero = lambda m: replace(m, ka=0 * m.ka, kd=0 * m.kd, ks=0 * m.ks, kr=0 * m.kr, kt=0 * m.kt)  # noqa: E731
+    dark = replace(scene, materials=[zero(m) for m in scene.materials], lights=[], ambient=0 * scene.ambient,
+                   background=0 * scene.background, environment=None, textures=[])
+    img = raytrace.render(dark, width=size * 3, height=size * 3, spp=1, device=device).image  # emission only
+    em = np.pad(img.reshape(size, 3, size, 3, 3).max(axis=(1, 3, 4)) > 0, 1)
+    near = np.zeros((size, size), bool)
+    for dy in range(3):
+        for dx in range(3):
+            near |= em[dy:dy + size, dx:dx + size]
+    return ~near
+
+
 def _render_bake(scene, sol, size, device):
     import raytrace
     from raytrace.radiosity_pass import baked_scene
     res = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=1, device=device)
     return res.image
+
+
+def _against_path(scene, sol, ref, mask, device):
+    """Relative RMSE (emitter pixels left out) of the bake alone and of the split render (bake of
+    emission + indirect light, direct light from the area lights per pixel), with the split
+    render's seconds, against the path-traced reference."""
+    import raytrace
+    from raytrace.radiosity_pass import baked_scene
+    size = ref.shape[0]
+    err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
+    bake = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=REFERENCE_SPP,
+                           device=device).image
+    t0 = time.perf_counter()
+    split = raytrace.render(baked_scene(scene, sol, split=True), width=size, height=size, spp=REFERENCE_SPP,
+                            device=device).image
+    return {"rel_rmse_bake": err(bake), "rel_rmse_split": err(split), "split_render_s": time.perf_counter() - t0,
+            "mean_ratio_split": float(split[mask].mean() / ref[mask].mean())}
 
 
 def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
@@ -55,6 +107,12 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
     ref_s = time.perf_counter() - t0
     ref_img = _render_bake(scene, ref, size, device)
     out(f"reference: {ref.stats['patches']} patches, bake {ref_s:.2f} s")
+    path_ref = path_info = mask = None
+    if scene_path is None:   # the shipped classic box: also against the shipped path-traced reference
+        path_ref, path_info = path_reference()
+        mask = emitter_free_pixels(scene, path_ref.shape[0], device)
+        out(f"path-traced reference: {path_info['made_by']}; {int(mask.sum())} of {mask.size} pixels "
+            f"see no emitter; its own noise there {path_info['noise'].split('; ')[-1]}")
     rows = []
     for a in areas:
         t0 = time.perf_counter()
@@ -75,6 +133,8 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
                "visibility_rays_per_s": nonzero * s["samples"] / s["form_factor_s"],
                "form_factor_mib": s["form_factor_mib"], "dense_matrix_mib": n * n * 8 / 2 ** 20,
                "rel_rmse_vs_reference": rmse}
+        if path_ref is not None:
+            row["path_reference"] = _against_path(scene, sol, path_ref, mask, device)
         rows.append(row)
         kind = "dense" if s["matrix"] == "dense" else f"clustered ({s['clusters']} clusters)"
         out(f"area {a:>7g}: {n:>6} patches, {kind}: form factors {s['form_factor_s']:6.2f} s "
@@ -82,6 +142,11 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
             f"{row['form_factor_mib']:.0f} MiB; dense {row['dense_matrix_mib']:.0f} MiB), "
             f"solve {s['solve_s']:.3f} s ({s['solver']}), bake {bake_s:.2f} s + render {render_s:.2f} s, "
             f"rel. RMSE {rmse:.4f}")
+        if path_ref is not None:
+            pr = row["path_reference"]
+            out(f"        against path tracing (no emitter pixels): bake alone {pr['rel_rmse_bake']:.4f}, "
+                f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
+                f"(mean ours/reference {pr['mean_ratio_split']:.3f})")
     big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
     target = None
     if big:
@@ -90,7 +155,25 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
         out(f"target: {r['patches']} patches baked in {r['bake_s']:.1f} s "
             f"({'meets' if target['met'] else 'misses'} the {TARGET_S:g} s target for {TARGET_PATCHES} patches)")
     return {"machine": platform.machine(), "scene": scene.source, "reference_patches": ref.stats["patches"],
-            "reference_bake_s": ref_s, "results": rows, "target_20k": target}
+            "reference_bake_s": ref_s, "results": rows, "target_20k": target,
+            "path_reference": path_info, "target_rmse": _rmse_target(rows, out) if path_ref is not None else None}
+
+
+def _rmse_target(rows, out):
+    """The fastest setting that reached 1.3 % against the path-traced reference, and whether it
+    took under 3.3 s (bake + split render)."""
+    ok = [r for r in rows if r["path_reference"]["rel_rmse_split"] <= TARGET_RMSE]
+    best = min(rows, key=lambda r: r["path_reference"]["rel_rmse_split"])
+    if not ok:
+        out(f"target: no setting reached {TARGET_RMSE:.1%} against path tracing "
+            f"(best {best['path_reference']['rel_rmse_split']:.2%} at {best['patches']} patches)")
+        return {"met": False, "best_rel_rmse": best["path_reference"]["rel_rmse_split"], "patches": best["patches"]}
+    r = min(ok, key=lambda r: r["bake_s"] + r["path_reference"]["split_render_s"])
+    s = r["bake_s"] + r["path_reference"]["split_render_s"]
+    out(f"target: {r['path_reference']['rel_rmse_split']:.2%} at {r['patches']} patches in {s:.2f} s "
+        f"({'meets' if s < TARGET_RMSE_S else 'misses'} the {TARGET_RMSE_S:g} s target)")
+    return {"met": s < TARGET_RMSE_S, "rel_rmse": r["path_reference"]["rel_rmse_split"], "seconds": s,
+            "patches": r["patches"]}
 
 
 def run_bench(args) -> int:

@@ -54,7 +54,9 @@ class Accel:
         self.tri_object = objs
         modes = {"flat": 0, "phong": 1, "gouraud": 2}
         shading = np.array([modes[o.shading] for o in scene.objects], dtype=np.int32)[objs]
-        baked = np.array([o.vertex_emission is not None for o in scene.objects], dtype=np.int32)[objs]
+        # 0: not baked; 1: a bake holding all light; 2: a bake of emission + indirect light only
+        baked = np.array([0 if o.vertex_emission is None else (1 if o.bake_holds_direct else 2)
+                          for o in scene.objects], dtype=np.int32)[objs]
         tri = local[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         longest = np.max([np.sum((tri[:, a] - tri[:, b]) ** 2, axis=1) for a, b in ((0, 1), (1, 2), (2, 0))], axis=0)

@@ -197,8 +197,10 @@ def make_render_kernel(effects: Effects):
                         ns = bumped_normal(g, mats, tex, m, f, h.u, h.v, ns, ng)
                 view = -d
                 baked = False
+                bake_mode = int(0)
                 if wp.static(BAKED):
-                    baked = g.tri_baked[h.tri] != 0
+                    bake_mode = g.tri_baked[h.tri]
+                    baked = bake_mode != 0
                 local = wp.vec3(0.0)
                 if baked:
                     # a radiosity bake: its Gouraud-interpolated radiance replaces emission and
@@ -230,12 +232,12 @@ def make_render_kernel(effects: Effects):
                             if wp.dot(nk, ng) < 0.0:
                                 nk = -nk
                             lit, rays, state = direct_light(g, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
-                                                            baked, state, st.offset_scale,
+                                                            bake_mode, state, st.offset_scale,
                                                             wp.static(SHADOWS), wp.static(AREA))
                             local += bary[k] * lit
                             n_shadow += rays
                     else:
-                        lit, rays, state = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], baked,
+                        lit, rays, state = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], bake_mode,
                                                         state, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
                         local += lit
                         n_shadow += rays

@@ -94,21 +94,31 @@ def area_light(g: Geometry, lights: Lights, li: int, p: wp.vec3, p_out: wp.vec3,
 
 @wp.func
 def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
-                 view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, baked: bool, state: wp.uint32,
+                 view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, bake_mode: int, state: wp.uint32,
                  scale: float, shadows: bool, area: bool):
     """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
     shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast, the
-    advanced random state)."""
+    advanced random state).
+
+    ``bake_mode`` (``Geometry.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
+    the light of emitters (area lights add nothing); 2 a bake of emission + indirect light only:
+    area lights add their direct light as a Lambertian reflector does, k_d/π · ∫ L cos cos / d² dA,
+    the same light the radiosity solve's first bounce would have carried."""
     out = wp.vec3(0.0)
     rays = int(0)
     p_out = offset_origin(p_shadow, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
-            if area and not baked:  # a radiosity bake already holds the light of emitters
+            if area and bake_mode == 0:
                 acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks, shininess, state,
                                                 shadows, scale)
                 rays += n_rays
                 out += acc
+            elif area and bake_mode == 2:
+                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, wp.vec3(0.0), shininess,
+                                                state, shadows, scale)
+                rays += n_rays
+                out += acc * 0.3183098861837907  # 1/π
             continue
         l, dist, lscale = light_sample(lights, li, p)
         if max3(lscale) <= 0.0:

@@ -15,24 +15,35 @@ import numpy as np
 from .scene import Object, Scene
 
 
-def baked_scene(scene: Scene, sol, direct: bool = True) -> Scene:
+def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> Scene:
     """``scene`` with each object that has patches in ``sol`` replaced by its bake.
 
     ``direct=False`` drops the lights (the bake alone: what ``radiosity bake --preview`` shows).
+    ``split=True`` bakes emission + indirect light only, (B − ρ·F·E)/π, and leaves the first
+    bounce from emitters to the renderer's area lights (sampled per pixel, so shadows and falloff
+    keep their detail); every emissive object must then be an area light.
     """
     from radiosity import bake
     pt = sol.patches
+    radiance = sol.radiance
+    if split:
+        emitters = {o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)}
+        lit = {x.object for x in scene.lights if x.kind == "area"}
+        if not direct or not emitters <= lit:
+            raise ValueError("a split bake needs direct light on and every emissive object an area light "
+                             f"(not: {', '.join(sorted(emitters - lit)) or 'direct is off'})")
+        radiance = (sol.B - sol.rho * (sol.F @ sol.E)) / np.pi
     objects = []
     for oi, o in enumerate(scene.objects):
         sel = pt.object == oi
         if not sel.any():
             objects.append(o)
             continue
-        verts, faces, values = bake.bake_vertices(pt.corners[sel], sol.radiance[sel], np.zeros(sel.sum(), int),
+        verts, faces, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
                                                   pt.normal[sel], pt.area[sel])
         normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0)
         objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
-                              np.asarray(values, np.float64)))
+                              np.asarray(values, np.float64), bake_holds_direct=not split))
     return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
                  scene.ambient, scene.background, scene.render,
                  {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)

@@ -90,6 +90,9 @@ class Object:
     vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
     uvs: np.ndarray | None = None              # (V, 2) texture coordinates, where the geometry has them
     shading: str = ""                          # flat | phong | gouraud ("" → from smooth)
+    #: False for a bake of emission + indirect light only: the renderer adds the direct light of
+    #: area lights to it (physically scaled, k_d/π), so shadows and falloff stay per pixel
+    bake_holds_direct: bool = True
 
     def __post_init__(self):
         if not self.shading:

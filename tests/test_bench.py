@@ -18,8 +18,13 @@ def test_radiosity_bench_writes_rows(tmp_path):
     out = tmp_path / "r.json"
     assert radiosity_main(["bench", "--areas", "40000", "--reference-area", "20000", "--size", "16",
                            "--json", str(out)]) == 0
-    row = json.loads(out.read_text())["results"][0]
+    res = json.loads(out.read_text())
+    row = res["results"][0]
     assert row["patches"] > 0 and row["rows_per_s"] > 0 and 0 <= row["rel_rmse_vs_reference"] < 1
+    # the shipped classic box is also measured against the path-traced reference
+    pr = row["path_reference"]
+    assert 0 < pr["rel_rmse_split"] < pr["rel_rmse_bake"] and pr["split_render_s"] > 0
+    assert res["path_reference"]["spp"] == 8192 and res["target_rmse"]["met"] is False
 
 
 def test_radiosity_bench_clustered_rows(tmp_path):
