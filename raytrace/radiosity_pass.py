@@ -7,6 +7,10 @@ radiance B/π (emission and all interreflection from emissive surfaces). The ray
 that radiance (Gouraud-interpolated) in place of emission and ambient, adds direct Phong light from
 the scene's point, spot and directional lights, and mirrors and glass reflect and refract it.
 Light from point/spot/directional lights is not interreflected (only emissive surfaces are).
+When every emissive object is also an area light, the bake holds emission + indirect light only and
+the area lights add the direct light per pixel (``baked_scene(split=True)``): shadows and falloff
+keep per-pixel detail (against a path tracer: 3.6 % instead of 8.3 % relative RMSE on the classic
+box, see docs/performance.md).
 """
 from __future__ import annotations
 
@@ -58,4 +62,9 @@ def with_radiosity(scene: Scene, device=None, progress=False):
     sol = radiosity.solve(scene, device=device, progress=progress, objects=diffuse)
     stats = {k: sol.stats[k] for k in ("patches", "form_factor_s", "solve_s", "total_s", "iterations",
                                        "residual", "converged")}
-    return baked_scene(scene, sol), stats
+    # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
+    emitters = {o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)}
+    split = emitters <= {x.object for x in scene.lights if x.kind == "area"}
+    stats["bake"] = ("emission + indirect light; direct light from the area lights per pixel" if split
+                     else "all light of emitters (some emitter is not an area light)")
+    return baked_scene(scene, sol, split=split), stats
