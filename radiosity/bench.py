@@ -2,7 +2,7 @@
 
 For the classic Cornell box at several patch sizes it measures, in one process: patches, form-factor
 pairs per second and rows per second, visibility rays per second (one per sample per non-zero
-form factor), the form factors' memory (the dense matrix up to ``pipeline.DENSE_MAX_PATCHES``
+form factor that shaft culling left traced), the form factors' memory (the dense matrix up to ``pipeline.DENSE_MAX_PATCHES``
 patches, clustered form factors beyond), solve time and iterations, and the whole bake. It also
 renders a dense bake at a fine patch size as the reference and reports each setting's relative
 RMSE of linear radiance (same camera, same pixels) against it, with the time that setting took,
@@ -124,13 +124,15 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
         s = sol.stats
         n = s["patches"]
         F = sol.F
-        nonzero = int((F > 0).sum()) if isinstance(F, np.ndarray) else int(F.near.nnz + (F.far > 0).sum())
+        dense = isinstance(F, np.ndarray)
+        nonzero = int((F > 0).sum()) if dense else int(F.near.nnz + (F.far > 0).sum())
+        traced = nonzero if dense else F.stats["nonzero_with_rays"]   # shaft-culled pairs cast no rays
         rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
         row = {"max_patch_area": a, "patches": n, "matrix": s["matrix"], "clusters": s["clusters"],
                "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "solver": s["solver"],
                "iterations": s["iterations"], "bake_s": bake_s, "render_s": render_s,
                "rows_per_s": n / s["form_factor_s"], "form_factors_nonzero": nonzero,
-               "visibility_rays_per_s": nonzero * s["samples"] / s["form_factor_s"],
+               "visibility_rays_per_s": traced * s["samples"] / s["form_factor_s"],
                "form_factor_mib": s["form_factor_mib"], "dense_matrix_mib": n * n * 8 / 2 ** 20,
                "rel_rmse_vs_reference": rmse}
         if path_ref is not None:

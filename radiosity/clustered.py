@@ -156,11 +156,13 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
                                          accel.extent, off, near_F],
                        dev, chunk=max(4096, min(len(src) // 64 + 1, 1 << 20)), on_done=lambda d: bar.update(n * m + d))
     bar.close()
-    op = ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
-                              sparse_near(src, dst, near_F.numpy(), n))
+    far_np, near_np = far_F.numpy().reshape(n, m), near_F.numpy()
     live = near | far
+    traced = int(((far_np != 0) & rays[pt.cluster]).sum() + ((near_np != 0) & rays[pt.cluster[src], pt.cluster[dst]]).sum())
+    op = ClusteredFormFactors(far_np.astype(np.float64), pt.cluster, pt.area, sparse_near(src, dst, near_np, n))
     op.stats = {"cluster_pairs": int(live.sum()), "near_cluster_pairs": int(near.sum()),
-                "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None}
+                "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None,
+                "nonzero_with_rays": traced}
     return op
 
 
