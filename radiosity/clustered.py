@@ -5,7 +5,7 @@ Patches are gathered into clusters (triangles cut into b×b patches, see
 
 * one lies wholly behind the other's plane: no exchange, nothing is computed;
 * near (centroids closer than ``numerics.CLUSTER_FAR_RATIO`` × the sum of their radii): every patch
-  i of I gets its own F_ij to every patch j of J (a sparse list of pairs);
+  i of I gets its own F_ij to every patch j of J (a dense block per near cluster pair);
 * far: every patch i of I gets one form factor F_iJ to the whole cluster J, and gathers J's
   area-weighted mean radiosity: Σ_{j∈J} F_ij·B_j ≈ F_iJ·B̄_J, exact when F_ij ∝ A_j across J,
   which holds the better the farther J is.
@@ -37,26 +37,55 @@ def default_group(patch_count: int) -> float:
     return float(np.clip(np.sqrt(patch_count / NEAR_CLUSTERS), 4.0, 256.0))
 
 
+class NearBlocks:
+    """The near field as dense blocks, one per near cluster pair, grouped by block shape.
+
+    ``groups``: list of (rows_first (G,), cols_first (G,), blocks (G, rI, cJ) float64): block g holds
+    F_ij for patches i = rows_first[g] + 0…rI−1 and j = cols_first[g] + 0…cJ−1. Numpy only: a
+    batched matrix product per shape, then one scatter-add (``np.bincount``) per channel.
+    """
+
+    def __init__(self, groups, n: int):
+        self.groups, self.n = groups, n
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(r.nbytes + c.nbytes + b.nbytes for r, c, b in self.groups))
+
+    @property
+    def nonzero(self) -> int:
+        return int(sum(np.count_nonzero(b) for _, _, b in self.groups))
+
+    def __matmul__(self, B):
+        out = np.zeros((self.n, B.shape[1]))
+        for rows_first, cols_first, blocks in self.groups:
+            r, c = blocks.shape[1:]
+            y = blocks @ B[cols_first[:, None] + np.arange(c)]            # (G, r, k)
+            idx = (rows_first[:, None] + np.arange(r)).ravel()
+            for k in range(B.shape[1]):
+                out[:, k] += np.bincount(idx, weights=y[..., k].ravel(), minlength=self.n)
+        return out
+
+
 class ClusteredFormFactors:
-    """The (P, P) form-factor matrix as a near-field pair list plus a (P, C) far field.
+    """The (P, P) form-factor matrix as near-field blocks plus a (P, C) far field.
 
     ``F @ B`` for B of shape (P,) or (P, k) gives what the dense matrix would, up to the far-field
     approximation (module docstring). Also ``shape``, ``row_sums()`` and ``nbytes``.
     """
 
-    def __init__(self, far, cluster, area, near):
+    def __init__(self, far, cluster, area, near: NearBlocks):
         self.far = far                      # (P, C) float64, F_iJ (0 where J is not far from i)
         self.cluster = cluster              # (P,) cluster of each patch
         self.area = np.asarray(area, np.float64)
         self.cluster_area = np.bincount(cluster, weights=self.area, minlength=far.shape[1])
-        self.near = near                    # (P, P) scipy.sparse CSR: F_ij of the near pairs
+        self.near = near                    # F_ij of the near pairs
         self.shape = (far.shape[0], far.shape[0])
         self.stats: dict = {}
 
     @property
     def nbytes(self) -> int:
-        nr = self.near
-        return int(self.far.nbytes + nr.data.nbytes + nr.indices.nbytes + nr.indptr.nbytes)
+        return int(self.far.nbytes + self.near.nbytes)
 
     def __matmul__(self, B):
         B = np.asarray(B, np.float64)
@@ -100,23 +129,33 @@ def classify(clusters, extent: float, far_ratio: float = numerics.CLUSTER_FAR_RA
 
 
 def near_pairs(cluster, near):
-    """(src, dst, indptr) of every near patch pair, sorted by source patch (CSR order): patch i's
-    receivers are ``dst[indptr[i]:indptr[i + 1]]``. Patches of a cluster must be contiguous."""
-    n, m = len(cluster), near.shape[0]
+    """Every near patch pair, block by block: ``(src, dst, blocks)`` where ``blocks`` lists, per
+    near cluster pair (I, J) in row-major order, (first patch of I, first of J, patches of I, of J,
+    offset of its block in src/dst); within a block the pairs run i-major. Patches of a cluster
+    must be contiguous."""
+    m = near.shape[0]
     counts = np.bincount(cluster, minlength=m)
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    ci, cj = np.nonzero(near)                        # row-major: grouped by source cluster
-    # every receiver patch of each near cluster pair, concatenated per source cluster
-    lens = counts[cj]
-    recv = np.repeat(first[cj], lens) + (np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens))
-    per_cluster = np.bincount(ci, weights=lens, minlength=m).astype(np.int64)   # receivers of cluster I
-    start = np.concatenate([[0], np.cumsum(per_cluster)[:-1]])
-    L = per_cluster[cluster]                         # receivers of each patch
-    indptr = np.concatenate([[0], np.cumsum(L)])
-    local = np.arange(indptr[-1], dtype=np.int64) - np.repeat(indptr[:-1], L)
-    src = np.repeat(np.arange(n, dtype=np.int32), L)
-    dst = recv[np.repeat(start[cluster], L) + local]
-    return src, dst.astype(np.int32), indptr
+    ci, cj = np.nonzero(near)
+    rI, cJ = counts[ci], counts[cj]
+    per = rI * cJ
+    offset = np.concatenate([[0], np.cumsum(per)[:-1]])
+    owner = np.repeat(np.arange(len(ci)), per)
+    local = np.arange(int(per.sum()), dtype=np.int64) - offset[owner]
+    src = first[ci][owner] + local // cJ[owner]
+    dst = first[cj][owner] + local % cJ[owner]
+    return src.astype(np.int32), dst.astype(np.int32), (first[ci], first[cj], rI, cJ, offset)
+
+
+def near_blocks(blocks, values, n: int) -> NearBlocks:
+    """:class:`NearBlocks` from the flat near-field form factors ``values`` (order of :func:`near_pairs`)."""
+    fi, fj, rI, cJ, offset = blocks
+    groups = []
+    for r, c in sorted(set(zip(rI.tolist(), cJ.tolist()))):
+        sel = np.flatnonzero((rI == r) & (cJ == c))
+        take = offset[sel][:, None] + np.arange(r * c)
+        groups.append((fi[sel], fj[sel], values[take].astype(np.float64).reshape(len(sel), r, c)))
+    return NearBlocks(groups, n)
 
 
 def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, progress: bool = False,
@@ -133,7 +172,7 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     rays = np.full((m, m), bool(visibility))
     if visibility and scene is not None:
         rays &= ~shafts.unoccludable(cl, scene, accel.extent)
-    src, dst, _ = near_pairs(pt.cluster, near)
+    src, dst, blocks = near_pairs(pt.cluster, near)
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     vec = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3, device=dev)  # noqa: E731
     corners, normals, pts = local(pt.corners), vec(pt.normal), local(points)
@@ -159,16 +198,8 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     far_np, near_np = far_F.numpy().reshape(n, m), near_F.numpy()
     live = near | far
     traced = int(((far_np != 0) & rays[pt.cluster]).sum() + ((near_np != 0) & rays[pt.cluster[src], pt.cluster[dst]]).sum())
-    op = ClusteredFormFactors(far_np.astype(np.float64), pt.cluster, pt.area, sparse_near(src, dst, near_np, n))
+    op = ClusteredFormFactors(far_np.astype(np.float64), pt.cluster, pt.area, near_blocks(blocks, near_np, n))
     op.stats = {"cluster_pairs": int(live.sum()), "near_cluster_pairs": int(near.sum()),
                 "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None,
                 "nonzero_with_rays": traced}
     return op
-
-
-def sparse_near(src, dst, values, n: int):
-    """CSR matrix of the non-zero near-field form factors (``src`` sorted, as from :func:`near_pairs`)."""
-    from scipy.sparse import csr_matrix
-    keep = values != 0.0
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src[keep], minlength=n))])
-    return csr_matrix((values[keep].astype(np.float64), dst[keep], indptr), shape=(n, n))

@@ -52,11 +52,16 @@ def test_near_pairs_match_brute_force():
     cluster = np.repeat(np.arange(7), counts)
     near = rng.random((7, 7)) < 0.4
     np.fill_diagonal(near, False)
-    src, dst, indptr = clustered.near_pairs(cluster, near)
+    src, dst, blocks = clustered.near_pairs(cluster, near)
     want = sorted((i, j) for i in range(len(cluster)) for j in range(len(cluster)) if near[cluster[i], cluster[j]])
     assert sorted(zip(src.tolist(), dst.tolist())) == want
-    assert np.all(np.diff(src) >= 0)
-    np.testing.assert_array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(src, minlength=len(cluster)))]))
+    # the block matrix product equals the dense product of the same pairs
+    n = len(cluster)
+    values = rng.random(len(src))
+    dense = np.zeros((n, n))
+    dense[src, dst] = values
+    B = rng.random((n, 3))
+    np.testing.assert_allclose(clustered.near_blocks(blocks, values, n) @ B, dense @ B, rtol=1e-12)
 
 
 def _both(scene, area, group, far_ratio):
@@ -89,7 +94,7 @@ def test_far_field_meets_the_parallel_plates_closed_form():
         f_ab = (pt.area[a] * (C @ ones_b)[a]).sum() / pt.area[a].sum()
         assert abs(f_ab / exact - 1) < 0.01, (far_ratio, f_ab, exact)
         if far_ratio == 0.0:
-            assert C.near.nnz == 0
+            assert C.near.nonzero == 0
 
 
 @pytest.fixture(scope="module")
