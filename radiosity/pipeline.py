@@ -39,6 +39,9 @@ class RadiositySolution:
 #: ``matrix="auto"`` stores the dense (P, P) form factors up to this many patches (122 MiB) and
 #: switches to clustered form factors (:mod:`radiosity.clustered`) beyond.
 DENSE_MAX_PATCHES = 4000
+#: ...unless clustering would leave more than this share of clusters per patch (meshes whose
+#: triangles are smaller than a patch cannot be clustered by nesting; they stay dense).
+MAX_CLUSTER_SHARE = 0.25
 MATRICES = ("auto", "dense", "clustered")
 
 
@@ -47,7 +50,8 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     """The patches of ``scene`` and their form factors, with timing.
 
     ``matrix``: "dense" gives a (P, P) array; "clustered" a
-    :class:`radiosity.clustered.ClusteredFormFactors`; "auto" picks by :data:`DENSE_MAX_PATCHES`.
+    :class:`radiosity.clustered.ClusteredFormFactors`; "auto" picks by :data:`DENSE_MAX_PATCHES`
+    and :data:`MAX_CLUSTER_SHARE`.
     Returns ``(patches, F, seconds)``.
     """
     if matrix not in MATRICES:
@@ -55,18 +59,39 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     scene = load_scene(scene)
     accel = accel or Accel(scene, device)
     pt = scene_patches(scene, max_patch_area, objects)
-    if matrix == "auto":
-        matrix = "clustered" if pt.count > DENSE_MAX_PATCHES and method == "analytic" else "dense"
+    requested, nested = matrix, None
+    if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic":
+        nested = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
+        # clusters nest inside the scene's triangles: a mesh of triangles smaller than a patch
+        # (a finely tessellated sphere) gives one cluster per patch, and nothing to gain
+        matrix = "clustered" if nested.clusters.count <= nested.count * MAX_CLUSTER_SHARE else "dense"
+    elif matrix == "auto":
+        matrix = "dense"
     t0 = time.perf_counter()
     if matrix == "clustered":
         if method != "analytic":
             raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
-        pt = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
+        pt = nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
         F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
                               accel, progress=progress, scene=scene)
     else:
+        need = 2.5 * pt.count ** 2 * 8   # the float64 matrix, the kernel's float32 one, a temporary
+        if need > 0.75 * physical_memory():
+            raise ValueError(f"{pt.count} patches need about {need / 2 ** 30:.0f} GiB for the dense form-factor "
+                             f"matrix, more than this machine has ({physical_memory() / 2 ** 30:.0f} GiB): use a "
+                             "larger --max-patch-area" + ("" if requested == "dense" else
+                                                         " (the scene's triangles are too small to cluster)"))
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
     return pt, F, time.perf_counter() - t0
+
+
+def physical_memory() -> int:
+    """Bytes of RAM (inf where the system does not say)."""
+    import os
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 1 << 62
 
 
 def reciprocity_total(F, areas) -> float:
@@ -132,6 +157,12 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         solver = "jacobi"
     elif not dense:
         notes.append(f"{pt.count} patches: clustered form factors ({pt.clusters.count} clusters)")
+    if not dense and pt.clusters.count > pt.count * MAX_CLUSTER_SHARE:
+        notes.append(f"only {pt.count / pt.clusters.count:.1f} patches per cluster: the scene's triangles are "
+                     "smaller than the patch size, so clustering saves little")
+    if dense and pt.count > DENSE_MAX_PATCHES:
+        notes.append(f"{pt.count} patches: dense {pt.count ** 2 * 8 / 2 ** 30:.1f} GiB form-factor matrix "
+                     "(the triangles are too small to cluster; a coarser mesh or fewer objects would help)")
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)

@@ -169,3 +169,27 @@ def test_shaft_culling_skips_only_rays_that_would_pass(which):
     assert 0 < skipped < culled.stats["cluster_pairs"], culled.stats
     B = np.random.default_rng(2).random((pt.count, 3))
     np.testing.assert_allclose(culled @ B, traced @ B, rtol=1e-12, atol=1e-15)
+
+
+def _ball_and_lamp():
+    return load_scene({"camera": CAM, "materials": {"m": {"kd": 0.5}, "lamp": {"kd": 0.0, "emission": 1.0}},
+                       "objects": [{"name": "ball", "type": "icosphere", "material": "m", "radius": 1.0,
+                                    "subdivisions": 2},
+                                   {"name": "lamp", "type": "quad", "material": "lamp", "size": [1, 1],
+                                    "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 3]}]}]})
+
+
+def test_auto_keeps_dense_where_triangles_are_too_small_to_cluster(monkeypatch):
+    from radiosity import pipeline
+    monkeypatch.setattr(pipeline, "DENSE_MAX_PATCHES", 10)
+    ball = radiosity.solve(_ball_and_lamp(), max_patch_area=10.0)   # one patch per sphere triangle
+    assert ball.stats["matrix"] == "dense" and "too small to cluster" in " ".join(ball.stats["notes"])
+    box = radiosity.solve(load_scene(shipped_scene("cornell_box_classic.toml")), max_patch_area=3000.0)
+    assert box.stats["matrix"] == "clustered"
+
+
+def test_a_dense_matrix_that_cannot_fit_is_a_clear_error(monkeypatch):
+    from radiosity import pipeline
+    monkeypatch.setattr(pipeline, "physical_memory", lambda: 1 << 20)
+    with pytest.raises(ValueError, match="GiB for the dense form-factor matrix"):
+        radiosity.solve(_ball_and_lamp(), max_patch_area=10.0)
