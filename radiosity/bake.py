@@ -91,6 +91,21 @@ def bake_vertices(corners, values, groups, normals, areas, crease_angle_deg=30.0
     return pos[leaders].copy(), vid.reshape(P, 3).astype(np.int64), np.maximum(out, 0.0)
 
 
+def vertex_weights(sol) -> np.ndarray:
+    """Weights of a solution's patches in their vertices' averages: area × openness, where the
+    openness is the patch's form-factor row sum over the median row sum (how much of its
+    hemisphere is not blocked at once). A patch buried under another surface (the ceiling above
+    a lamp that hangs just below it, the floor under a block) has B ≈ 0 and openness ≈ 0, so it
+    no longer darkens the visible vertices it shares; one half covered counts half. Against a
+    path tracer this took the classic box's split render from 3.6 % to 3.1 % relative RMSE at the
+    default patch size (docs/performance.md).
+    """
+    from .solver import row_sums
+    rs = np.clip(row_sums(sol.F), 0.0, None)
+    med = float(np.median(rs)) or 1.0
+    return sol.patches.area * np.maximum(rs / med, 1e-9)
+
+
 def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
     """Map linear radiometric RGB to 8-bit sRGB, element-wise.
 

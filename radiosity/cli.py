@@ -93,7 +93,7 @@ def _bake(args) -> int:
     if choice is not None:
         st["quality"] = choice
     groups = pt.object * (len(scene.materials) + 1) + pt.material
-    verts, faces, values = bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal, pt.area)
+    verts, faces, values = bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal, bake.vertex_weights(sol))
     colors = bake.to_display(values, exposure=args.exposure, tonemap=args.tonemap)
     written = bake.write_baked_mesh(out, verts, faces, values, colors)
     st["output"] = [str(w) for w in written]

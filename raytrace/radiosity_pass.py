@@ -37,6 +37,7 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> 
             raise ValueError("a split bake needs direct light on and every emissive object an area light "
                              f"(not: {', '.join(sorted(emitters - lit)) or 'direct is off'})")
         radiance = (sol.B - sol.rho * (sol.F @ sol.E)) / np.pi
+    weights = bake.vertex_weights(sol)
     objects = []
     for oi, o in enumerate(scene.objects):
         sel = pt.object == oi
@@ -44,7 +45,7 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> 
             objects.append(o)
             continue
         verts, faces, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
-                                                  pt.normal[sel], pt.area[sel])
+                                                  pt.normal[sel], weights[sel])
         normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0)
         objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
                               np.asarray(values, np.float64), bake_holds_direct=not split))

@@ -117,3 +117,20 @@ def test_unknown_extension(tmp_path):
     with pytest.raises(ValueError, match="extension"):
         write_baked_mesh(tmp_path / "x.obj", np.zeros((3, 3)), [[0, 1, 2]], np.zeros((3, 3)), np.zeros((3, 3)))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_buried_patches_do_not_darken_the_vertices_they_share():
+    """A patch that sees nothing (row sum 0: buried under another surface) gets no weight in its
+    vertices' averages, a half-open one half."""
+    import types
+
+    from radiosity.bake import vertex_weights
+    F = np.array([[0.0, 0.8, 0.0], [0.8, 0.0, 0.0], [0.0, 0.0, 0.0], ])
+    F[2, 0] = 0.4
+    sol = types.SimpleNamespace(F=F, patches=types.SimpleNamespace(area=np.array([1.0, 2.0, 1.0])))
+    w = vertex_weights(sol)
+    np.testing.assert_allclose(w, [1.0, 2.0, 0.5])
+    sol.F = np.array([[0.0, 0.8], [0.0, 0.0]])
+    sol.patches.area = np.array([1.0, 1.0])
+    w = vertex_weights(sol)
+    assert w[1] < 1e-8 < w[0]

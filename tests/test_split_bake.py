@@ -58,8 +58,8 @@ def test_split_needs_every_emitter_to_be_an_area_light():
 
 def test_classic_box_against_the_shipped_path_traced_reference():
     """Against Mitsuba's path tracer (8192 spp, shipped with the bench): the split render of the
-    default bake is within 5 % relative RMSE (measured 3.6 %) and closer than the bake alone
-    (measured 8.3 %), and its mean brightness within 3 % (measured 0.982)."""
+    default bake is within 4 % relative RMSE (measured 3.1 %) and closer than the bake alone
+    (measured 7.8 %), and its mean brightness within 3 % (measured 0.992)."""
     from radiosity.bench import emitter_free_pixels, path_reference
     from raytrace.scene import shipped_scene
     scene = load_scene(shipped_scene("cornell_box_classic.toml"))
@@ -70,5 +70,5 @@ def test_classic_box_against_the_shipped_path_traced_reference():
     err = lambda img: np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2))  # noqa: E731
     split = raytrace.render(baked_scene(scene, sol, split=True), width=96, height=96, spp=16).image
     alone = raytrace.render(baked_scene(scene, sol, direct=False), width=96, height=96, spp=16).image
-    assert err(split) < 0.05 and err(split) < 0.6 * err(alone), (err(split), err(alone))
+    assert err(split) < 0.04 and err(split) < 0.6 * err(alone), (err(split), err(alone))
     assert abs(split[mask].mean() / ref[mask].mean() - 1) < 0.03
