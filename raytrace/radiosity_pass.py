@@ -9,7 +9,7 @@ the scene's point, spot and directional lights, and mirrors and glass reflect an
 Light from point/spot/directional lights is not interreflected (only emissive surfaces are).
 When every emissive object is also an area light, the bake holds emission + indirect light only and
 the area lights add the direct light per pixel (``baked_scene(split=True)``): shadows and falloff
-keep per-pixel detail (against a path tracer: 3.6 % instead of 8.3 % relative RMSE on the classic
+keep per-pixel detail (against a path tracer: 3.1 % instead of 7.8 % relative RMSE on the classic
 box, see docs/performance.md).
 """
 from __future__ import annotations
