@@ -2,11 +2,14 @@
 
 For the classic Cornell box at several patch sizes it measures, in one process: patches, form-factor
 pairs per second and rows per second, visibility rays per second (one per sample per non-zero
-form factor that shaft culling left traced), the form factors' memory (the dense matrix up to ``pipeline.DENSE_MAX_PATCHES``
-patches, clustered form factors beyond), solve time and iterations, and the whole bake. It also
-renders a dense bake at a fine patch size as the reference and reports each setting's relative
-RMSE of linear radiance (same camera, same pixels) against it, with the time that setting took,
-and whether the 20,000-patch bake met its one-minute target.
+form factor that shaft culling left traced), the form factors' memory (the dense matrix up to
+``pipeline.DENSE_MAX_PATCHES`` patches, clustered form factors beyond), solve time and iterations,
+and the whole bake. It also renders a dense bake at a fine patch size as the reference and reports
+each setting's relative RMSE of linear radiance (same camera, same pixels) against it, with the
+time that setting took, and whether the 20,000-patch bake met its one-minute target. For the
+shipped classic box it also compares with the shipped path-traced reference (Mitsuba 3, 8192 spp):
+the bake alone and the split render (indirect light baked, direct light per pixel), emitter pixels
+left out, and whether 1.3 % was reached in 3.3 s.
 """
 from __future__ import annotations
 

@@ -197,7 +197,8 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     bar.close()
     far_np, near_np = far_F.numpy().reshape(n, m), near_F.numpy()
     live = near | far
-    traced = int(((far_np != 0) & rays[pt.cluster]).sum() + ((near_np != 0) & rays[pt.cluster[src], pt.cluster[dst]]).sum())
+    traced = int(((far_np != 0) & rays[pt.cluster]).sum()
+                 + ((near_np != 0) & rays[pt.cluster[src], pt.cluster[dst]]).sum())
     op = ClusteredFormFactors(far_np.astype(np.float64), pt.cluster, pt.area, near_blocks(blocks, near_np, n))
     op.stats = {"cluster_pairs": int(live.sum()), "near_cluster_pairs": int(near.sum()),
                 "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None,

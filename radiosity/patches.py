@@ -214,4 +214,5 @@ def _patches(corners, parent, dropped) -> Patches:
     cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     dbl = np.linalg.norm(cross, axis=1)
     return Patches(corners=corners, parent_face=parent.astype(np.int64), area=0.5 * dbl,
-                   normal=cross / np.maximum(dbl, np.finfo(float).tiny)[:, None], centroid=corners.mean(axis=1), dropped_faces=dropped)
+                   normal=cross / np.maximum(dbl, np.finfo(float).tiny)[:, None], centroid=corners.mean(axis=1),
+                   dropped_faces=dropped)

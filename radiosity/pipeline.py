@@ -153,7 +153,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     dense = isinstance(F, np.ndarray)
     notes = []
     if not dense and solver != "jacobi":
-        notes.append(f"{pt.count} patches: clustered form factors, solved with jacobi ({solver} needs the dense matrix)")
+        notes.append(f"{pt.count} patches: clustered form factors, solved with jacobi "
+                     f"({solver} needs the dense matrix)")
         solver = "jacobi"
     elif not dense:
         notes.append(f"{pt.count} patches: clustered form factors ({pt.clusters.count} clusters)")
@@ -172,7 +173,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     def cb(it, res):  # progress of the iterations
         import sys
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
-    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area, progress=cb if progress else None)
+    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area,
+                           progress=cb if progress else None)
     solve_s = time.perf_counter() - t0
     eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
