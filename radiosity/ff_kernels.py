@@ -34,45 +34,41 @@ def lambert_clipped(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) 
         return lambert_point_triangle(p, n, a, b, c)
     if da <= 0.0 and db <= 0.0 and dc <= 0.0:
         return 0.0
-    # rotate (a, b, c) cyclically so that v0 is the odd one out (alone on its side)
+    # rotate (a, b, c) cyclically so that v0 is the odd one out (alone on its side): the one in
+    # front when only one is, else the one behind
+    one_in_front = int(da > 0.0) + int(db > 0.0) + int(dc > 0.0) == 1
+    odd = 0
+    if one_in_front:
+        if db > 0.0:
+            odd = 1
+        elif dc > 0.0:
+            odd = 2
+    elif db <= 0.0:
+        odd = 1
+    elif dc <= 0.0:
+        odd = 2
     v0 = a
     v1 = b
     v2 = c
     d0 = da
     d1 = db
     d2 = dc
-    positives = int(da > 0.0) + int(db > 0.0) + int(dc > 0.0)
-    if positives == 1:
-        if db > 0.0:
-            v0 = b
-            v1 = c
-            v2 = a
-            d0 = db
-            d1 = dc
-            d2 = da
-        elif dc > 0.0:
-            v0 = c
-            v1 = a
-            v2 = b
-            d0 = dc
-            d1 = da
-            d2 = db
-        return lambert_point_triangle(p, n, v0, cut(v0, v1, d0, d1), cut(v2, v0, d2, d0))
-    # two in front: v0 is the one behind
-    if db <= 0.0:
+    if odd == 1:
         v0 = b
         v1 = c
         v2 = a
         d0 = db
         d1 = dc
         d2 = da
-    elif dc <= 0.0:
+    elif odd == 2:
         v0 = c
         v1 = a
         v2 = b
         d0 = dc
         d1 = da
         d2 = db
+    if one_in_front:
+        return lambert_point_triangle(p, n, v0, cut(v0, v1, d0, d1), cut(v2, v0, d2, d0))
     c01 = cut(v0, v1, d0, d1)
     c20 = cut(v2, v0, d2, d0)
     return lambert_point_triangle(p, n, c01, v1, v2) + lambert_point_triangle(p, n, c01, v2, c20)
