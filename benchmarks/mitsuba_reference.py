@@ -20,7 +20,8 @@ sqrt(mean((ours − ref)²)) / sqrt(mean(ref²)):
 * ``1 spp, all``: exactly the bench's measure (one ray through each pixel centre, every pixel),
   and ``1 spp, no emitter`` (the pixels below);
 * ``16 spp, all``: our render box-filtered like Mitsuba's pixels (16 jittered samples);
-* ``16 spp, no emitter``: pixels that see the emitter anywhere in their footprint left out. The
+* ``16 spp, no emitter``: pixels that see the emitter, or whose neighbours do, left out
+  (``radiosity.bench.emitter_free_pixels``, the pixels ``radiosity bench`` compares). The
   panel's radiance is ~40× the walls', so in the other two measures the emitter's outline pixels
   carry much of the figure; with it, the mean of ours over the reference's (no emitter, 16 spp),
   which shows a bias in brightness apart from the pixel-to-pixel error.
@@ -46,34 +47,6 @@ if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
 import mitsuba_peer as peer  # noqa: E402  (adds the repository root to sys.path)
-
-
-def emitter_mask(scene, accel, size):
-    """Pixels whose 3×3 film-point footprint sees no emissive surface."""
-    import math
-
-    import raytrace
-    cam = scene.camera
-    f = cam.look_at - cam.position
-    f = f / np.linalg.norm(f)
-    r = np.cross(f, cam.up)
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    th = math.tan(math.radians(cam.fov_deg) / 2)
-    emissive = np.array([np.max(m.emission) > 0 for m in scene.materials])
-    obj_mat = np.array([o.material for o in scene.objects])
-    ys, xs = np.mgrid[0:size, 0:size].astype(np.float64)
-    ok = np.ones((size, size), bool)
-    for dy in (0.0, 0.5, 1.0):
-        for dx in (0.0, 0.5, 1.0):
-            sx = (2 * (xs + dx) / size - 1) * th
-            sy = (1 - 2 * (ys + dy) / size) * th
-            dirs = (f + sx[..., None] * r + sy[..., None] * u).reshape(-1, 3)
-            hit = raytrace.trace(scene, np.broadcast_to(cam.position, dirs.shape), dirs, accel=accel)["object"]
-            em = np.zeros(hit.shape, bool)
-            em[hit >= 0] = emissive[obj_mat[hit[hit >= 0]]]
-            ok &= ~em.reshape(size, size)
-    return ok
 
 
 def mitsuba_reference(scene, size, spp, chunks, out=print):
@@ -123,11 +96,11 @@ def main(argv=None) -> int:
         ap.error("--size, --spp and --chunks must be ≥ 1")
 
     import raytrace
-    from raytrace.accel import Accel
     from raytrace.film import write_json
     from raytrace.radiosity_pass import baked_scene
     from raytrace.scene import shipped_scene
 
+    from radiosity.bench import emitter_free_pixels
     from radiosity.pipeline import solve
 
     scene = raytrace.load_scene(args.scene or shipped_scene("cornell_box_classic.toml"))
@@ -155,8 +128,7 @@ def main(argv=None) -> int:
         write_json(args.reference + ".json", info)
         print(f"reference: {info['seconds']:.1f} s, saved {args.reference}")
     ref = ref.astype(np.float64)
-    accel = Accel(scene)
-    mask = emitter_mask(scene, accel, S)
+    mask = emitter_free_pixels(scene, S)   # the same pixels radiosity bench compares
     ref_noise = {"all": noise(ref, var), "no_emitter": noise(ref, var, mask)}
     if var is not None:
         print(f"reference noise (rel. RMSE of the mean, from its passes): all {ref_noise['all']:.4f}, "
