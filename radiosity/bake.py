@@ -101,7 +101,8 @@ def vertex_weights(sol) -> np.ndarray:
     default patch size (docs/performance.md).
     """
     from .solver import row_sums
-    rs = np.clip(row_sums(sol.F), 0.0, None)
+    rs = getattr(sol, "row_sums", None)
+    rs = np.clip(row_sums(sol.F) if rs is None else rs, 0.0, None)
     med = float(np.median(rs)) or 1.0
     return sol.patches.area * np.maximum(rs / med, 1e-9)
 

@@ -129,7 +129,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
         F = sol.F
         dense = isinstance(F, np.ndarray)
         nonzero = int((F > 0).sum()) if dense else int(F.near.nonzero + (F.far > 0).sum())
-        traced = nonzero if dense else F.stats["nonzero_with_rays"]   # shaft-culled pairs cast no rays
+        traced = nonzero if dense else F.nonzero_with_rays()   # shaft-culled pairs cast no rays
         rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
         row = {"max_patch_area": a, "patches": n, "matrix": s["matrix"], "clusters": s["clusters"],
                "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "solver": s["solver"],

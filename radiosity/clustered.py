@@ -81,7 +81,16 @@ class ClusteredFormFactors:
         self.cluster_area = np.bincount(cluster, weights=self.area, minlength=far.shape[1])
         self.near = near                    # F_ij of the near pairs
         self.shape = (far.shape[0], far.shape[0])
+        self.rays = None                    # (C, C) bool: cluster pairs that cast visibility rays
         self.stats: dict = {}
+
+    def nonzero_with_rays(self) -> int:
+        """Non-zero form factors whose cluster pair cast visibility rays (not shaft-culled)."""
+        far = int(np.count_nonzero((self.far != 0) & self.rays[self.cluster]))
+        # every patch of a near block lies in one cluster pair: the block's first row and column say which
+        near = sum(int(np.count_nonzero(b[self.rays[self.cluster[rf], self.cluster[cf]]]))
+                   for rf, cf, b in self.near.groups)
+        return far + near
 
     @property
     def nbytes(self) -> int:
@@ -195,12 +204,10 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
                                          accel.extent, off, near_F],
                        dev, chunk=max(4096, min(len(src) // 64 + 1, 1 << 20)), on_done=lambda d: bar.update(n * m + d))
     bar.close()
-    far_np, near_np = far_F.numpy().reshape(n, m), near_F.numpy()
+    op = ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
+                              near_blocks(blocks, near_F.numpy(), n))
+    op.rays = rays
     live = near | far
-    traced = int(((far_np != 0) & rays[pt.cluster]).sum()
-                 + ((near_np != 0) & rays[pt.cluster[src], pt.cluster[dst]]).sum())
-    op = ClusteredFormFactors(far_np.astype(np.float64), pt.cluster, pt.area, near_blocks(blocks, near_np, n))
     op.stats = {"cluster_pairs": int(live.sum()), "near_cluster_pairs": int(near.sum()),
-                "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None,
-                "nonzero_with_rays": traced}
+                "cluster_pairs_without_rays": int((live & ~rays).sum()) if visibility else None}
     return op

@@ -29,6 +29,7 @@ class RadiositySolution:
     E: np.ndarray                 # (P, 3) emitted exitance π·L
     F: np.ndarray | None          # (P, P) form factors
     stats: dict = field(default_factory=dict)
+    row_sums: np.ndarray | None = None   # (P,) Σ_j F_ij, once (energy escaped, bake vertex weights)
 
     @property
     def radiance(self) -> np.ndarray:
@@ -178,7 +179,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     solve_s = time.perf_counter() - t0
     eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
-    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - solver_mod.row_sums(F), 0, None)[:, None]).sum(axis=0)
+    rows = solver_mod.row_sums(F)
+    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]).sum(axis=0)
     emitted = np.asarray(eb["power_emitted"])
     absorbed = np.asarray(eb["power_absorbed"])
     balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
@@ -204,7 +206,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "form_factor_mib": F.nbytes / 2 ** 20,
         "notes": notes,
         "escape_fraction": esc, "closed": esc == 0.0,
-        "row_sum_error": solver_mod.row_sum_error(F) if esc == 0.0 else None,
+        "row_sum_error": float(np.abs(rows - 1.0).max()) if esc == 0.0 else None,
         "power_emitted": emitted.tolist(),
         "power_absorbed": absorbed.tolist(),
         "power_escaped": escaped.tolist(),
@@ -213,4 +215,4 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "objects": objects,
     }
     stats["total_s"] = time.perf_counter() - t_start
-    return RadiositySolution(pt, sol.B, rho, E, F, stats)
+    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows)
