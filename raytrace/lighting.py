@@ -109,16 +109,14 @@ def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng:
     p_out = offset_origin(p_shadow, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
-            if area and bake_mode == 0:
-                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, ks, shininess, state,
-                                                shadows, scale)
+            if area and bake_mode != 1:
+                # a plain surface: Phong; an indirect-only bake: Lambertian, no highlight, k_d/π
+                lambertian = bake_mode == 2
+                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd,
+                                                wp.where(lambertian, wp.vec3(0.0), ks), shininess, state, shadows,
+                                                scale)
                 rays += n_rays
-                out += acc
-            elif area and bake_mode == 2:
-                acc, n_rays, state = area_light(g, lights, li, p, p_out, ng, ns, view, kd, wp.vec3(0.0), shininess,
-                                                state, shadows, scale)
-                rays += n_rays
-                out += acc * 0.3183098861837907  # 1/π
+                out += acc * wp.where(lambertian, 0.3183098861837907, 1.0)  # 1/π
             continue
         l, dist, lscale = light_sample(lights, li, p)
         if max3(lscale) <= 0.0:

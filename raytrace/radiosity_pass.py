@@ -19,6 +19,13 @@ import numpy as np
 from .scene import Object, Scene
 
 
+def emitters_without_area_light(scene: Scene) -> list[str]:
+    """Names of the emissive objects that no area light samples (a split bake needs none)."""
+    lit = {x.object for x in scene.lights if x.kind == "area"}
+    return sorted(o.name for o in scene.objects
+                  if np.any(scene.materials[o.material].emission > 0) and o.name not in lit)
+
+
 def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> Scene:
     """``scene`` with each object that has patches in ``sol`` replaced by its bake.
 
@@ -31,11 +38,10 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> 
     pt = sol.patches
     radiance = sol.radiance
     if split:
-        emitters = {o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)}
-        lit = {x.object for x in scene.lights if x.kind == "area"}
-        if not direct or not emitters <= lit:
+        unlit = emitters_without_area_light(scene)
+        if not direct or unlit:
             raise ValueError("a split bake needs direct light on and every emissive object an area light "
-                             f"(not: {', '.join(sorted(emitters - lit)) or 'direct is off'})")
+                             f"(not: {', '.join(unlit) or 'direct is off'})")
         radiance = (sol.B - sol.rho * (sol.F @ sol.E)) / np.pi
     weights = bake.vertex_weights(sol)
     objects = []
@@ -64,8 +70,7 @@ def with_radiosity(scene: Scene, device=None, progress=False):
     stats = {k: sol.stats[k] for k in ("patches", "form_factor_s", "solve_s", "total_s", "iterations",
                                        "residual", "converged")}
     # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
-    emitters = {o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)}
-    split = emitters <= {x.object for x in scene.lights if x.kind == "area"}
+    split = not emitters_without_area_light(scene)
     stats["bake"] = ("emission + indirect light; direct light from the area lights per pixel" if split
                      else "all light of emitters (some emitter is not an area light)")
     return baked_scene(scene, sol, split=split), stats
