@@ -108,26 +108,14 @@ def subdivide(vertices, faces, max_area=None, max_edge=None) -> Patches:
     Degenerate faces (area <= 1e-12 * longest_edge**2, or non-finite) are
     dropped and counted in ``Patches.dropped_faces``.
     """
-    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    tri = v[f]  # (T, 3, 3)
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    dbl = np.linalg.norm(cross, axis=1)
-    area = 0.5 * dbl
-    edges = np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2)
-    longest = edges.max(axis=1) if len(f) else np.zeros(0)
-    ok = np.isfinite(area) & (area > 1e-12 * longest**2) & (area > 0)
-
-    ratio = np.zeros(len(f))
+    tri, area, unit, longest, keep = _triangles(vertices, faces)
+    ratio = np.zeros(len(tri))
     if max_area is not None:
         ratio = np.maximum(ratio, np.sqrt(area / float(max_area)))
     if max_edge is not None:
         ratio = np.maximum(ratio, longest / float(max_edge))
-    # small relative tolerance so that exact integers are not bumped by rounding
-    k = np.maximum(1, np.ceil(ratio * (1.0 - 1e-12))).astype(np.int64)
-
-    keep = np.flatnonzero(ok)
-    unit_n = cross[keep] / dbl[keep, None]
+    k = _grid(ratio)
+    unit_n = unit[keep]
     parts_c, parts_f, parts_n = [], [], []
     for kk in np.unique(k[keep]):
         sel = k[keep] == kk
@@ -153,8 +141,30 @@ def subdivide(vertices, faces, max_area=None, max_edge=None) -> Patches:
         area=p_area,
         normal=normal,
         centroid=corners.mean(axis=1),
-        dropped_faces=int(len(f) - len(keep)),
+        dropped_faces=int(len(tri) - len(keep)),
     )
+
+
+def _triangles(vertices, faces):
+    """(tri (T, 3, 3), area (T,), unit normal (T, 3), longest edge (T,), kept face ids): faces that
+    are degenerate (area <= 1e-12 * longest_edge**2, or non-finite) are not kept."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    tri = v[f]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    dbl = np.linalg.norm(cross, axis=1)
+    area = 0.5 * dbl
+    longest = np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max(axis=1) if len(f) else np.zeros(0)
+    ok = np.isfinite(area) & (area > 1e-12 * longest**2) & (area > 0)
+    unit = np.zeros_like(cross)
+    unit[ok] = cross[ok] / dbl[ok, None]
+    return tri, area, unit, longest, np.flatnonzero(ok)
+
+
+def _grid(ratio):
+    """Grid size k = max(1, ceil(ratio)), with a small relative tolerance so that exact integers
+    are not bumped by rounding."""
+    return np.maximum(1, np.ceil(np.asarray(ratio) * (1.0 - 1e-12))).astype(np.int64)
 
 
 def subdivide_nested(vertices, faces, max_area: float, group: float):
@@ -167,17 +177,13 @@ def subdivide_nested(vertices, faces, max_area: float, group: float):
     cluster_of)``: two :class:`Patches` and, per patch, the index of its cluster; the patches of one
     cluster are contiguous and in cluster order.
     """
-    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    tri = v[f]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    longest = np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max(axis=1) if len(f) else np.zeros(0)
-    keep = np.flatnonzero(np.isfinite(area) & (area > 1e-12 * longest ** 2) & (area > 0))  # as subdivide
-    dropped = int(len(f) - len(keep))
+    tri, area, unit, _, keep = _triangles(vertices, faces)
+    dropped = int(len(tri) - len(keep))
     if len(keep) == 0:
-        empty = _patches(np.zeros((0, 3, 3)), np.zeros(0, np.int64), dropped)
+        empty = Patches(np.zeros((0, 3, 3)), np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)),
+                        dropped)
         return empty, empty, np.zeros(0, np.int64)
-    k = np.maximum(1, np.ceil(np.sqrt(area[keep] / float(max_area)) * (1.0 - 1e-12))).astype(np.int64)
+    k = _grid(np.sqrt(area[keep] / float(max_area)))
     b_target = max(1, int(round(np.sqrt(max(group, 1.0)))))
     # b per triangle from b_target − 1 … b_target + 1, whichever overshoots k the least
     cands = np.unique(np.clip([b_target - 1, b_target, b_target + 1], min(2, b_target), None))
@@ -188,6 +194,10 @@ def subdivide_nested(vertices, faces, max_area: float, group: float):
     b = bs[np.arange(len(k)), best]
     clusters_c, clusters_f, fine_c, fine_f, fine_cl = [], [], [], [], []
     n_cl = 0
+    grid = np.zeros(len(tri), np.int64)   # the fine grid size k_c·b of each kept face
+    grid[keep] = kc * b
+    cgrid = np.zeros(len(tri), np.int64)
+    cgrid[keep] = kc
     for kk, bb in sorted(set(zip(kc.tolist(), b.tolist()))):
         sel = keep[(kc == kk) & (b == bb)]
         cc = np.einsum("skm,tmd->tskd", _template(kk), tri[sel]).reshape(-1, 3, 3)
@@ -206,13 +216,10 @@ def subdivide_nested(vertices, faces, max_area: float, group: float):
     rank[order] = np.arange(len(order))
     fi_cl = rank[fi_cl]
     fine_order = np.argsort(fi_cl, kind="stable")
-    return (_patches(fi_corners[fine_order], fi_face[fine_order], dropped),
-            _patches(cl_corners[order], cl_face[order], dropped), fi_cl[fine_order])
 
-
-def _patches(corners, parent, dropped) -> Patches:
-    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    dbl = np.linalg.norm(cross, axis=1)
-    return Patches(corners=corners, parent_face=parent.astype(np.int64), area=0.5 * dbl,
-                   normal=cross / np.maximum(dbl, np.finfo(float).tiny)[:, None], centroid=corners.mean(axis=1),
-                   dropped_faces=dropped)
+    def patches(corners, parent, k):
+        # congruent sub-triangles: area = parent area / k² exactly, normal = the parent's
+        return Patches(corners, parent, area[parent] / k[parent].astype(np.float64) ** 2, unit[parent],
+                       corners.mean(axis=1), dropped)
+    return (patches(fi_corners[fine_order], fi_face[fine_order], grid),
+            patches(cl_corners[order], cl_face[order], cgrid), fi_cl[fine_order])
