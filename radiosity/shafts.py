@@ -7,8 +7,8 @@ rays (they would all come back visible). A blocker is one of:
 
 * a convex object with at most :data:`MAX_PLANES` distinct face planes: it misses the shaft when
   all six corners lie in front of one of its face planes (a separating plane);
-* otherwise each of its triangles on its own (objects of at most :data:`MAX_PIECES` triangles):
-  a triangle misses the shaft when all six corners lie on one side of its plane;
+* a planar object, or else each triangle of an object of at most :data:`MAX_PIECES` triangles,
+  as a sheet: it misses the shaft when all six corners lie on one side of its plane;
 * otherwise the object's bounding box.
 
 Any blocker also misses the shaft when its bounding box misses the shaft's, or when it lies wholly
@@ -54,7 +54,9 @@ def blockers(scene, extent: float):
         convex = len(un) <= MAX_PLANES and bool(((V @ un.T - uoff) <= tol).all())
         if convex and len(un) > 1:
             out.append((V.min(0) - tol, V.max(0) + tol, (un, uoff), "convex"))
-        elif len(un) == 1 or len(tri) <= MAX_PIECES:
+        elif len(un) == 1:   # planar: one sheet, however many triangles
+            out.append((V.min(0) - tol, V.max(0) + tol, (un, uoff), "sheet"))
+        elif len(tri) <= MAX_PIECES:
             for t, pn, po in zip(tri[ok], n, off):
                 out.append((t.min(0) - tol, t.max(0) + tol, (pn[None], po[None]), "sheet"))
         else:
