@@ -104,7 +104,9 @@ def vertex_weights(sol) -> np.ndarray:
     rs = getattr(sol, "row_sums", None)
     rs = np.clip(row_sums(sol.F) if rs is None else rs, 0.0, None)
     med = float(np.median(rs)) or 1.0
-    return sol.patches.area * np.maximum(rs / med, 1e-9)
+    o = getattr(sol, "openness", None)
+    area = sol.patches.area if o is None else sol.patches.area * o   # the visible part
+    return np.maximum(area, 1e-300) * np.maximum(rs / med, 1e-9)
 
 
 def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:

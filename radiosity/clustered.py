@@ -82,6 +82,7 @@ class ClusteredFormFactors:
         self.near = near                    # F_ij of the near pairs
         self.shape = (far.shape[0], far.shape[0])
         self.rays = None                    # (C, C) bool: cluster pairs that cast visibility rays
+        self.row_scale = None               # (P,) factor on each row (scale_rows), None: 1
         self.stats: dict = {}
 
     def nonzero_with_rays(self) -> int:
@@ -105,7 +106,16 @@ class ClusteredFormFactors:
                          for c in range(Bm.shape[1])], 1)
         out = self.far @ (mean / np.maximum(self.cluster_area, np.finfo(float).tiny)[:, None])
         out += self.near @ Bm
+        if self.row_scale is not None:
+            out *= self.row_scale[:, None]
         return out[:, 0] if flat else out
+
+    def scale_rows(self, scale, area) -> None:
+        """Rows F_i· times ``scale`` (P,), and ``area`` (P,) as the patches' areas in the
+        clusters' mean radiosity: the visible parts of partly buried patches (radiosity.openness)."""
+        self.row_scale = np.asarray(scale, np.float64)
+        self.area = np.asarray(area, np.float64)
+        self.cluster_area = np.bincount(self.cluster, weights=self.area, minlength=self.far.shape[1])
 
     def row_sums(self) -> np.ndarray:
         return self @ np.ones(self.shape[0])

@@ -17,6 +17,7 @@ from raytrace.scene import load_scene
 from . import solver as solver_mod
 from . import clustered
 from .form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
+from .openness import openness
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -30,6 +31,8 @@ class RadiositySolution:
     F: np.ndarray | None          # (P, P) form factors
     stats: dict = field(default_factory=dict)
     row_sums: np.ndarray | None = None   # (P,) Σ_j F_ij, once (energy escaped, bake vertex weights)
+    openness: np.ndarray | None = None   # (P,) share of each patch not buried (radiosity.openness);
+                                         # B and F are those of the visible part, area openness·A
 
     @property
     def radiance(self) -> np.ndarray:
@@ -152,6 +155,14 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
                                seed=seed, accel=accel, objects=objects, matrix=matrix)
     dense = isinstance(F, np.ndarray)
+    # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
+    share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)
+    area = np.where(share > 0, share, 1.0) * pt.area
+    scale = np.where(share > 0, 1.0 / np.maximum(share, 1e-300), 0.0)
+    if dense:
+        F *= scale[:, None]
+    else:
+        F.scale_rows(scale, area)
     notes = []
     if not dense and solver != "jacobi":
         notes.append(f"{pt.count} patches: clustered form factors, solved with jacobi "
@@ -174,13 +185,13 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     def cb(it, res):  # progress of the iterations
         import sys
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
-    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=pt.area,
+    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=area,
                            progress=cb if progress else None)
     solve_s = time.perf_counter() - t0
-    eb = solver_mod.energy_balance(F, rho, E, sol.B, pt.area)
+    eb = solver_mod.energy_balance(F, rho, E, sol.B, area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
     rows = solver_mod.row_sums(F)
-    escaped = (pt.area[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]).sum(axis=0)
+    escaped = (area[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]).sum(axis=0)
     emitted = np.asarray(eb["power_emitted"])
     absorbed = np.asarray(eb["power_absorbed"])
     balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
@@ -190,7 +201,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         m = pt.object == oi
         if not m.any():
             continue
-        a = pt.area[m]
+        a = area[m]
         objects[o.name] = {"area": float(a.sum()),
                            "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}
     stats = {
@@ -198,8 +209,9 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "form_factors": form_factor_method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
         "form_factor_s": ff_s, "solve_s": solve_s,
         "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),
-        "reciprocity_error": solver_mod.reciprocity_error(F, pt.area) if dense else None,
-        "reciprocity_error_total": reciprocity_total(F, pt.area) if dense else None,
+        "reciprocity_error": solver_mod.reciprocity_error(F, area) if dense else None,
+        "reciprocity_error_total": reciprocity_total(F, area) if dense else None,
+        "buried_patches": int((share == 0).sum()), "partly_buried_patches": int(((share > 0) & (share < 1)).sum()),
         "matrix": "dense" if dense else "clustered",
         "clusters": None if dense else pt.clusters.count,
         "cluster_pairs": None if dense else F.stats,
@@ -215,4 +227,4 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         "objects": objects,
     }
     stats["total_s"] = time.perf_counter() - t_start
-    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows)
+    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share)

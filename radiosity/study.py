@@ -59,8 +59,10 @@ FF_PATCH_AREA = 0.01
 # helpers
 # ------------------------------------------------------------------------------------------------
 
-def fixed_points(scene, n: int = 4000, seed: int = 0, skip_emissive: bool = True):
-    """(triangle ids (n,), points (n, 3)) drawn area-uniformly on the scene's triangles."""
+def fixed_points(scene, n: int = 4000, seed: int = 0, skip_emissive: bool = True, skip_buried: bool = True):
+    """(triangle ids, points (k, 3)) drawn area-uniformly on the scene's triangles: n draws, less
+    those buried inside closed objects (``radiosity.openness``; nobody sees them, and the solve
+    gives each patch the radiosity of its visible part)."""
     verts, faces, _, mats, _ = scene.flat()
     tri = verts[faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -73,6 +75,13 @@ def fixed_points(scene, n: int = 4000, seed: int = 0, skip_emissive: bool = True
     s = np.sqrt(r[:, 0])
     u, v = 1.0 - s, r[:, 1] * s
     p = u[:, None] * tri[t, 0] + v[:, None] * tri[t, 1] + (1.0 - u - v)[:, None] * tri[t, 2]
+    if skip_buried:
+        from raytrace.accel import Accel
+
+        from .openness import buried
+        nrm = np.cross(tri[t, 1] - tri[t, 0], tri[t, 2] - tri[t, 0])
+        keep = ~buried(scene, Accel(scene), p[:, None], nrm / np.linalg.norm(nrm, axis=1, keepdims=True))[:, 0]
+        t, p = t[keep], p[keep]
     return t, p
 
 

@@ -54,8 +54,9 @@ class Accel:
         self.tri_object = objs
         modes = {"flat": 0, "phong": 1, "gouraud": 2}
         shading = np.array([modes[o.shading] for o in scene.objects], dtype=np.int32)[objs]
-        # 0: not baked; 1: a bake holding all light; 2: a bake of emission + indirect light only
-        baked = np.array([0 if o.vertex_emission is None else (1 if o.bake_holds_direct else 2)
+        # integrator.BAKE_*: 0 not baked; 1 all light; 2 emission + indirect light; 3 reflected light
+        bake_codes = {"all": 1, "indirect": 2, "reflected": 3}
+        baked = np.array([0 if o.vertex_emission is None else bake_codes[o.bake]
                           for o in scene.objects], dtype=np.int32)[objs]
         tri = local[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -84,11 +85,12 @@ class Accel:
             tri_shading=wp.array(shading, dtype=wp.int32, device=d),
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
+            vertex_direct=wp.array(scene.vertex_direct().astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
         for k in ("nodes", "nodes4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading",
-                  "tri_baked", "vertex_emission", "uvs"):
+                  "tri_baked", "vertex_emission", "vertex_direct", "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)

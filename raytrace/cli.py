@@ -32,6 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--cutoff", type=float, help="skip secondary rays whose contribution is below this (default 1e-3)")
     r.add_argument("--exposure", type=float, help="exposure in stops applied before display (default 0)")
     r.add_argument("--seed", type=int, default=0, help="random seed of the pixel jitter (default 0)")
+    r.add_argument("--gather", type=int, metavar="N",
+                   help="with --effect radiosity on a scene lit by area lights: final-gather rays per sample "
+                        "(the indirect light gathered per pixel from the bake; 0: the bake drawn as it is; "
+                        "default: the scene's [render] gather, else 8)")
     r.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present, else cpu)")
     r.add_argument("--stats", metavar="STATS.json", help="write timings, ray counts and effects as JSON")
     effect_arg(r)
@@ -136,7 +140,7 @@ def _render(args) -> int:
             print(quality.summary(choice), file=sys.stderr)
     res = raytrace.render(scene, width=args.width, height=args.height, spp=spp, max_depth=max_depth,
                           cutoff=args.cutoff, device=args.device, seed=args.seed, progress=not args.quiet,
-                          force=parse_effects(args.effect))
+                          force=parse_effects(args.effect), gather=args.gather)
     if choice is not None:
         res.stats["quality"] = choice
     exposure = scene.render["exposure"] if args.exposure is None else args.exposure

@@ -21,6 +21,9 @@ effect             on when
 ``bump``           some material has a bump_texture (height map) or normal_texture
 ``glass_contact``  two transparent objects touch (their boxes meet): glass-to-glass interfaces are
                    then looked for at every refraction
+``final_gather``   some object carries a bake of reflected light (the radiosity pass with
+                   ``gather`` > 0): its indirect light is gathered per pixel by rays that look
+                   the bake up where they land
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
 
@@ -43,7 +46,7 @@ import numpy as np
 from .integrator import Effects
 
 KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "gouraud", "supersampling", "baked",
-                  "area_lights", "environment", "textures", "bump", "glass_contact")
+                  "area_lights", "environment", "textures", "bump", "glass_contact", "final_gather")
 EFFECTS = KERNEL_EFFECTS + ("radiosity",)
 UNAVAILABLE: dict[str, str] = {}
 
@@ -146,6 +149,10 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     bumped = [m.name for m in mats if m.bump_tex >= 0 or m.normal_tex >= 0]
     d["bump"] = (Decision(True, "bump- or normal-mapped materials: " + _names(bumped)) if bumped
                  else Decision(False, "no material has a bump_texture or normal_texture"))
+    gathered = [o.name for o in scene.objects if o.vertex_emission is not None and o.bake == "reflected"]
+    d["final_gather"] = (Decision(True, "indirect light gathered per pixel from the bake of reflected light on: "
+                                  + _names(gathered)) if gathered
+                         else Decision(False, "no object carries a bake of reflected light"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():

@@ -19,7 +19,8 @@ import warp as wp
 from .camera import CameraParams, camera_ray
 from .textures import TextureTable, sample_texture
 from .intersect import Geometry, closest_hit
-from .lighting import direct_light, environment_lookup
+from .lighting import direct_light, environment_lookup, gathered_light
+from .sampling import STREAM_GATHER, PixelSample, cosine_direction, lattice_point, lattice_step, stream_shift
 from .surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
 from .shading import Lights, Materials, fresnel_dielectric, reflect, refract
 
@@ -27,7 +28,18 @@ RAY_PRIMARY = 0
 RAY_SHADOW = 1
 RAY_REFLECTION = 2
 RAY_REFRACTION = 3
-RAY_KINDS = ("primary", "shadow", "reflection", "refraction")
+RAY_GATHER = 4
+RAY_KINDS = ("primary", "shadow", "reflection", "refraction", "gather")
+
+#: ``Geometry.tri_baked``: what a radiosity bake's per-vertex radiance holds
+BAKE_NONE = 0
+BAKE_ALL = 1        # all light (emission and every bounce): drawn as it is
+BAKE_INDIRECT = 2   # emission + indirect light: area lights add the direct light per pixel
+BAKE_REFLECTED = 3  # indirect reflected light ρ·F·(B − E)/π, for final-gather rays: emission,
+                    # direct light and the gather's first bounce per pixel (``Effects.final_gather``)
+
+#: Decorrelates the lattice index of a gather ray's light sample from that of its direction.
+GATHER_LIGHT_SCRAMBLE = 40503
 
 SHADE_FLAT = 0
 SHADE_PHONG = 1     # interpolated normals, lit per sample ("smooth")
@@ -49,6 +61,7 @@ class Effects:
     gouraud: bool = False
     bump: bool = False
     glass_contact: bool = False
+    final_gather: bool = False
 
 
 @wp.struct
@@ -62,6 +75,8 @@ class RenderSettings:
     environment: wp.array2d(dtype=wp.vec3)  # lat-long radiance (used when the effect is on)
     offset_scale: float   # scene extent: secondary-ray offsets are relative to max(|p|, this)
     exposure_scale: float
+    gather: int           # final-gather rays per camera sample at a reflected-light bake
+    gather_near: float    # gather rays landing nearer than this sample the area lights there
 
 
 @wp.struct
@@ -72,25 +87,6 @@ class RayStack:
     weight: wp.array2d(dtype=wp.vec3)
     depth: wp.array2d(dtype=wp.int32)
     kind: wp.array2d(dtype=wp.int32)
-
-
-@wp.func
-def lattice_step(spp: int) -> int:
-    """The step p, coprime with spp and near spp/φ, of the rank-1 lattice (s, s·p mod spp)."""
-    p = wp.max(int(float(spp) * 0.6180339887), 1)
-    done = bool(False)
-    while not done:
-        a = p
-        b = spp
-        while b != 0:
-            t = a % b
-            a = b
-            b = t
-        if a == 1:
-            done = True
-        else:
-            p += 1
-    return p
 
 
 @wp.func
@@ -118,6 +114,7 @@ def make_render_kernel(effects: Effects):
     SMOOTH, JITTER, BAKED, AREA = effects.smooth, effects.supersampling, effects.baked, effects.area_lights
     GOURAUD = effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
+    GATHER = effects.final_gather
 
     def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -134,10 +131,23 @@ def make_render_kernel(effects: Effects):
         n_shadow = int(0)
         n_reflect = int(0)
         n_refract = int(0)
+        n_gather = int(0)
         step = int(1)
         if wp.static(JITTER):
             step = lattice_step(st.spp)
+        ps = PixelSample()
+        ps.key = wp.rand_init(int(wp.rand_init(st.seed, pix)), 1)  # not the jitter's stream
+        ps.count = st.spp
+        gather_step = int(1)
+        gather_shift = wp.vec2(0.0)
+        ps_g = PixelSample()   # the gather rays' light samples: one lattice over all of the pixel's
+        if wp.static(GATHER):
+            gather_step = lattice_step(wp.max(st.gather, 1) * st.spp)
+            gather_shift = stream_shift(ps, STREAM_GATHER)
+            ps_g.key = wp.rand_init(int(ps.key), 2)
+            ps_g.count = wp.max(st.gather, 1) * st.spp
         for s in range(st.spp):
+            ps.index = s
             jitter = wp.vec2(0.5, 0.5)
             if wp.static(JITTER):
                 jitter, state = sample_offset(s, st.spp, step, state)
@@ -202,7 +212,9 @@ def make_render_kernel(effects: Effects):
                     bake_mode = g.tri_baked[h.tri]
                     baked = bake_mode != 0
                 local = wp.vec3(0.0)
-                if baked:
+                if bake_mode == BAKE_REFLECTED:
+                    local = mats.emission[m]  # the bake's light is gathered below
+                elif baked:
                     # a radiosity bake: its Gouraud-interpolated radiance replaces emission and
                     # ambient (it holds both); direct light from point/spot/directional lights adds
                     b0 = 1.0 - h.u - h.v
@@ -231,16 +243,52 @@ def make_render_kernel(effects: Effects):
                             nk = g.normals[f[k]]
                             if wp.dot(nk, ng) < 0.0:
                                 nk = -nk
-                            lit, rays, state = direct_light(g, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
-                                                            bake_mode, state, st.offset_scale,
+                            lit, rays = direct_light(g, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
+                                                            bake_mode, ps, st.offset_scale,
                                                             wp.static(SHADOWS), wp.static(AREA))
                             local += bary[k] * lit
                             n_shadow += rays
                     else:
-                        lit, rays, state = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], bake_mode,
-                                                        state, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
+                        lit, rays = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], bake_mode,
+                                                 ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
                         local += lit
                         n_shadow += rays
+                if wp.static(GATHER):
+                    if bake_mode == BAKE_REFLECTED and st.gather > 0 and max3(kd) > 0.0:
+                        # final gather: k_d/π ∫ L_r cos dω over cosine-distributed rays = k_d · mean L_r,
+                        # L_r the light reflected where each ray lands (0 off the bake): the bake's
+                        # indirect light plus the direct light, from the bake where the ray lands far
+                        # away, from one sample of each area light where it lands near (there the
+                        # bake's patch-sized steps would show: corners, contact shadows)
+                        g_o = offset_origin(p, ng, st.offset_scale)
+                        g_sum = wp.vec3(0.0)
+                        for k in range(st.gather):
+                            g_d = cosine_direction(lattice_point(k, st.gather, ps, gather_step, gather_shift), ng)
+                            gh = closest_hit(g, g_o, g_d, 1.0e30)
+                            if gh.tri >= 0:
+                                if g.tri_baked[gh.tri] == BAKE_REFLECTED:
+                                    gf = g.faces[gh.tri]
+                                    b0 = 1.0 - gh.u - gh.v
+                                    g_sum += (b0 * g.vertex_emission[gf[0]] + gh.u * g.vertex_emission[gf[1]]
+                                              + gh.v * g.vertex_emission[gf[2]])
+                                    if gh.t >= st.gather_near:
+                                        g_sum += (b0 * g.vertex_direct[gf[0]] + gh.u * g.vertex_direct[gf[1]]
+                                                  + gh.v * g.vertex_direct[gf[2]])
+                                    else:
+                                        q0 = g.vertices[gf[0]]
+                                        n_q = wp.normalize(wp.cross(g.vertices[gf[1]] - q0, g.vertices[gf[2]] - q0))
+                                        if wp.dot(n_q, g_d) > 0.0:
+                                            n_q = -n_q
+                                        i_g = k * st.spp + s
+                                        ps_g.index = int((wp.int64(i_g) * wp.int64(GATHER_LIGHT_SCRAMBLE))
+                                                         % wp.int64(ps_g.count))
+                                        lit_q, rays_q = gathered_light(g, lights, g_o + gh.t * g_d, n_q,
+                                                                       mats.kd[g.tri_material[gh.tri]], ps_g,
+                                                                       st.offset_scale, wp.static(SHADOWS))
+                                        n_shadow += rays_q
+                                        g_sum += lit_q
+                        local += wp.cw_mul(kd, g_sum / float(st.gather))
+                        n_gather += st.gather
                 radiance += wp.cw_mul(w, local)
                 if baked:
                     continue
@@ -293,6 +341,7 @@ def make_render_kernel(effects: Effects):
         counts[pix, RAY_SHADOW] = n_shadow
         counts[pix, RAY_REFLECTION] = n_reflect
         counts[pix, RAY_REFRACTION] = n_refract
+        counts[pix, RAY_GATHER] = n_gather
 
     name = "render_" + "".join(str(int(x)) for x in key)
     kernel = wp.kernel(render_kernel, name=name, enable_backward=False, module="unique")

@@ -37,8 +37,9 @@ class Geometry:
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
     tri_material: wp.array(dtype=wp.int32)
     tri_shading: wp.array(dtype=wp.int32)  # the object's shading mode: 0 flat, 1 phong, 2 gouraud
-    tri_baked: wp.array(dtype=wp.int32)   # 1: baked radiance (all light), 2: emission + indirect only
+    tri_baked: wp.array(dtype=wp.int32)   # integrator.BAKE_*: 1 all light, 2 emission + indirect, 3 reflected
     vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
+    vertex_direct: wp.array(dtype=wp.vec3)    # per-vertex direct reflected radiance ("reflected" bakes)
     uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)
 
 

@@ -36,6 +36,14 @@ RAY_INV_DIR_MIN = 1e-30
 #: leak light through surfaces that touch.
 RAY_OFFSET_REL = 2e-5
 
+
+def offset_points(p, n, scale: float):
+    """Host-side twin of ``surfaces.offset_origin`` (numpy, float64): points p (k, 3) in the
+    kernels' re-centred frame, moved along n (k, 3) by RAY_OFFSET_REL × max(|p|_inf, scale)."""
+    import numpy as np
+    m = np.maximum(np.abs(p).max(axis=1), scale)
+    return p + (RAY_OFFSET_REL * m)[:, None] * n
+
 #: Shadow rays toward a point or spot light stop this fraction short of the light, so geometry
 #: the light sits on (a lamp against a ceiling) does not shadow it.
 SHADOW_END_REL = 1e-4
@@ -43,6 +51,12 @@ SHADOW_END_REL = 1e-4
 #: Default cut-off on a ray's contribution: a secondary ray whose throughput (max RGB weight)
 #: falls below this is not traced.
 DEFAULT_CUTOFF = 1e-3
+
+#: Final gather (``raytrace.radiosity_pass``): a gather ray that lands nearer than this many
+#: patch sizes (√ of the bake's median triangle area) samples the area lights where it lands;
+#: farther, it takes the bake's direct light, whose patch-sized steps no longer show at that
+#: distance. Measured on the classic Cornell box (docs/performance.md).
+GATHER_NEAR_PATCHES = 3.0
 
 #: Zero-area threshold: a triangle whose |(v1 − v0) × (v2 − v0)| is at most this fraction of its
 #: squared longest edge (in float64) has no area and is left out of the BVH. Slivers of aspect 1e6

@@ -26,23 +26,34 @@ def emitters_without_area_light(scene: Scene) -> list[str]:
                   if np.any(scene.materials[o.material].emission > 0) and o.name not in lit)
 
 
-def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> Scene:
+def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gather: bool = False) -> Scene:
     """``scene`` with each object that has patches in ``sol`` replaced by its bake.
 
     ``direct=False`` drops the lights (the bake alone: what ``radiosity bake --preview`` shows).
     ``split=True`` bakes emission + indirect light only, (B − ρ·F·E)/π, and leaves the first
     bounce from emitters to the renderer's area lights (sampled per pixel, so shadows and falloff
     keep their detail); every emissive object must then be an area light.
+    ``gather=True`` (a split as well) bakes the indirect reflected light ρ·F·(B − E)/π instead: the
+    renderer adds emission and the area lights' direct light per pixel, and the indirect light by
+    final gather: k_d · the mean, over cosine-distributed rays (the render's ``gather`` per camera
+    sample), of the light reflected where they land, that point's direct light (one sample of
+    each area light) plus the bake there. The bake's patch-sized errors then reach the image only
+    after two bounces, and through that average.
     """
     from radiosity import bake
     pt = sol.patches
     radiance = sol.radiance
-    if split:
+    kind = "all"
+    if split or gather:
         unlit = emitters_without_area_light(scene)
         if not direct or unlit:
             raise ValueError("a split bake needs direct light on and every emissive object an area light "
                              f"(not: {', '.join(unlit) or 'direct is off'})")
-        radiance = (sol.B - sol.rho * (sol.F @ sol.E)) / np.pi
+        first = sol.rho * (sol.F @ sol.E)                 # the first bounce ρ·F·E
+        if gather:
+            radiance, kind = (sol.B - sol.E - first) / np.pi, "reflected"
+        else:
+            radiance, kind = (sol.B - first) / np.pi, "indirect"   # E + ρ·F·(B − E)
     weights = bake.vertex_weights(sol)
     objects = []
     for oi, o in enumerate(scene.objects):
@@ -52,16 +63,24 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False) -> 
             continue
         verts, faces, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
                                                   pt.normal[sel], weights[sel])
+        direct_values = None
+        if kind == "reflected":
+            direct_values = bake.bake_vertices(pt.corners[sel], first[sel] / np.pi, np.zeros(sel.sum(), int),
+                                               pt.normal[sel], weights[sel])[2]
         normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0)
         objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
-                              np.asarray(values, np.float64), bake_holds_direct=not split))
+                              np.asarray(values, np.float64), bake=kind,
+                              vertex_direct=None if direct_values is None else np.asarray(direct_values, np.float64)))
     return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
                  scene.ambient, scene.background, scene.render,
                  {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)
 
 
-def with_radiosity(scene: Scene, device=None, progress=False):
-    """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats)."""
+def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 8):
+    """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats).
+
+    When every emitter is an area light the bake leaves the direct light to the renderer, and with
+    ``gather`` > 0 it holds the reflected light for the final gather (``baked_scene``)."""
     import radiosity
 
     diffuse = [i for i, o in enumerate(scene.objects)
@@ -71,6 +90,12 @@ def with_radiosity(scene: Scene, device=None, progress=False):
                                        "residual", "converged")}
     # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
     split = not emitters_without_area_light(scene)
-    stats["bake"] = ("emission + indirect light; direct light from the area lights per pixel" if split
-                     else "all light of emitters (some emitter is not an area light)")
-    return baked_scene(scene, sol, split=split), stats
+    gathered = split and gather > 0
+    if gathered:
+        stats["bake"] = (f"reflected light, gathered per pixel ({gather} rays per camera sample); "
+                         "emission and direct light from the area lights per pixel")
+    elif split:
+        stats["bake"] = "emission + indirect light; direct light from the area lights per pixel"
+    else:
+        stats["bake"] = "all light of emitters (some emitter is not an area light)"
+    return baked_scene(scene, sol, split=split, gather=gathered), stats

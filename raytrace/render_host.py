@@ -21,7 +21,7 @@ from .camera import camera_params
 from .integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
 from .parallel import launch_chunked, load_kernel, worker_count
 from .progress import Progress
-from .scene import load_scene
+from .scene import DEFAULT_RENDER, load_scene
 from .textures import texture_table
 from .shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 
@@ -96,7 +96,8 @@ def _lights(scene, center, device, occludable) -> Lights:
 
 def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
            max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
-           seed: int = 0, force: dict | None = None, progress: bool = False, accel: Accel | None = None):
+           seed: int = 0, force: dict | None = None, progress: bool = False, accel: Accel | None = None,
+           gather: int | None = None):
     """Render ``scene`` with the Whitted integrator.
 
     Parameters
@@ -108,6 +109,10 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         of reflection/refraction (0 = local illumination only) and the throughput below which a
         secondary ray is not traced. Defaults: the scene's ``[render]`` table, else 512, 512, 4,
         5 and ``numerics.DEFAULT_CUTOFF``.
+    gather : int, optional
+        Final-gather rays per camera sample where the radiosity pass baked reflected light (0: no
+        final gather, the bake of indirect light is drawn as it is). Default: the scene's
+        ``[render] gather``, else 8.
     device : "cpu" | "cuda" | None
         Where the kernels run; None picks CUDA when available.
     force : dict effect → bool, optional
@@ -129,8 +134,9 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     spp = int(spp or r["spp"])
     max_depth = int(r["max_depth"] if max_depth is None else max_depth)
     cutoff = float(r.get("cutoff", numerics.DEFAULT_CUTOFF) if cutoff is None else cutoff)
-    if width < 1 or height < 1 or spp < 1 or max_depth < 0:
-        raise ValueError("width, height and spp must be ≥ 1 and max_depth ≥ 0")
+    gather = int(r.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
+    if width < 1 or height < 1 or spp < 1 or max_depth < 0 or gather < 0:
+        raise ValueError("width, height and spp must be ≥ 1, max_depth and gather ≥ 0")
 
     t0 = time.perf_counter()
     accel = accel or Accel(scene, device)
@@ -143,7 +149,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     radiosity_stats = None
     if plan.decisions["radiosity"].on:
         from .radiosity_pass import with_radiosity
-        scene, radiosity_stats = with_radiosity(scene, device=accel.device, progress=progress)
+        scene, radiosity_stats = with_radiosity(scene, device=accel.device, progress=progress, gather=gather)
         accel = Accel(scene, accel.device)
         forced = {k: v.on for k, v in plan.decisions.items() if v.forced and k != "radiosity"}
         plan2 = effects_mod.plan(scene, spp, max_depth, cutoff, forced)
@@ -162,6 +168,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     st.environment = wp.array(env.astype(np.float32), dtype=wp.vec3, device=device)
     st.offset_scale = accel.extent
     st.exposure_scale = 1.0
+    st.gather = gather
+    st.gather_near = gather_near_distance(scene)
     mats = _materials(scene, device)
     tex = texture_table(scene.textures, device)
     lights = _lights(scene, accel.center, device, plan.occludable)
@@ -195,7 +203,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         "compile_s": compile_s,
         "build_s": build_s,
         "trace_s": trace_s,
-        "width": width, "height": height, "spp": spp, "max_depth": max_depth, "cutoff": cutoff,
+        "width": width, "height": height, "spp": spp, "max_depth": max_depth, "cutoff": cutoff, "gather": gather,
         "device": device,
         "threads": worker_count() if on_cpu else 1,
         "triangles": scene.triangle_count,
@@ -208,6 +216,17 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     if radiosity_stats is not None:
         stats["radiosity"] = radiosity_stats
     return RenderResult(img, stats)
+
+
+def gather_near_distance(scene) -> float:
+    """``numerics.GATHER_NEAR_PATCHES`` × the patch size (√ of the median triangle area) of the
+    scene's reflected-light bakes (0 without one)."""
+    tris = [o.vertices[o.faces] for o in scene.objects if o.vertex_emission is not None and o.bake == "reflected"]
+    if not tris:
+        return 0.0
+    t = np.concatenate(tris)
+    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    return float(numerics.GATHER_NEAR_PATCHES * np.sqrt(np.median(area)))
 
 
 class _StackPool:

@@ -3,7 +3,7 @@
 A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-format.md``)::
 
     ambient = [0.05, 0.05, 0.05]        # I_a, the ambient light
-    [render]   width/height/spp/max_depth/cutoff/exposure defaults for this scene
+    [render]   width/height/spp/max_depth/cutoff/exposure/gather defaults for this scene
     [camera]   type, position, look_at, up, fov (perspective) or view_height (orthographic)
     [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission
     [[lights]] type = point | spot | directional, intensity, position/direction, ...
@@ -23,7 +23,7 @@ import numpy as np
 from . import shapes
 from .schema import SceneError, Table
 
-DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0}
+DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0, "gather": 8}
 
 
 @dataclass
@@ -90,9 +90,14 @@ class Object:
     vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
     uvs: np.ndarray | None = None              # (V, 2) texture coordinates, where the geometry has them
     shading: str = ""                          # flat | phong | gouraud ("" → from smooth)
-    #: False for a bake of emission + indirect light only: the renderer adds the direct light of
-    #: area lights to it (physically scaled, k_d/π), so shadows and falloff stay per pixel
-    bake_holds_direct: bool = True
+    #: what ``vertex_emission`` holds: "all" light; "indirect": emission + indirect light (the
+    #: renderer adds the direct light of area lights, physically scaled, k_d/π, so shadows and
+    #: falloff stay per pixel); "reflected": the reflected radiance (B − E)/π, which final-gather
+    #: rays look up (emission and direct light per pixel too). See ``raytrace.radiosity_pass``.
+    bake: str = "all"
+    #: "reflected" bakes: the direct part ρ·F·E/π of the reflected light per vertex (final-gather
+    #: rays that land far away add it to the bake; near ones sample the area lights instead)
+    vertex_direct: np.ndarray | None = None
 
     def __post_init__(self):
         if not self.shading:
@@ -118,11 +123,12 @@ class Scene:
     def flat(self):
         """Vertices (V,3), faces (T,3), normals (V,3), per-triangle material and object ids."""
         if not hasattr(self, "_flat"):
-            verts, faces, norms, mats, objs, emis, uvs, base = [], [], [], [], [], [], [], 0
+            verts, faces, norms, mats, objs, emis, direct, uvs, base = [], [], [], [], [], [], [], [], 0
             for i, o in enumerate(self.objects):
                 verts.append(o.vertices)
                 norms.append(o.normals)
                 emis.append(o.vertex_emission if o.vertex_emission is not None else np.zeros_like(o.vertices))
+                direct.append(o.vertex_direct if o.vertex_direct is not None else np.zeros_like(o.vertices))
                 uvs.append(o.uvs if o.uvs is not None else np.zeros((len(o.vertices), 2)))
                 faces.append(o.faces + base)
                 mats.append(np.full(len(o.faces), o.material, np.int32))
@@ -131,6 +137,7 @@ class Scene:
             self._flat = (np.concatenate(verts), np.concatenate(faces), np.concatenate(norms),
                           np.concatenate(mats), np.concatenate(objs))
             self._vertex_emission = np.concatenate(emis)
+            self._vertex_direct = np.concatenate(direct)
             self._uvs = np.concatenate(uvs)
         return self._flat
 
@@ -143,6 +150,11 @@ class Scene:
         """(V, 3) per-vertex radiance of baked objects (zeros elsewhere), aligned with flat()[0]."""
         self.flat()
         return self._vertex_emission
+
+    def vertex_direct(self) -> np.ndarray:
+        """(V, 3) per-vertex direct reflected radiance of "reflected" bakes (zeros elsewhere)."""
+        self.flat()
+        return self._vertex_direct
 
     @property
     def triangle_count(self) -> int:
@@ -194,9 +206,9 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     render = dict(DEFAULT_RENDER)
     r = top.table("render")
     if r is not None:
-        for k, kind in (("width", int), ("height", int), ("spp", int), ("max_depth", int)):
+        for k in ("width", "height", "spp", "max_depth", "gather"):
             if r.has(k):
-                render[k] = r.number(k, lo=0 if k == "max_depth" else 1, hi=1 << 15, integer=True)
+                render[k] = r.number(k, lo=0 if k in ("max_depth", "gather") else 1, hi=1 << 15, integer=True)
         if r.has("cutoff"):
             render["cutoff"] = r.number("cutoff", lo=0, hi=1)
         if r.has("exposure"):

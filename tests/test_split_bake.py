@@ -44,7 +44,7 @@ def test_split_bake_holds_emission_and_indirect_only():
     sol = radiosity.solve(scene, max_patch_area=0.05)
     split = baked_scene(scene, sol, split=True)
     plate, lamp = split.objects
-    assert not plate.bake_holds_direct
+    assert plate.bake == "indirect"
     np.testing.assert_allclose(lamp.vertex_emission, L, rtol=1e-12)        # the lamp: its emission
     np.testing.assert_allclose(plate.vertex_emission, 0.0, atol=1e-12)     # the plate: no indirect light
 

@@ -65,7 +65,7 @@ def test_total_internal_reflection_stays_inside(angle, depth):
     depth limit, never refracts out. Hand value: (max_depth + 1) hits × k_a·I_a, no lamp light."""
     value, rays = one_pixel(slab_from_inside(angle), max_depth=depth, cutoff=0.0)
     np.testing.assert_allclose(value, (depth + 1) * KA * IA, rtol=1e-6)
-    assert rays == {"primary": 1, "shadow": 0, "reflection": depth, "refraction": 0}
+    assert rays == {"primary": 1, "shadow": 0, "reflection": depth, "refraction": 0, "gather": 0}
 
 
 def test_below_the_critical_angle_light_gets_out():
@@ -125,7 +125,7 @@ def slab_tree(max_depth, cutoff=0.0):
     rays by kind). States: 'down_above' (the primary), 'up_above' (leaves), 'down_in', 'up_in',
     'down_below' (reaches the lamp). A glass hit at depth < max_depth spawns a reflected ray (F)
     and a refracted one (1 − F) at depth + 1, each only if its weight exceeds the cut-off."""
-    counts = {"primary": 0, "shadow": 0, "reflection": 0, "refraction": 0}
+    counts = {"primary": 0, "shadow": 0, "reflection": 0, "refraction": 0, "gather": 0}
     nxt = {"down_above": ("up_above", "down_in"), "down_in": ("up_in", "down_below"),
            "up_in": ("down_in", "up_above")}
     value = 0.0
@@ -186,7 +186,7 @@ def bounces(max_depth, cutoff):
 def test_facing_mirrors_terminate_and_sum_the_series(max_depth, cutoff):
     k = bounces(max_depth, cutoff)
     value, rays = one_pixel(facing_mirrors(), max_depth=max_depth, cutoff=cutoff)
-    assert rays == {"primary": 1, "shadow": 0, "reflection": k, "refraction": 0}
+    assert rays == {"primary": 1, "shadow": 0, "reflection": k, "refraction": 0, "gather": 0}
     series = E_MIRROR * sum(KR ** j for j in range(k + 1))
     np.testing.assert_allclose(value, series, rtol=1e-6)
     if max_depth == 400:

@@ -1,0 +1,86 @@
+"""Sample points shared by all the camera samples of a pixel, as Warp functions (no host code).
+
+A pixel's camera samples are stratified (a jittered grid or rank-1 lattice, see
+``integrator.sample_offset``). The light samples and final-gather directions taken at their hits
+are stratified *across* those camera samples too: the k-th of N light samples (or gather rays) of
+camera sample s of S is point i = k·S + s of one rank-1 lattice of N·S points in [0, 1)²,
+
+    x_i = ((i + ½) / (N·S) + shift_x) mod 1,    y_i = (i·g / (N·S) + shift_y) mod 1,
+
+with g coprime with N·S near N·S/φ (a Korobov generator, :func:`lattice_step`). The shift is a
+random Cranley–Patterson rotation per pixel and per use (each area light, the gather), so every
+point is uniform on the square and independent of the camera sample's position: the estimate
+stays unbiased, while the pixel's N·S points fill the square far more evenly than independent
+ones would. Each camera sample's own N points (stride S in the lattice) are spread over the
+whole square as well.
+
+Measured on the classic Cornell box against a converged reference (docs/performance.md): the
+pixel's samples, not the light samples, carried most of the direct light's noise, which is why
+a pixel's light samples are pooled.
+"""
+import warp as wp
+
+#: Stream of the final-gather directions (area lights use their light index, 0 … count − 1).
+STREAM_GATHER = 1 << 20
+
+
+@wp.struct
+class PixelSample:
+    """Which camera sample of which pixel is being shaded."""
+    key: wp.uint32    # hash of (seed, pixel): the pixel's own lattice rotations
+    index: int        # this camera sample, 0 … count − 1
+    count: int        # camera samples per pixel
+
+
+@wp.func
+def lattice_step(n: int) -> int:
+    """The step g, coprime with n and near n/φ, of the rank-1 lattice (i, i·g mod n)."""
+    p = wp.max(int(float(n) * 0.6180339887), 1)
+    done = bool(False)
+    while not done:
+        a = p
+        b = n
+        while b != 0:
+            t = a % b
+            a = b
+            b = t
+        if a == 1:
+            done = True
+        else:
+            p += 1
+    return p
+
+
+@wp.func
+def stream_shift(ps: PixelSample, stream: int) -> wp.vec2:
+    """The pixel's random rotation of the lattice used by ``stream``."""
+    state = wp.rand_init(int(ps.key), stream)
+    x = wp.randf(state)
+    y = wp.randf(state)
+    return wp.vec2(x, y)
+
+
+@wp.func
+def lattice_point(k: int, n_per_sample: int, ps: PixelSample, step: int, shift: wp.vec2) -> wp.vec2:
+    """Point k (of ``n_per_sample``) of camera sample ``ps.index``: point k·S + s of the pixel's
+    rotated lattice of n_per_sample·S points (``step`` = ``lattice_step`` of that count)."""
+    n = n_per_sample * ps.count
+    i = k * ps.count + ps.index
+    x = (float(i) + 0.5) / float(n) + shift[0]
+    y = float(int((wp.int64(i) * wp.int64(step)) % wp.int64(n))) / float(n) + shift[1]
+    return wp.vec2(x - wp.floor(x), y - wp.floor(y))
+
+
+@wp.func
+def cosine_direction(uv: wp.vec2, n: wp.vec3) -> wp.vec3:
+    """Cosine-weighted direction about the unit normal n (pdf cos θ/π) of the point uv in [0, 1)²."""
+    r = wp.sqrt(uv[0])
+    phi = 2.0 * wp.pi * uv[1]
+    z = wp.sqrt(wp.max(1.0 - uv[0], 0.0))
+    # an orthonormal basis about n without branches on its sign (Duff et al., JCGT 2017)
+    sgn = wp.where(n[2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sgn + n[2])
+    b = n[0] * n[1] * a
+    t1 = wp.vec3(1.0 + sgn * n[0] * n[0] * a, sgn * b, -sgn * n[0])
+    t2 = wp.vec3(b, sgn + n[1] * n[1] * a, -n[1])
+    return wp.normalize(r * wp.cos(phi) * t1 + r * wp.sin(phi) * t2 + z * n)
