@@ -30,6 +30,8 @@ def add_bench_parser(sub):
                    help="max patch areas to sweep (scene units²)")
     b.add_argument("--reference-area", type=float, default=300.0, help="patch area of the reference bake")
     b.add_argument("--size", type=int, default=128, help="width and height of the comparison renders")
+    b.add_argument("--samples", type=int, default=4,
+                   help="form-factor sample points per patch in the sweep (the reference keeps 4; default 4)")
     b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
@@ -40,6 +42,9 @@ def add_bench_parser(sub):
 PATH_REFERENCE = "reference/cornell_box_classic_path_96.npz"   # Mitsuba 3 path, 8192 spp (JSON beside it)
 TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # issue 7: 1.3 % relative RMSE against a converged reference in 3.3 s
 REFERENCE_SPP = 16                       # our renders against the path-traced reference: box-filtered pixels
+#: The final-gather render against the path-traced reference: camera samples per pixel, samples per
+#: area light at each, gather rays at each (docs/performance.md: the choice within 3.3 s).
+GATHER_RENDER = {"spp": 32, "light_samples": 8, "gather": 32}
 
 
 def path_reference():
@@ -80,24 +85,35 @@ def _render_bake(scene, sol, size, device):
 
 
 def _against_path(scene, sol, ref, mask, device):
-    """Relative RMSE (emitter pixels left out) of the bake alone and of the split render (bake of
-    emission + indirect light, direct light from the area lights per pixel), with the split
-    render's seconds, against the path-traced reference."""
+    """Relative RMSE (emitter pixels left out) against the path-traced reference of the bake alone,
+    the split render (bake of emission + indirect light, direct light from the area lights per
+    pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
+    from dataclasses import replace
+
     import raytrace
     from raytrace.radiosity_pass import baked_scene
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
+    ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
     bake = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=REFERENCE_SPP,
                            device=device).image
     t0 = time.perf_counter()
     split = raytrace.render(baked_scene(scene, sol, split=True), width=size, height=size, spp=REFERENCE_SPP,
-                            device=device).image
-    return {"rel_rmse_bake": err(bake), "rel_rmse_split": err(split), "split_render_s": time.perf_counter() - t0,
-            "mean_ratio_split": float(split[mask].mean() / ref[mask].mean())}
+                            gather=0, device=device).image
+    split_s = time.perf_counter() - t0
+    g = GATHER_RENDER
+    t0 = time.perf_counter()
+    gs = baked_scene(scene, sol, gather=True)
+    gs = replace(gs, lights=[replace(x, samples=g["light_samples"]) if x.kind == "area" else x for x in gs.lights])
+    gathered = raytrace.render(gs, width=size, height=size, spp=g["spp"], gather=g["gather"], device=device).image
+    gather_s = time.perf_counter() - t0
+    return {"rel_rmse_bake": err(bake), "rel_rmse_split": err(split), "split_render_s": split_s,
+            "mean_ratio_split": ratio(split), "rel_rmse_gather": err(gathered), "gather_render_s": gather_s,
+            "mean_ratio_gather": ratio(gathered)}
 
 
 def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
-        matrix="auto"):
+        matrix="auto", samples=4):
     import raytrace
     from raytrace.scene import shipped_scene
 
@@ -119,7 +135,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
     rows = []
     for a in areas:
         t0 = time.perf_counter()
-        sol = solve(scene, max_patch_area=a, device=device, matrix=matrix)
+        sol = solve(scene, max_patch_area=a, device=device, matrix=matrix, samples=samples)
         bake_s = time.perf_counter() - t0
         t1 = time.perf_counter()
         img = _render_bake(scene, sol, size, device)
@@ -151,7 +167,8 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
             pr = row["path_reference"]
             out(f"        against path tracing (no emitter pixels): bake alone {pr['rel_rmse_bake']:.4f}, "
                 f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
-                f"(mean ours/reference {pr['mean_ratio_split']:.3f})")
+                f"(mean ours/reference {pr['mean_ratio_split']:.3f}), final gather {pr['rel_rmse_gather']:.4f} in "
+                f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f})")
     big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
     target = None
     if big:
@@ -165,24 +182,29 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
 
 
 def _rmse_target(rows, out):
-    """The fastest setting that reached 1.3 % against the path-traced reference, and whether it
-    took under 3.3 s (bake + split render)."""
-    ok = [r for r in rows if r["path_reference"]["rel_rmse_split"] <= TARGET_RMSE]
-    best = min(rows, key=lambda r: r["path_reference"]["rel_rmse_split"])
+    """The fastest render (split or final gather, at any swept patch size) that reached 1.3 %
+    against the path-traced reference, and whether it took under 3.3 s (bake + render)."""
+    cands = [{"render": kind, "patches": r["patches"], "rel_rmse": r["path_reference"][f"rel_rmse_{kind}"],
+              "seconds": r["bake_s"] + r["path_reference"][f"{kind}_render_s"]}
+             for r in rows for kind in ("split", "gather")]
+    ok = [c for c in cands if c["rel_rmse"] <= TARGET_RMSE]
+    best = min(cands, key=lambda c: c["rel_rmse"])
     if not ok:
-        out(f"target: no setting reached {TARGET_RMSE:.1%} against path tracing "
-            f"(best {best['path_reference']['rel_rmse_split']:.2%} at {best['patches']} patches)")
-        return {"met": False, "best_rel_rmse": best["path_reference"]["rel_rmse_split"], "patches": best["patches"]}
-    r = min(ok, key=lambda r: r["bake_s"] + r["path_reference"]["split_render_s"])
-    s = r["bake_s"] + r["path_reference"]["split_render_s"]
-    out(f"target: {r['path_reference']['rel_rmse_split']:.2%} at {r['patches']} patches in {s:.2f} s "
-        f"({'meets' if s < TARGET_RMSE_S else 'misses'} the {TARGET_RMSE_S:g} s target)")
-    return {"met": s < TARGET_RMSE_S, "rel_rmse": r["path_reference"]["rel_rmse_split"], "seconds": s,
-            "patches": r["patches"]}
+        out(f"target: no setting reached {TARGET_RMSE:.1%} against path tracing (best {best['rel_rmse']:.2%}, "
+            f"{best['render']} render at {best['patches']} patches in {best['seconds']:.2f} s)")
+        return {"met": False, "best_rel_rmse": best["rel_rmse"], "patches": best["patches"],
+                "render": best["render"], "seconds": best["seconds"]}
+    c = min(ok, key=lambda c: c["seconds"])
+    out(f"target: {c['rel_rmse']:.2%} ({c['render']} render) at {c['patches']} patches in {c['seconds']:.2f} s "
+        f"({'meets' if c['seconds'] < TARGET_RMSE_S else 'misses'} the {TARGET_RMSE_S:g} s target)")
+    return {"met": c["seconds"] < TARGET_RMSE_S, **c}
 
 
 def run_bench(args) -> int:
-    res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix)
+    if args.samples < 1:
+        raise ValueError("--samples must be at least 1")
+    res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
+              samples=args.samples)
     if args.json:
         from raytrace.film import write_json
         write_json(args.json, res)

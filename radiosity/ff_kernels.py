@@ -3,6 +3,8 @@
 * ``analytic_kernel``: for each sample point p_k on patch i, Lambert's point-to-polygon form factor
   to patch j clipped to the half-space in front of patch i (exact and finite for touching patches),
   times the visibility of one shadow ray from p_k to the sample point q_k of patch j; averaged over k.
+  One thread computes both F_ij and F_ji: the two share their visibility rays (p_k to q_k), so
+  each ray is cast once per pair of patches.
 * ``montecarlo_kernel``: mean_k cos_i·cos_j·A_j/(π·r² + A_j)·V(p_k, q_k) — the area-to-area
   estimator with Wallace's disk approximation (bounded by 1 for touching patches, where the plain
   cos·cos/(π r²) kernel blows up); the second method, and the one to compare against.
@@ -129,15 +131,51 @@ def point_polygon_ff(g: Geometry, src_points: wp.array2d(dtype=wp.vec3), src_nor
     return total / float(s)
 
 
+@wp.func
+def point_polygon_ff_both(g: Geometry, points: wp.array2d(dtype=wp.vec3), corners: wp.array2d(dtype=wp.vec3),
+                          normals: wp.array(dtype=wp.vec3), i: int, j: int, scale: float,
+                          use_visibility: int) -> wp.vec2:
+    """(F_ij, F_ji) as ``point_polygon_ff`` gives each: the k-th visibility ray of one direction
+    joins the same two sample points as that of the other, so it is cast once for both."""
+    ni = normals[i]
+    nj = normals[j]
+    s = points.shape[1]
+    fij = float(0.0)
+    fji = float(0.0)
+    for k in range(s):
+        p = points[i, k]
+        q = points[j, k]
+        f1 = float(0.0)
+        f2 = float(0.0)
+        if wp.dot(p - corners[j, 0], nj) > 0.0:
+            f1 = lambert_clipped(p, ni, corners[j, 0], corners[j, 1], corners[j, 2])
+        if wp.dot(q - corners[i, 0], ni) > 0.0:
+            f2 = lambert_clipped(q, nj, corners[i, 0], corners[i, 1], corners[i, 2])
+        if f1 <= 0.0 and f2 <= 0.0:
+            continue
+        v = float(1.0)
+        if use_visibility != 0:
+            v = visible(g, p, ni, q, nj, scale)
+        fij += wp.max(f1, 0.0) * v
+        fji += wp.max(f2, 0.0) * v
+    return wp.vec2(fij / float(s), fji / float(s))
+
+
 @wp.kernel
 def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
+    """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
     pair = first_pair + wp.tid()
-    ij = pair_indices(pair, n, F)
-    if ij[0] < 0:
+    if pair >= n * n:
         return
-    F[pair] = point_polygon_ff(g, points, normals, ij[0], corners, normals, points, ij[1], scale, use_visibility)
+    i = pair / n
+    j = pair % n
+    if i >= j:
+        return
+    both = point_polygon_ff_both(g, points, corners, normals, i, j, scale, use_visibility)
+    F[pair] = both[0]
+    F[j * n + i] = both[1]
 
 
 @wp.kernel

@@ -56,8 +56,11 @@ class Accel:
         shading = np.array([modes[o.shading] for o in scene.objects], dtype=np.int32)[objs]
         # integrator.BAKE_*: 0 not baked; 1 all light; 2 emission + indirect light; 3 reflected light
         bake_codes = {"all": 1, "indirect": 2, "reflected": 3}
-        baked = np.array([0 if o.vertex_emission is None else bake_codes[o.bake]
-                          for o in scene.objects], dtype=np.int32)[objs]
+        baked = np.array([bake_codes[o.bake] if o.baked else 0 for o in scene.objects], dtype=np.int32)[objs]
+        grid_k, grid_start, grid_values, grid_direct = scene.bake_grids()
+        # a face of an in-memory bake left without patches (degenerate) carries no bake
+        baked[np.array([o.bake_grid is not None for o in scene.objects])[objs] & (grid_k == 0)] = 0
+        pad = lambda a: a if len(a) else np.zeros((1, 3))  # noqa: E731  (Warp arrays may not be empty)
         tri = local[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         longest = np.max([np.sum((tri[:, a] - tri[:, b]) ** 2, axis=1) for a, b in ((0, 1), (1, 2), (2, 0))], axis=0)
@@ -85,12 +88,15 @@ class Accel:
             tri_shading=wp.array(shading, dtype=wp.int32, device=d),
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
-            vertex_direct=wp.array(scene.vertex_direct().astype(np.float32), dtype=wp.vec3, device=d),
+            tri_grid=wp.array(grid_k.astype(np.int32), dtype=wp.int32, device=d),
+            tri_grid_start=wp.array(grid_start.astype(np.int32), dtype=wp.int32, device=d),
+            grid_values=wp.array(pad(grid_values).astype(np.float32), dtype=wp.vec3, device=d),
+            grid_direct=wp.array(pad(grid_direct).astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
         for k in ("nodes", "nodes4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading",
-                  "tri_baked", "vertex_emission", "vertex_direct", "uvs"):
+                  "tri_baked", "vertex_emission", "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)

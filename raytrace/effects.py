@@ -129,7 +129,7 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     d["gouraud"] = (Decision(True, "Gouraud-shaded (lit at vertices): " + _names(gouraud)) if gouraud
                     else Decision(False, "no object is Gouraud-shaded"))
     d["supersampling"] = Decision(spp > 1, f"spp = {spp}" + (" (one sample through each pixel centre)" if spp == 1 else ""))
-    baked = [o.name for o in scene.objects if o.vertex_emission is not None]
+    baked = [o.name for o in scene.objects if o.baked]
     d["baked"] = (Decision(True, "baked radiosity meshes: " + _names(baked)) if baked
                   else Decision(False, "no object carries baked radiosity"))
     emissive = [o.name for o in scene.objects if np.any(scene.materials[o.material].emission > 0)]
@@ -149,7 +149,7 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     bumped = [m.name for m in mats if m.bump_tex >= 0 or m.normal_tex >= 0]
     d["bump"] = (Decision(True, "bump- or normal-mapped materials: " + _names(bumped)) if bumped
                  else Decision(False, "no material has a bump_texture or normal_texture"))
-    gathered = [o.name for o in scene.objects if o.vertex_emission is not None and o.bake == "reflected"]
+    gathered = [o.name for o in scene.objects if o.baked and o.bake == "reflected"]
     d["final_gather"] = (Decision(True, "indirect light gathered per pixel from the bake of reflected light on: "
                                   + _names(gathered)) if gathered
                          else Decision(False, "no object carries a bake of reflected light"))

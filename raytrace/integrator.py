@@ -16,11 +16,12 @@ from dataclasses import astuple, dataclass
 
 import warp as wp
 
+from .bake_lookup import baked_direct, baked_radiance
 from .camera import CameraParams, camera_ray
 from .textures import TextureTable, sample_texture
 from .intersect import Geometry, closest_hit
 from .lighting import direct_light, environment_lookup, gathered_light
-from .sampling import STREAM_GATHER, PixelSample, cosine_direction, lattice_point, lattice_step, stream_shift
+from .sampling import STREAM_GATHER, PixelSample, cosine_in_frame, lattice_point, lattice_step, stream_shift, tangent_frame
 from .surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
 from .shading import Lights, Materials, fresnel_dielectric, reflect, refract
 
@@ -138,6 +139,7 @@ def make_render_kernel(effects: Effects):
         ps = PixelSample()
         ps.key = wp.rand_init(int(wp.rand_init(st.seed, pix)), 1)  # not the jitter's stream
         ps.count = st.spp
+        ps.step = 0
         gather_step = int(1)
         gather_shift = wp.vec2(0.0)
         ps_g = PixelSample()   # the gather rays' light samples: one lattice over all of the pixel's
@@ -146,8 +148,11 @@ def make_render_kernel(effects: Effects):
             gather_shift = stream_shift(ps, STREAM_GATHER)
             ps_g.key = wp.rand_init(int(ps.key), 2)
             ps_g.count = wp.max(st.gather, 1) * st.spp
+            ps_g.step = lattice_step(ps_g.count)
         for s in range(st.spp):
-            ps.index = s
+            # the camera samples' order in the lattices, scrambled: the pixel's sample grid is
+            # row-major, and a plain s would tie the light samples' strata to its rows
+            ps.index = (s * step) % st.spp
             jitter = wp.vec2(0.5, 0.5)
             if wp.static(JITTER):
                 jitter, state = sample_offset(s, st.spp, step, state)
@@ -215,10 +220,9 @@ def make_render_kernel(effects: Effects):
                 if bake_mode == BAKE_REFLECTED:
                     local = mats.emission[m]  # the bake's light is gathered below
                 elif baked:
-                    # a radiosity bake: its Gouraud-interpolated radiance replaces emission and
-                    # ambient (it holds both); direct light from point/spot/directional lights adds
-                    b0 = 1.0 - h.u - h.v
-                    local = b0 * g.vertex_emission[f[0]] + h.u * g.vertex_emission[f[1]] + h.v * g.vertex_emission[f[2]]
+                    # a radiosity bake: its interpolated radiance replaces emission and ambient (it
+                    # holds both); direct light from point/spot/directional lights adds
+                    local = baked_radiance(g, h.tri, h.u, h.v)
                 else:
                     local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
                 kd = mats.kd[m]
@@ -262,18 +266,16 @@ def make_render_kernel(effects: Effects):
                         # bake's patch-sized steps would show: corners, contact shadows)
                         g_o = offset_origin(p, ng, st.offset_scale)
                         g_sum = wp.vec3(0.0)
+                        frame = tangent_frame(ng)
                         for k in range(st.gather):
-                            g_d = cosine_direction(lattice_point(k, st.gather, ps, gather_step, gather_shift), ng)
+                            g_d = cosine_in_frame(lattice_point(k, st.gather, ps, gather_step, gather_shift), frame)
                             gh = closest_hit(g, g_o, g_d, 1.0e30)
                             if gh.tri >= 0:
                                 if g.tri_baked[gh.tri] == BAKE_REFLECTED:
                                     gf = g.faces[gh.tri]
-                                    b0 = 1.0 - gh.u - gh.v
-                                    g_sum += (b0 * g.vertex_emission[gf[0]] + gh.u * g.vertex_emission[gf[1]]
-                                              + gh.v * g.vertex_emission[gf[2]])
+                                    g_sum += baked_radiance(g, gh.tri, gh.u, gh.v)
                                     if gh.t >= st.gather_near:
-                                        g_sum += (b0 * g.vertex_direct[gf[0]] + gh.u * g.vertex_direct[gf[1]]
-                                                  + gh.v * g.vertex_direct[gf[2]])
+                                        g_sum += baked_direct(g, gh.tri, gh.u, gh.v)
                                     else:
                                         q0 = g.vertices[gf[0]]
                                         n_q = wp.normalize(wp.cross(g.vertices[gf[1]] - q0, g.vertices[gf[2]] - q0))

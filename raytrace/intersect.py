@@ -39,7 +39,10 @@ class Geometry:
     tri_shading: wp.array(dtype=wp.int32)  # the object's shading mode: 0 flat, 1 phong, 2 gouraud
     tri_baked: wp.array(dtype=wp.int32)   # integrator.BAKE_*: 1 all light, 2 emission + indirect, 3 reflected
     vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
-    vertex_direct: wp.array(dtype=wp.vec3)    # per-vertex direct reflected radiance ("reflected" bakes)
+    tri_grid: wp.array(dtype=wp.int32)        # in-memory bakes: the face's patch grid k (0: none), and
+    tri_grid_start: wp.array(dtype=wp.int32)  # its first grid point in grid_values / grid_direct
+    grid_values: wp.array(dtype=wp.vec3)      # (Scene.bake_grids, raytrace.bake_lookup)
+    grid_direct: wp.array(dtype=wp.vec3)
     uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)
 
 

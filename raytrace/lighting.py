@@ -46,7 +46,9 @@ def area_light(g: Geometry, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out
     """
     start = lights.area_start[li]
     count = lights.area_count[li]
-    step = lattice_step(n_s * ps.count)
+    step = ps.step
+    if step == 0 or n_s != 1:
+        step = lattice_step(n_s * ps.count)
     shift = stream_shift(ps, li)
     acc = wp.vec3(0.0)
     rays = int(0)

@@ -14,6 +14,8 @@ box, see docs/performance.md).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .scene import Object, Scene
@@ -55,25 +57,54 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
         else:
             radiance, kind = (sol.B - first) / np.pi, "indirect"   # E + ρ·F·(B − E)
     weights = bake.vertex_weights(sol)
+    first_face = np.cumsum([0] + [len(o.faces) for o in scene.objects])
     objects = []
     for oi, o in enumerate(scene.objects):
         sel = pt.object == oi
         if not sel.any():
             objects.append(o)
             continue
-        verts, faces, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
-                                                  pt.normal[sel], weights[sel])
-        direct_values = None
+        # patch values averaged into the patches' corners (bake_vertices), then laid out on each
+        # face's patch grid: the renderer traces the object's own triangles and looks the grid up
+        _, vid, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
+                                            pt.normal[sel], weights[sel])
+        fields = [values]
         if kind == "reflected":
-            direct_values = bake.bake_vertices(pt.corners[sel], first[sel] / np.pi, np.zeros(sel.sum(), int),
-                                               pt.normal[sel], weights[sel])[2]
-        normals = np.repeat(pt.normal[sel][:1], len(verts), axis=0)
-        objects.append(Object(o.name, o.kind, verts, faces.astype(np.int64), normals, o.material, False,
-                              np.asarray(values, np.float64), bake=kind,
-                              vertex_direct=None if direct_values is None else np.asarray(direct_values, np.float64)))
+            fields.append(bake.bake_vertices(pt.corners[sel], first[sel] / np.pi, np.zeros(sel.sum(), int),
+                                             pt.normal[sel], weights[sel])[2])
+        k, grids = patch_grids(o, pt.triangle[sel] - first_face[oi], pt.corners[sel], vid, fields)
+        objects.append(replace(o, bake=kind, bake_grid=k, bake_values=grids[0],
+                               bake_direct=grids[1] if len(grids) > 1 else None))
     return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
                  scene.ambient, scene.background, scene.render,
                  {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)
+
+
+def patch_grids(o: Object, face, corners, vid, fields):
+    """(k per face (F,), per field (G, 3) values at the grid points): the grid layout of
+    ``Object.bake_grid`` for an object whose patches (``corners`` (P, 3, 3), cut from the object's
+    faces ``face`` (P,) on ``radiosity.patches``' barycentric grid) carry per-corner vertex ids
+    ``vid`` (P, 3) into each of ``fields`` (V, 3)."""
+    n_faces = len(o.faces)
+    k = np.rint(np.sqrt(np.bincount(face, minlength=n_faces))).astype(np.int64)
+    size = np.where(k > 0, (k + 1) * (k + 2) // 2, 0)
+    start = np.concatenate([[0], np.cumsum(size)[:-1]])
+    tri = o.vertices[o.faces[face]]                      # (P, 3, 3) each patch's face
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    d = corners - tri[:, :1]                             # (P, 3 corners, 3)
+    g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    r1, r2 = np.einsum("pcd,pd->pc", d, e1), np.einsum("pcd,pd->pc", d, e2)
+    det = (g11 * g22 - g12 ** 2)[:, None]
+    kk = k[face][:, None]
+    i = np.rint((g22[:, None] * r1 - g12[:, None] * r2) / det * kk).astype(np.int64)
+    j = np.rint((g11[:, None] * r2 - g12[:, None] * r1) / det * kk).astype(np.int64)
+    point = start[face][:, None] + i * (kk + 1) - i * (i - 1) // 2 + j
+    out = []
+    for values in fields:
+        grid = np.zeros((int(size.sum()), 3))
+        grid[point.ravel()] = np.asarray(values)[vid.ravel()]
+        out.append(grid)
+    return k, out
 
 
 def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 8):

@@ -219,14 +219,18 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
 
 
 def gather_near_distance(scene) -> float:
-    """``numerics.GATHER_NEAR_PATCHES`` × the patch size (√ of the median triangle area) of the
+    """``numerics.GATHER_NEAR_PATCHES`` × the patch size (√ of the median patch area) of the
     scene's reflected-light bakes (0 without one)."""
-    tris = [o.vertices[o.faces] for o in scene.objects if o.vertex_emission is not None and o.bake == "reflected"]
-    if not tris:
+    areas = []
+    for o in scene.objects:
+        if o.baked and o.bake == "reflected":
+            t = o.vertices[o.faces]
+            a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+            k = np.ones(len(a)) if o.bake_grid is None else np.asarray(o.bake_grid, float)
+            areas.append((a / np.maximum(k, 1) ** 2)[k > 0])
+    if not areas:
         return 0.0
-    t = np.concatenate(tris)
-    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-    return float(numerics.GATHER_NEAR_PATCHES * np.sqrt(np.median(area)))
+    return float(numerics.GATHER_NEAR_PATCHES * np.sqrt(np.median(np.concatenate(areas))))
 
 
 class _StackPool:

@@ -30,6 +30,7 @@ class PixelSample:
     key: wp.uint32    # hash of (seed, pixel): the pixel's own lattice rotations
     index: int        # this camera sample, 0 … count − 1
     count: int        # camera samples per pixel
+    step: int         # lattice_step(count) when every use takes one point per sample, else 0
 
 
 @wp.func
@@ -72,15 +73,27 @@ def lattice_point(k: int, n_per_sample: int, ps: PixelSample, step: int, shift: 
 
 
 @wp.func
-def cosine_direction(uv: wp.vec2, n: wp.vec3) -> wp.vec3:
-    """Cosine-weighted direction about the unit normal n (pdf cos θ/π) of the point uv in [0, 1)²."""
-    r = wp.sqrt(uv[0])
-    phi = 2.0 * wp.pi * uv[1]
-    z = wp.sqrt(wp.max(1.0 - uv[0], 0.0))
-    # an orthonormal basis about n without branches on its sign (Duff et al., JCGT 2017)
+def tangent_frame(n: wp.vec3) -> wp.mat33:
+    """Rows t1, t2, n: an orthonormal frame about the unit normal n, without branches on its
+    sign (Duff et al., JCGT 2017)."""
     sgn = wp.where(n[2] >= 0.0, 1.0, -1.0)
     a = -1.0 / (sgn + n[2])
     b = n[0] * n[1] * a
-    t1 = wp.vec3(1.0 + sgn * n[0] * n[0] * a, sgn * b, -sgn * n[0])
-    t2 = wp.vec3(b, sgn + n[1] * n[1] * a, -n[1])
-    return wp.normalize(r * wp.cos(phi) * t1 + r * wp.sin(phi) * t2 + z * n)
+    return wp.mat33(1.0 + sgn * n[0] * n[0] * a, sgn * b, -sgn * n[0],
+                    b, sgn + n[1] * n[1] * a, -n[1],
+                    n[0], n[1], n[2])
+
+
+@wp.func
+def cosine_in_frame(uv: wp.vec2, frame: wp.mat33) -> wp.vec3:
+    """Cosine-weighted direction (pdf cos θ/π about the frame's third row) of the point uv in [0, 1)²."""
+    r = wp.sqrt(uv[0])
+    phi = 2.0 * wp.pi * uv[1]
+    z = wp.sqrt(wp.max(1.0 - uv[0], 0.0))
+    return wp.normalize(wp.transpose(frame) * wp.vec3(r * wp.cos(phi), r * wp.sin(phi), z))
+
+
+@wp.func
+def cosine_direction(uv: wp.vec2, n: wp.vec3) -> wp.vec3:
+    """Cosine-weighted direction about the unit normal n (pdf cos θ/π) of the point uv in [0, 1)²."""
+    return cosine_in_frame(uv, tangent_frame(n))

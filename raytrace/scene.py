@@ -90,14 +90,26 @@ class Object:
     vertex_emission: np.ndarray | None = None  # (V, 3) radiance of a baked mesh (Gouraud-interpolated)
     uvs: np.ndarray | None = None              # (V, 2) texture coordinates, where the geometry has them
     shading: str = ""                          # flat | phong | gouraud ("" → from smooth)
-    #: what ``vertex_emission`` holds: "all" light; "indirect": emission + indirect light (the
-    #: renderer adds the direct light of area lights, physically scaled, k_d/π, so shadows and
-    #: falloff stay per pixel); "reflected": the reflected radiance (B − E)/π, which final-gather
-    #: rays look up (emission and direct light per pixel too). See ``raytrace.radiosity_pass``.
+    #: what the bake holds (``vertex_emission`` or ``bake_values``): "all" light; "indirect":
+    #: emission + indirect light (the renderer adds the direct light of area lights, physically
+    #: scaled, k_d/π, so shadows and falloff stay per pixel); "reflected": the indirect reflected
+    #: radiance ρ·F·(B − E)/π, which final-gather rays look up (emission and direct light per
+    #: pixel too). See ``raytrace.radiosity_pass``.
     bake: str = "all"
-    #: "reflected" bakes: the direct part ρ·F·E/π of the reflected light per vertex (final-gather
-    #: rays that land far away add it to the bake; near ones sample the area lights instead)
-    vertex_direct: np.ndarray | None = None
+    #: An in-memory radiosity bake on the object's own triangles (``raytrace.radiosity_pass``):
+    #: face f was cut into bake_grid[f]² patches (0: none) on the barycentric grid of
+    #: ``radiosity.patches``; the values at its (k+1)(k+2)/2 grid points follow one another in
+    #: ``bake_values`` (and, for "reflected" bakes, the direct part ρ·F·E/π in ``bake_direct``),
+    #: face after face, point (i, j) (weights i/k on the face's second vertex, j/k on its third)
+    #: at i·(k+1) − i(i−1)/2 + j.
+    bake_grid: np.ndarray | None = None     # (F,) int
+    bake_values: np.ndarray | None = None   # (G, 3) radiance
+    bake_direct: np.ndarray | None = None   # (G, 3) radiance
+
+    @property
+    def baked(self) -> bool:
+        """Does the object carry radiosity (a baked mesh file or an in-memory bake)?"""
+        return self.vertex_emission is not None or self.bake_grid is not None
 
     def __post_init__(self):
         if not self.shading:
@@ -123,12 +135,16 @@ class Scene:
     def flat(self):
         """Vertices (V,3), faces (T,3), normals (V,3), per-triangle material and object ids."""
         if not hasattr(self, "_flat"):
-            verts, faces, norms, mats, objs, emis, direct, uvs, base = [], [], [], [], [], [], [], [], 0
+            verts, faces, norms, mats, objs, emis, uvs, base = [], [], [], [], [], [], [], 0
+            grid, values, direct = [], [np.zeros((0, 3))], [np.zeros((0, 3))]
             for i, o in enumerate(self.objects):
                 verts.append(o.vertices)
                 norms.append(o.normals)
                 emis.append(o.vertex_emission if o.vertex_emission is not None else np.zeros_like(o.vertices))
-                direct.append(o.vertex_direct if o.vertex_direct is not None else np.zeros_like(o.vertices))
+                grid.append(o.bake_grid if o.bake_grid is not None else np.zeros(len(o.faces), np.int64))
+                if o.bake_grid is not None:
+                    values.append(o.bake_values)
+                    direct.append(o.bake_direct if o.bake_direct is not None else np.zeros_like(o.bake_values))
                 uvs.append(o.uvs if o.uvs is not None else np.zeros((len(o.vertices), 2)))
                 faces.append(o.faces + base)
                 mats.append(np.full(len(o.faces), o.material, np.int32))
@@ -137,7 +153,10 @@ class Scene:
             self._flat = (np.concatenate(verts), np.concatenate(faces), np.concatenate(norms),
                           np.concatenate(mats), np.concatenate(objs))
             self._vertex_emission = np.concatenate(emis)
-            self._vertex_direct = np.concatenate(direct)
+            k = np.concatenate(grid).astype(np.int64)
+            size = (k + 1) * (k + 2) // 2 * (k > 0)
+            self._bake_grids = (k, np.concatenate([[0], np.cumsum(size)[:-1]]).astype(np.int64),
+                                np.concatenate(values), np.concatenate(direct))
             self._uvs = np.concatenate(uvs)
         return self._flat
 
@@ -151,10 +170,11 @@ class Scene:
         self.flat()
         return self._vertex_emission
 
-    def vertex_direct(self) -> np.ndarray:
-        """(V, 3) per-vertex direct reflected radiance of "reflected" bakes (zeros elsewhere)."""
+    def bake_grids(self):
+        """(grid k per triangle (T,), first grid point per triangle (T,), values (G, 3), direct
+        (G, 3)) of the in-memory bakes (``Object.bake_grid``), aligned with flat()[1]."""
         self.flat()
-        return self._vertex_direct
+        return self._bake_grids
 
     @property
     def triangle_count(self) -> int:

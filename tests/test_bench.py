@@ -24,6 +24,8 @@ def test_radiosity_bench_writes_rows(tmp_path):
     # the shipped classic box is also measured against the path-traced reference
     pr = row["path_reference"]
     assert 0 < pr["rel_rmse_split"] < pr["rel_rmse_bake"] and pr["split_render_s"] > 0
+    # the final gather takes the bake's errors two bounces away: better than the split even here
+    assert 0 < pr["rel_rmse_gather"] < pr["rel_rmse_split"] and pr["gather_render_s"] > 0
     assert res["path_reference"]["spp"] == 8192 and res["target_rmse"]["met"] is False
 
 

@@ -45,8 +45,8 @@ def test_split_bake_holds_emission_and_indirect_only():
     split = baked_scene(scene, sol, split=True)
     plate, lamp = split.objects
     assert plate.bake == "indirect"
-    np.testing.assert_allclose(lamp.vertex_emission, L, rtol=1e-12)        # the lamp: its emission
-    np.testing.assert_allclose(plate.vertex_emission, 0.0, atol=1e-12)     # the plate: no indirect light
+    np.testing.assert_allclose(lamp.bake_values, L, rtol=1e-12)            # the lamp: its emission
+    np.testing.assert_allclose(plate.bake_values, 0.0, atol=1e-12)         # the plate: no indirect light
 
 
 def test_split_needs_every_emitter_to_be_an_area_light():
@@ -72,3 +72,28 @@ def test_classic_box_against_the_shipped_path_traced_reference():
     alone = raytrace.render(baked_scene(scene, sol, direct=False), width=96, height=96, spp=16).image
     assert err(split) < 0.04 and err(split) < 0.6 * err(alone), (err(split), err(alone))
     assert abs(split[mask].mean() / ref[mask].mean() - 1) < 0.03
+
+
+def test_grid_bake_on_the_scenes_triangles_draws_what_the_patch_mesh_does():
+    # the in-memory bake is looked up on each face's patch grid (raytrace.bake_lookup); drawing the
+    # patch mesh itself with per-vertex radiance (a baked mesh file's way) must give the same image
+    from radiosity import bake
+    from raytrace.scene import Object, shipped_scene
+    scene = load_scene(shipped_scene("cornell_box_classic.toml"))
+    sol = radiosity.solve(scene, max_patch_area=3000.0)
+    grid = baked_scene(scene, sol, direct=False)
+    assert all(o.bake_grid is not None and o.bake_grid.max() > 1 for o in grid.objects)
+    w = bake.vertex_weights(sol)
+    objs = []
+    for oi, o in enumerate(scene.objects):
+        sel = sol.patches.object == oi
+        v, f, val = bake.bake_vertices(sol.patches.corners[sel], sol.radiance[sel], np.zeros(sel.sum(), int),
+                                       sol.patches.normal[sel], w[sel])
+        objs.append(Object(o.name, "mesh", v, f, np.repeat(sol.patches.normal[sel][:1], len(v), 0), o.material,
+                           False, val))
+    from dataclasses import replace
+    mesh = replace(grid, objects=objs)
+    a = raytrace.render(grid, width=48, height=48, spp=1).image
+    b = raytrace.render(mesh, width=48, height=48, spp=1).image
+    assert a.mean() > 0
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5 * b.max())
