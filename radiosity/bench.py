@@ -1,15 +1,17 @@
 """``radiosity bench``: form-factor and solve throughput, and how they grow with the patch count.
 
 For the classic Cornell box at several patch sizes it measures, in one process: patches, form-factor
-pairs per second and rows per second, visibility rays per second (one per sample per non-zero
-form factor that shaft culling left traced), the form factors' memory (the dense matrix up to
+pairs per second and rows per second, visibility rays per second (one per sample per pair of
+patches with a non-zero form factor, dense; per non-zero form factor that shaft culling left
+traced, clustered), the form factors' memory (the dense matrix up to
 ``pipeline.DENSE_MAX_PATCHES`` patches, clustered form factors beyond), solve time and iterations,
 and the whole bake. It also renders a dense bake at a fine patch size as the reference and reports
 each setting's relative RMSE of linear radiance (same camera, same pixels) against it, with the
 time that setting took, and whether the 20,000-patch bake met its one-minute target. For the
 shipped classic box it also compares with the shipped path-traced reference (Mitsuba 3, 8192 spp):
-the bake alone and the split render (indirect light baked, direct light per pixel), emitter pixels
-left out, and whether 1.3 % was reached in 3.3 s.
+the bake alone, the split render (indirect light baked, direct light per pixel) and the
+final-gather render (``GATHER_RENDER``), emitter pixels left out, and whether either reached 1.3 %
+in 3.3 s (bake + render).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ import time
 
 import numpy as np
 
-DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1000.0, 600.0, 300.0, 100.0)
+DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # issue 7: a 20,000-patch bake in under a minute
 
 
@@ -145,7 +147,9 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
         F = sol.F
         dense = isinstance(F, np.ndarray)
         nonzero = int((F > 0).sum()) if dense else int(F.near.nonzero + (F.far > 0).sum())
-        traced = nonzero if dense else F.nonzero_with_rays()   # shaft-culled pairs cast no rays
+        # rays cast: the dense kernel casts one per sample for both F_ij and F_ji; shaft-culled
+        # cluster pairs cast none
+        traced = int(np.triu((F > 0) | (F.T > 0), 1).sum()) if dense else F.nonzero_with_rays()
         rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
         row = {"max_patch_area": a, "patches": n, "matrix": s["matrix"], "clusters": s["clusters"],
                "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "solver": s["solver"],

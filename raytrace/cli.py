@@ -35,7 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--gather", type=int, metavar="N",
                    help="with --effect radiosity on a scene lit by area lights: final-gather rays per sample "
                         "(the indirect light gathered per pixel from the bake; 0: the bake drawn as it is; "
-                        "default: the scene's [render] gather, else 8)")
+                        "default: the scene's [render] gather, else 16)")
     r.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run (default: cuda if present, else cpu)")
     r.add_argument("--stats", metavar="STATS.json", help="write timings, ray counts and effects as JSON")
     effect_arg(r)

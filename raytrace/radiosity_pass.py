@@ -1,16 +1,22 @@
 """The radiosity pass of ``raytrace render`` (effect ``radiosity``): indirect diffuse light.
 
-The scene's radiosity is solved (``radiosity.solve``, default settings) and every diffuse object
-(no k_r, no k_t) is replaced by its bake; mirrors and glass block light in the exchange but
-take no part in it (they neither reflect nor emit diffusely there): the same surface cut into patches, carrying per-vertex
-radiance B/π (emission and all interreflection from emissive surfaces). The ray tracer then draws
-that radiance (Gouraud-interpolated) in place of emission and ambient, adds direct Phong light from
-the scene's point, spot and directional lights, and mirrors and glass reflect and refract it.
-Light from point/spot/directional lights is not interreflected (only emissive surfaces are).
-When every emissive object is also an area light, the bake holds emission + indirect light only and
-the area lights add the direct light per pixel (``baked_scene(split=True)``): shadows and falloff
-keep per-pixel detail (against a path tracer: 3.1 % instead of 7.8 % relative RMSE on the classic
-box, see docs/performance.md).
+The scene's radiosity is solved (``radiosity.solve``) and every diffuse object (no k_r, no k_t)
+carries its bake; mirrors and glass block light in the exchange but take no part in it (they
+neither reflect nor emit diffusely there). The bake stays on the object's own triangles: values at
+the grid points of each face's patches (``Object.bake_grid``), which the renderer interpolates
+where a ray lands (``raytrace.bake_lookup``). What it holds (``Object.bake``):
+
+* ``all``: B/π (emission and all interreflection from emissive surfaces), drawn in place of
+  emission and ambient; direct Phong light from point, spot and directional lights adds (their
+  light is not interreflected: only emissive surfaces are);
+* ``indirect`` (``baked_scene(split=True)``, every emitter an area light): emission + indirect
+  light; the area lights add the direct light per pixel, so shadows and falloff keep per-pixel
+  detail;
+* ``reflected`` (``gather=True``; what ``raytrace render`` uses with ``gather`` > 0): the indirect
+  reflected light, for a final gather per pixel.
+
+Against a path tracer on the classic Cornell box (docs/performance.md): 7.7 % relative RMSE for
+the bake alone, 2.8 % split, 1.3 % with the final gather, at the default patch size.
 """
 from __future__ import annotations
 
@@ -19,6 +25,10 @@ from dataclasses import replace
 import numpy as np
 
 from .scene import Object, Scene
+
+
+#: Form-factor sample points per patch of the radiosity pass when it bakes for a final gather.
+GATHER_FF_SAMPLES = 2
 
 
 def emitters_without_area_light(scene: Scene) -> list[str]:
@@ -107,7 +117,7 @@ def patch_grids(o: Object, face, corners, vid, fields):
     return k, out
 
 
-def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 8):
+def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16):
     """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats).
 
     When every emitter is an area light the bake leaves the direct light to the renderer, and with
@@ -116,15 +126,19 @@ def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 8):
 
     diffuse = [i for i, o in enumerate(scene.objects)
                if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
-    sol = radiosity.solve(scene, device=device, progress=progress, objects=diffuse)
-    stats = {k: sol.stats[k] for k in ("patches", "form_factor_s", "solve_s", "total_s", "iterations",
-                                       "residual", "converged")}
     # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
     split = not emitters_without_area_light(scene)
     gathered = split and gather > 0
+    # the final gather takes the bake's errors two bounces away: 2 form-factor samples serve as
+    # well as the default 4 there (classic box against a path tracer: 1.22 against 1.23 % at 2,188
+    # patches, 1.34 against 1.35 % at 1,244), for 40 % less bake time
+    sol = radiosity.solve(scene, device=device, progress=progress, objects=diffuse,
+                          **({"samples": GATHER_FF_SAMPLES} if gathered else {}))
+    stats = {k: sol.stats[k] for k in ("patches", "samples", "form_factor_s", "solve_s", "total_s", "iterations",
+                                       "residual", "converged")}
     if gathered:
-        stats["bake"] = (f"reflected light, gathered per pixel ({gather} rays per camera sample); "
-                         "emission and direct light from the area lights per pixel")
+        stats["bake"] = (f"indirect reflected light, gathered per pixel ({gather} rays per camera sample); "
+                         "emission, direct light and the gather's first bounce per pixel")
     elif split:
         stats["bake"] = "emission + indirect light; direct light from the area lights per pixel"
     else:

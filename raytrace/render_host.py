@@ -112,7 +112,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     gather : int, optional
         Final-gather rays per camera sample where the radiosity pass baked reflected light (0: no
         final gather, the bake of indirect light is drawn as it is). Default: the scene's
-        ``[render] gather``, else 8.
+        ``[render] gather``, else 16.
     device : "cpu" | "cuda" | None
         Where the kernels run; None picks CUDA when available.
     force : dict effect → bool, optional

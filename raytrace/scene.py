@@ -23,7 +23,7 @@ import numpy as np
 from . import shapes
 from .schema import SceneError, Table
 
-DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0, "gather": 8}
+DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0, "gather": 16}
 
 
 @dataclass
