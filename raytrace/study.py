@@ -17,6 +17,11 @@ knob               default scene        reference, error metric
                    ``classic.toml``     seeds averaged, the same primary rays; relative RMSE of linear
                                         radiance. Skipped (exit 0, saying so) for a scene without
                                         area lights
+``gather``         ``cornell_box_``     final-gather rays per sample of the radiosity pass (0: the
+                   ``classic.toml``     split render), one bake shared by all: for the shipped classic
+                                        box the shipped path-traced reference at 96² (its emitter
+                                        pixels left out, ``radiosity.bench``); for another scene
+                                        ``--reference`` (default 256) gather rays, two seeds averaged
 =================  ===================  ==============================================================
 
 Relative RMSE of linear radiance: ``sqrt(mean((img - ref)^2)) / sqrt(mean(ref^2))`` over every
@@ -49,17 +54,20 @@ import time
 
 import numpy as np
 
-KNOBS = ("spp", "depth", "cutoff", "shadow-samples")
+KNOBS = ("spp", "depth", "cutoff", "shadow-samples", "gather")
 DEFAULT_SCENES = {"spp": "edge_rich.toml", "depth": "mirror_corridor.toml", "cutoff": "mirror_corridor.toml",
-                  "shadow-samples": "cornell_box_classic.toml"}
+                  "shadow-samples": "cornell_box_classic.toml", "gather": "cornell_box_classic.toml"}
 DEFAULT_VALUES = {
     "spp": [1, 2, 3, 4, 5, 6, 8, 9, 12, 16, 24, 25, 32, 36, 48, 64],
     "depth": [0, 1, 2, 3, 4, 5, 6, 8, 12, 16, 24],
     "cutoff": [0.3, 0.1, 0.03, 0.01, 0.003, 0.001, 3e-4, 1e-4, 1e-5],
     "shadow-samples": [1, 2, 4, 8, 16, 32, 64],
+    "gather": [0, 1, 2, 4, 8, 16, 32, 64],
 }
-DEFAULT_REFERENCE = {"spp": 1024, "depth": 96, "cutoff": 0.0, "shadow-samples": 1024}
-PROJECT_DEFAULTS = {"spp": 4, "depth": 5, "cutoff": 1e-3, "shadow-samples": 16}   # render()'s and the scene format's
+DEFAULT_REFERENCE = {"spp": 1024, "depth": 96, "cutoff": 0.0, "shadow-samples": 1024, "gather": 256}
+PROJECT_DEFAULTS = {"spp": 4, "depth": 5, "cutoff": 1e-3, "shadow-samples": 16, "gather": 16}   # render()'s and the scene format's
+GATHER_SKIP = ("no emitter of the scene is an area light ([[lights]] type = \"area\" on every emissive object), so "
+               "the radiosity pass cannot gather")
 SHADOW_SAMPLES_SKIP = ("the scene has no area lights ([[lights]] type = \"area\"), so there is no shadow-sample "
                        "count to sweep")
 METRIC_IMAGE = "relative RMSE of linear radiance: sqrt(mean((img - ref)^2)) / sqrt(mean(ref^2))"
@@ -782,10 +790,77 @@ def study_shadow_samples(scene=None, values=None, reference=None, width=None, he
                       time_model="linear", default=PROJECT_DEFAULTS["shadow-samples"])
     res["series"].append(s)
     res["error_label"] = "relative RMSE of linear radiance"
-    res["notes"].append("shadow samples are stratified only in the choice of the emitter's triangle, then uniform on "
-                        "it, so they behave as independent samples (error ∝ N^-1/2 expected)")
+    res["notes"].append("a pixel's shadow samples are one rank-1 lattice over the emitter (raytrace.sampling); at "
+                        "1 spp that is N stratified points per pixel, so the error can fall faster than N^-1/2")
     res["notes"].append(f"the reference's own noise ({ref_noise:.2g}) is a floor under the measured error; it comes "
                         "from a few pixels next to the emitter, where area sampling (1/d²) has a heavy tail")
+    return res
+
+
+def study_gather(scene=None, values=None, reference=None, width=None, height=None, repeat=3, device=None,
+                 spp=None, progress=False) -> dict:
+    """Final-gather rays per sample of the radiosity pass: one bake (default settings, as the
+    radiosity pass makes it), rendered with each gather count; error against the shipped
+    path-traced reference for the shipped classic box, else against many gather rays."""
+    import raytrace
+    from radiosity.bench import emitter_free_pixels, path_reference
+
+    from .accel import Accel
+    from .radiosity_pass import GATHER_FF_SAMPLES, baked_scene, emitters_without_area_light
+    from .scene import shipped_scene
+    import radiosity
+    path = scene or shipped_scene(DEFAULT_SCENES["gather"])
+    sc = raytrace.load_scene(path)
+    if emitters_without_area_light(sc) or not any(x.kind == "area" for x in sc.lights):
+        return skipped_result("gather", GATHER_SKIP + f" in {_rel(path)}")
+    values = sorted({int(v) for v in (values or DEFAULT_VALUES["gather"])})
+    classic = scene is None
+    W, H = (96, 96) if classic else (int(width or 128), int(height or 128))
+    spp = int(spp or 16)
+    t0 = time.perf_counter()
+    sol = radiosity.solve(sc, device=device, samples=GATHER_FF_SAMPLES)
+    bake_s = time.perf_counter() - t0
+    gathered, split = baked_scene(sc, sol, gather=True), baked_scene(sc, sol, split=True)
+    accel, accel_split = Accel(gathered, device), Accel(split, device)
+    res = new_result("raytrace study", "gather", scene=_rel(path),
+                     settings={"width": W, "height": H, "spp": spp, "device": accel.device, "seed": 0,
+                               "patches": sol.stats["patches"], "bake_s": bake_s},
+                     metric=METRIC_IMAGE + (" over the pixels that see no emitter" if classic else ""),
+                     time=f"wall seconds of raytrace.render() of the baked scene with a prebuilt BVH, best of "
+                          f"{repeat} (kernels compiled first; the bake, {bake_s:.2f} s, is not counted)")
+    raytrace.render(split, width=8, height=8, spp=spp, gather=0, accel=accel_split)
+    raytrace.render(gathered, width=8, height=8, spp=spp, gather=1, accel=accel)
+    if classic:
+        ref, info = path_reference()
+        mask = emitter_free_pixels(sc, ref.shape[0], device)
+        res["reference"] = {"kind": "path-traced", "description": f"{info['made_by']} ({info['spp']} spp); "
+                                                                  f"its own noise {info['noise'].split('; ')[-1]}"}
+    else:
+        ref_n = int(reference or DEFAULT_REFERENCE["gather"])
+        a, b = (raytrace.render(gathered, width=W, height=H, spp=spp, gather=ref_n, seed=k, accel=accel).image
+                for k in (1, 2))
+        ref, mask = 0.5 * (a.astype(np.float64) + b), np.ones((H, W), bool)
+        res["reference"] = {"kind": "most accurate setting run once", "setting": {"gather": ref_n, "seeds": [1, 2]},
+                            "noise": relative_rmse(a, b) / 2.0,
+                            "description": f"the same bake gathered with {ref_n} rays per sample, mean of two seeds"}
+    fns = [_render_fn(split, accel_split, width=W, height=H, spp=spp, gather=0, seed=0) if v == 0 else
+           _render_fn(gathered, accel, width=W, height=H, spp=spp, gather=v, seed=0) for v in values]
+    rows = []
+    for v, (dt, r) in zip(values, timed_rounds(fns, repeat)):
+        rows.append({"x": v, "time_s": dt, "trace_s": r.stats["trace_s"],
+                     "error": relative_rmse(r.image[mask], ref[mask]), "rays": r.stats["rays_total"],
+                     "gather_rays": r.stats["rays"].get("gather")})
+        if progress:
+            print(f"  gather {v}: {dt:.3f} s, error {rows[-1]['error']:.4g}", file=sys.stderr)
+    fit_rows = [r for r in rows if r["x"] > 0]
+    s = finish_series({"name": "gather", "x_name": "gather rays per sample", "rows": fit_rows,
+                       "label": f"final-gather rays per sample ({_rel(path)}, {spp} spp)"},
+                      time_model="linear", default=PROJECT_DEFAULTS["gather"])
+    res["series"].append(s)
+    if rows and rows[0]["x"] == 0:
+        res["notes"].append(f"gather 0 (the split render: bake of indirect light drawn as it is): error "
+                            f"{rows[0]['error']:.4g} in {rows[0]['time_s']:.3f} s (left out of the fits)")
+    res["error_label"] = "relative RMSE of linear radiance"
     return res
 
 
@@ -816,6 +891,8 @@ def run_sweep(knob: str, scene=None, values=None, reference=None, width=None, he
     if knob == "shadow-samples":
         return study_shadow_samples(scene, values, reference, width, height, repeat, device, spp=spp or 1,
                                     progress=progress)
+    if knob == "gather":
+        return study_gather(scene, values, reference, width, height, repeat, device, spp=spp, progress=progress)
     raise ValueError(f"unknown knob '{knob}' (use {', '.join(KNOBS)})")
 
 
@@ -843,20 +920,23 @@ def add_study_parser(subparsers):
                     "linear radiance), fit time = a·x^b and error = c·x^d (depth: linear time, error = c·r^depth) "
                     "and write a table and a log-log plot. Knobs: spp (edge_rich.toml against 1024 spp), "
                     "depth and cutoff (mirror_corridor.toml against max_depth 96, cut-off 0), "
-                    "shadow-samples (cornell_box_classic.toml's area light against 1024 shadow rays).")
+                    "shadow-samples (cornell_box_classic.toml's area light against 1024 shadow rays), "
+                    "gather (the radiosity pass's final-gather rays; cornell_box_classic.toml against its "
+                    "shipped path-traced reference).")
     p.add_argument("scene", nargs="?", help="scene file (.toml); default: edge_rich.toml for spp, "
                                             "mirror_corridor.toml for depth and cutoff, cornell_box_classic.toml "
-                                            "for shadow-samples")
+                                            "for shadow-samples and gather")
     p.add_argument("--knob", choices=KNOBS, default="spp", help="what to sweep (default spp)")
     p.add_argument("--values", help="comma-separated settings to sweep (default: spp 1,2,4,…,64; "
                                     "depth 0,1,2,3,4,5,6,8,12,16,24; cutoff 0.3,0.1,…,1e-5)")
     p.add_argument("--reference", type=float,
-                   help="the reference setting: spp (default 1024), max_depth (default 96), cut-off (default 0) "
-                        "or shadow samples (default 1024)")
+                   help="the reference setting: spp (default 1024), max_depth (default 96), cut-off (default 0), "
+                        "shadow samples (default 1024) or gather rays (default 256; another scene than the "
+                        "classic box only)")
     p.add_argument("--width", type=int, help="image width (default: the scene's; 128 for shadow-samples)")
     p.add_argument("--height", type=int, help="image height (default: the scene's; 128 for shadow-samples)")
     p.add_argument("--spp", type=int, help="samples per pixel for the depth, cutoff and shadow-samples sweeps "
-                                           "(default 1)")
+                                           "(default 1) and the gather sweep (default 16)")
     p.add_argument("--repeat", type=int, default=3, help="time each setting as the best of this many runs (default 3)")
     add_output_args(p)
     p.set_defaults(func=run_study)
@@ -878,6 +958,8 @@ def run_study(args) -> int:
             raise ValueError("--values: spp must be ≥ 1")
         if values and args.knob == "shadow-samples" and min(values) < 1:
             raise ValueError("--values: shadow samples must be ≥ 1")
+        if values and args.knob == "gather" and min(values) < 0:
+            raise ValueError("--values: gather rays must be ≥ 0")
         if values and args.knob == "depth" and min(values) < 0:
             raise ValueError("--values: max_depth must be ≥ 0")
         result = run_sweep(args.knob, args.scene, values, args.reference, args.width, args.height, args.repeat,

@@ -284,3 +284,21 @@ def test_quality_arguments():
     b = quality.from_args(p.parse_args(["--target-error", "0.2"]), "bake")
     assert b["predicted_error"] <= 0.2 and b["solve_kwargs"]["max_patch_area"] > 0
     json.dumps({"quality": c}), json.dumps({"quality": b})     # --stats can carry them
+
+
+def test_gather_sweep_against_the_path_traced_reference(tmp_path):
+    out = tmp_path / "g.json"
+    rc = run_cli(study, ["--knob", "gather", "--values", "0,2,16", "--spp", "4", "--repeat", "1", "-o", str(out), "-q"])
+    assert rc == 0
+    d = json.loads(out.read_text())
+    assert d["reference"]["kind"] == "path-traced"
+    rows = d["series"][0]["rows"]
+    assert [r["x"] for r in rows] == [2, 16]      # gather 0 (the split render) is a note, not a fit point
+    assert rows[1]["error"] < rows[0]["error"] and rows[0]["gather_rays"] < rows[1]["gather_rays"]
+    assert any("gather 0" in n for n in d["notes"])
+
+
+def test_gather_sweep_without_area_lights_is_skipped(tmp_path, capsys):
+    out = tmp_path / "g.json"
+    assert run_cli(study, [shipped_scene("edge_rich.toml"), "--knob", "gather", "-o", str(out)]) == 0
+    assert "area light" in json.loads(out.read_text())["skipped"]
