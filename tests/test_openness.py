@@ -65,20 +65,24 @@ def test_the_solve_gives_partly_buried_patches_their_visible_radiosity():
     assert sol.stats["energy_relative_error"] < 1e-3   # the visible parts balance (to the solve's tolerance)
 
 
-def test_final_gather_in_a_furnace_gives_the_closed_form():
+@pytest.mark.parametrize("scale,shift", [(1.0, 0.0), (1e-3, 1e4), (1e3, -1e5)])
+def test_final_gather_in_a_furnace_gives_the_closed_form(scale, shift):
     # a closed box, every face emitting L with reflectance ρ: B = E/(1 − ρ) everywhere, so every
-    # pixel sees L/(1 − ρ); the gather render sums emission L, direct ρL and gathered ρ(ρL + ρF(B − E)/π)
+    # pixel sees L/(1 − ρ); the gather render sums emission L, direct ρL and gathered ρ(ρL + ρF(B − E)/π).
+    # The same at millimetre and kilometre scale, far from the origin (offsets and the near-gather
+    # distance are relative).
     box = trimesh.creation.box(extents=[1.0, 2.0, 3.0])
     rho = 0.5
-    d = {"camera": {"position": [0, 0, 1.2], "look_at": [0, 0, -1.5], "fov": 60},
+    at = lambda p: (np.asarray(p, float) * scale + shift).tolist()  # noqa: E731
+    d = {"camera": {"position": at([0, 0, 1.2]), "look_at": at([0, 0, -1.5]), "fov": 60},
          "materials": {"w": {"kd": rho, "emission": 1.0}},
          "lights": [{"type": "area", "object": "box", "samples": 16}],
-         "objects": [{"name": "box", "type": "mesh", "material": "w", "vertices": box.vertices.tolist(),
+         "objects": [{"name": "box", "type": "mesh", "material": "w", "vertices": at(box.vertices),
                       "faces": box.faces[:, ::-1].tolist()}]}
     sc = raytrace.load_scene(d)
-    sol = radiosity.solve(sc, max_patch_area=0.05)
+    sol = radiosity.solve(sc, max_patch_area=0.05 * scale ** 2)
     res = raytrace.render(baked_scene(sc, sol, gather=True), width=16, height=16, spp=16, gather=8)
-    # measured 1.982: area sampling of the walls next to a corner (1/d²) is heavy-tailed
+    # measured 1.982 at scale 1: area sampling of the walls next to a corner (1/d²) is heavy-tailed
     assert res.image.mean() == pytest.approx(1.0 / (1 - rho), rel=0.02)
     assert res.stats["rays"]["gather"] == 16 * 16 * 16 * 8
     assert res.stats["effects"]["final_gather"]["on"]
