@@ -165,6 +165,11 @@ def _warm_up(device=None):
             radiosity.solve(sc, max_patch_area=10.0, form_factor_method=m, samples=1, solver="direct", device=device)
 
 
+#: Patch-area fractions of the extra clustered bakes the patch-size study times (besides its
+#: reference): the chooser's time model for bakes beyond ``pipeline.DENSE_MAX_PATCHES``.
+CLUSTERED_TIMING_FRACTIONS = (0.5, 0.1)
+
+
 def _default_area(scene) -> float:
     from .patches import default_max_area
     return default_max_area(scene.flat()[0])
@@ -230,6 +235,16 @@ def study_patch_size(scene=None, values=None, reference=None, repeat=2, device=N
     s["fits"]["solve_s_vs_patches"] = fit_power(P, [r["solve_s"] for r in rows])
     s["fits"]["other_s_vs_patches"] = fit_power(P, [r["other_s"] for r in rows])
     s["fits"]["patches_vs_area_fraction"] = fit_power([r["area_fraction"] for r in rows], P)
+    # beyond DENSE_MAX_PATCHES the bake switches to clustered form factors, whose time grows
+    # otherwise: time a few clustered bakes too (the reference is one) for the chooser's model
+    clustered = [(ref.stats["patches"], ref_s)] if ref.stats["matrix"] == "clustered" else []
+    for f in CLUSTERED_TIMING_FRACTIONS:
+        t1 = time.perf_counter()
+        sol = radiosity.solve(sc, max_patch_area=f * a0, device=device, matrix="clustered")
+        clustered.append((sol.stats["patches"], time.perf_counter() - t1))
+    if len(clustered) >= 2:
+        s["clustered_timing"] = [{"patches": n, "time_s": t} for n, t in sorted(clustered)]
+        s["fits"]["clustered_s_vs_patches"] = fit_power([n for n, _ in clustered], [t for _, t in clustered])
     res["series"].append(s)
     if furnace:
         for method in ("analytic", "montecarlo"):

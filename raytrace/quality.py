@@ -31,6 +31,10 @@ Bake model (per candidate patch-area fraction f × samples × solver × tol), fr
     time  = t_ff(P)·(samples/4)^b_s + t_other(P) + t_solve(solver, tol)·(P/P₀)^b_P
     error = sqrt(e_patch(√f)² + max(0, e_smp(samples)² − e_smp(4)²) + max(0, e_solve² − e_solve(GS, 1e-4)²))
 
+(a bake that ``radiosity.solve`` would do with clustered form factors, beyond
+``pipeline.DENSE_MAX_PATCHES`` patches: time = t_clustered(P)·(samples/4)^b_s, a power law fitted
+on the clustered bakes the patch-size study times, whatever the solver: it is Jacobi then)
+
 P the scene's patch count at f × its default area, t_ff, t_other power laws in P (and b_P the
 exponent of the solve time in P) from the patch-size study, b_s from the samples study, e_patch the
 patch-size error against the truth (the fine reference's own error taken out in quadrature, see
@@ -270,6 +274,16 @@ def choose_render(quality=None, time_budget=None, target_error=None, scene=None,
 # bake
 # ------------------------------------------------------------------------------------------------
 
+def _bakes_clustered(scene, max_area: float, patches: int) -> bool:
+    """Would ``radiosity.solve(matrix="auto")`` use clustered form factors here?"""
+    from radiosity import clustered, pipeline
+    from radiosity.form_factors import scene_patches
+    if patches <= pipeline.DENSE_MAX_PATCHES:
+        return False
+    nested = scene_patches(scene, max_area, group=clustered.default_group(patches))
+    return nested.clusters.count <= nested.count * pipeline.MAX_CLUSTER_SHARE
+
+
 def bake_candidates(scene=None, models=None, fixed=None) -> tuple[list, dict]:
     """(candidates, basis) for radiosity: patch-area fraction × samples × solver × tol."""
     import raytrace
@@ -305,11 +319,13 @@ def bake_candidates(scene=None, models=None, fixed=None) -> tuple[list, dict]:
         pairs += [(name, tol) for tol in tols]
     if fixed.get("solver") == "direct":
         pairs = [("direct", None)]
+    t_clustered = pf.get("clustered_s_vs_patches")
     cands = []
     for f in fracs:
         P = scene_patches(sc, f * a0).count
         e_p = evaluate(e_patch_fit, math.sqrt(f))
         t_ff, t_other = evaluate(pf["form_factor_s_vs_patches"], P), evaluate(pf["other_s_vs_patches"], P)
+        clustered = t_clustered is not None and _bakes_clustered(sc, f * a0, P)
         for n in samples:
             e_f2 = max(0.0, e_smp(n) ** 2 - e_smp(4) ** 2)
             for name, tol in pairs:
@@ -323,6 +339,8 @@ def bake_candidates(scene=None, models=None, fixed=None) -> tuple[list, dict]:
                     continue   # an unconverged solve biases every patch the same way: keep it negligible
                 e_s2 = max(0.0, e_s ** 2 - e_sv_ref ** 2)
                 t = t_ff * (n / 4) ** b_s + t_other + t_s
+                if clustered:   # clustered form factors, solved with Jacobi whatever the solver
+                    t = evaluate(t_clustered, P) * (n / 4) ** b_s
                 cands.append({"max_patch_area_fraction": f, "max_patch_area": f * a0, "patches": P, "samples": n,
                               "solver": name, "tol": tol, "predicted_time_s": t,
                               "predicted_error": math.sqrt(e_p ** 2 + e_f2 + e_s2),
