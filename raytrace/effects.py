@@ -152,7 +152,8 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
     gathered = [o.name for o in scene.objects if o.baked and o.bake == "reflected"]
     d["final_gather"] = (Decision(True, "indirect light gathered per pixel from the bake of reflected light on: "
                                   + _names(gathered)) if gathered
-                         else Decision(False, "no object carries a bake of reflected light"))
+                         else Decision(False, "no object carries a bake of reflected light (the radiosity pass makes "
+                                              "one when every emitter is an area light and gather > 0)"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():
