@@ -6,6 +6,7 @@ same kernel from several Python threads uses every core. On CUDA one launch alre
 from __future__ import annotations
 
 import os
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -21,6 +22,23 @@ def worker_count() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+_POOL_PREFIX = "warplight-launch"
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def _executor(workers: int) -> ThreadPoolExecutor | None:
+    """The process's launch pool (made once: starting threads for every query cost about a
+    millisecond each time); None from one of its own threads, which then launch in turn."""
+    global _pool
+    if threading.current_thread().name.startswith(_POOL_PREFIX):
+        return None
+    with _pool_lock:
+        if _pool is None or _pool._max_workers != workers:
+            _pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=_POOL_PREFIX)
+        return _pool
 
 
 def load_kernel(kernel, device: str) -> float:
@@ -58,16 +76,9 @@ def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = 
         wp.launch(kernel, dim=count, inputs=inputs_for(off, count), device=device)
         return count
 
-    if workers == 1 or len(offsets) == 1:
-        done = 0
-        for off in offsets:
-            done += run(off)
-            if on_done:
-                on_done(done)
-        return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        done = 0
-        for count in pool.map(run, offsets):
-            done += count
-            if on_done:
-                on_done(done)
+    pool = _executor(workers) if workers > 1 and len(offsets) > 1 else None
+    done = 0
+    for count in (pool.map(run, offsets) if pool is not None else map(run, offsets)):
+        done += count
+        if on_done:
+            on_done(done)
