@@ -39,8 +39,9 @@ BAKE_INDIRECT = 2   # emission + indirect light: area lights add the direct ligh
 BAKE_REFLECTED = 3  # indirect reflected light ρ·F·(B − E)/π, for final-gather rays: emission,
                     # direct light and the gather's first bounce per pixel (``Effects.final_gather``)
 
-#: Decorrelates the lattice index of a gather ray's light sample from that of its direction.
-GATHER_LIGHT_SCRAMBLE = 40503
+#: Decorrelates the lattice index of a gather ray's light sample from that of its direction: a
+#: prime above any gather × spp count (both ≤ 2^15), so i → i·p mod count permutes the indices.
+GATHER_LIGHT_SCRAMBLE = 2654435761
 
 SHADE_FLAT = 0
 SHADE_PHONG = 1     # interpolated normals, lit per sample ("smooth")
