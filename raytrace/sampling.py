@@ -12,11 +12,12 @@ random Cranley–Patterson rotation per pixel and per use (each area light, the 
 point is uniform on the square and independent of the camera sample's position: the estimate
 stays unbiased, while the pixel's N·S points fill the square far more evenly than independent
 ones would. Each camera sample's own N points (stride S in the lattice) are spread over the
-whole square as well.
+whole square as well. The integrator numbers its camera samples s in a scrambled order (s·p mod S,
+p coprime with S), so that a row of the pixel's sample grid does not take one band of the lattice.
 
-Measured on the classic Cornell box against a converged reference (docs/performance.md): the
-pixel's samples, not the light samples, carried most of the direct light's noise, which is why
-a pixel's light samples are pooled.
+Measured on the classic Cornell box against Mitsuba's direct light (docs/performance.md): at 64
+camera samples × 4 light samples per pixel, 1.03 % relative RMSE with independent light samples,
+0.71 % with the pooled lattice, 0.52 % with the scrambled order too.
 """
 import warp as wp
 
