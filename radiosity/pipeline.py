@@ -144,8 +144,9 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     RadiositySolution
         With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
-        is closed), power_emitted, power_absorbed, objects (per object name: area and mean B),
-        matrix, clusters, form_factor_mib, notes.
+        is closed), power_emitted, power_absorbed, objects (per object name: visible area and mean
+        B), matrix, clusters, form_factor_mib, notes, buried_patches and partly_buried_patches
+        (``radiosity.openness``: B is the radiosity of each patch's visible part).
     """
     t_start = time.perf_counter()
     if solver not in SOLVERS:
