@@ -137,6 +137,33 @@ def collapse4(nodes: np.ndarray):
     return res, deep
 
 
+def planes4(nodes4: np.ndarray) -> np.ndarray:
+    """(6·m, 4) float32 box planes of the 4-wide nodes: lox, loy, loz, hix, hiy, hiz per node."""
+    out = np.stack([nodes4[k] for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")], axis=1).astype(np.float32)
+    if not np.all(out[:, :3] <= out[:, 3:]):
+        raise ValueError("a BVH box has lo > hi")
+    return np.ascontiguousarray(out.reshape(-1, 4))
+
+
+def order4(nodes4: np.ndarray) -> np.ndarray:
+    """Per 4-wide node and ray octant (bit 0: x direction negative, bit 1: y, bit 2: z), the
+    children from the farthest to the nearest by the projection on the octant's diagonal of the
+    box corner its rays reach first (measured better than the box centre on the Cornell box), 2 bits each: int32 (2·m,), word 2k + (octant >> 2), byte octant & 3."""
+    lo = np.stack([nodes4[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)  # (m, 4, 3)
+    hi = np.stack([nodes4[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
+    m = len(nodes4)
+    words = np.zeros((m, 2), dtype=np.int64)
+    for octant in range(8):
+        s = np.array([-1.0 if octant >> a & 1 else 1.0 for a in range(3)])
+        key = np.where(s > 0, lo, hi) @ s      # the box corner the octant's rays reach first
+        key[nodes4["child"] == 0] = -np.inf          # empty slots: "farthest", masked anyway
+        order = np.argsort(-key, axis=1, kind="stable")  # farthest first
+        byte = order[:, 0] | order[:, 1] << 2 | order[:, 2] << 4 | order[:, 3] << 6
+        words[:, octant >> 2] |= byte.astype(np.int64) << (8 * (octant & 3))
+    words = words.astype(np.uint32).view(np.int32)
+    return np.ascontiguousarray(words.reshape(-1))
+
+
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:
     """Structured (LeafTri) array: the float32 vertices (k, 3, 3) and ids of the leaf slots."""
     out = np.zeros(len(tri32), dtype=LeafTri.numpy_dtype())

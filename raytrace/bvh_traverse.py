@@ -122,6 +122,43 @@ def box4_entries(nd: Bvh4Node, o: wp.vec3, inv: wp.vec3, tcur: float) -> wp.vec4
     return out
 
 
+@wp.struct
+class NearFar:
+    """Per-ray plane offsets into a node's box planes (``Geometry.planes4``, ``bvh_build.planes4``):
+    for each axis, the plane the ray enters a box through (lower when the direction component is
+    positive, upper otherwise) and the one it leaves through."""
+    nx: int
+    ny: int
+    nz: int
+    fx: int
+    fy: int
+    fz: int
+
+
+@wp.func
+def near_far(inv: wp.vec3, lo_x: int, lo_y: int, lo_z: int, hi_step: int) -> NearFar:
+    """Offsets of the near and far planes: lower planes at lo_x, lo_y, lo_z, the upper ones
+    ``hi_step`` further."""
+    r = NearFar()
+    r.nx = wp.where(inv[0] >= 0.0, lo_x, lo_x + hi_step)
+    r.ny = wp.where(inv[1] >= 0.0, lo_y, lo_y + hi_step)
+    r.nz = wp.where(inv[2] >= 0.0, lo_z, lo_z + hi_step)
+    r.fx = 2 * lo_x + hi_step - r.nx
+    r.fy = 2 * lo_y + hi_step - r.ny
+    r.fz = 2 * lo_z + hi_step - r.nz
+    return r
+
+
+@wp.func
+def slab_entry(tnx: float, tny: float, tnz: float, tfx: float, tfy: float, tfz: float, tcur: float) -> float:
+    """``box_entry`` from the six slab distances, near planes chosen by the ray's signs: since
+    lo ≤ hi and rounding is monotonic, (near − o)·inv is exactly min((lo − o)·inv, (hi − o)·inv),
+    so this gives ``box_entry``'s answer bit for bit, with a third of its min/max operations."""
+    tn = fmax(fmax(tnx, tny), fmax(tnz, 0.0))
+    tf = fmin(fmin(tfx, tfy), fmin(tfz, tcur))
+    return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
+
+
 @wp.func
 def leaf_start(ref: int) -> int:
     return (-ref - 1) >> 3

@@ -15,15 +15,17 @@ Scene queries traverse our own BVH (built by :mod:`raytrace.bvh_build`, layout a
 :mod:`raytrace.bvh_traverse`) over *padded* triangle boxes (see :mod:`raytrace.numerics`), so the
 float32 slab test cannot cull a box the triangle test would have hit. Closest-hit traversal visits
 the nearer child first and skips every box that the ray enters beyond the current hit; any-hit
-traversal runs over the 4-wide collapse of the same tree and stops at the first hit. Zero-area
+traversal runs over the 4-wide collapse of the same tree and stops at the first hit; it pushes a
+node's children from the farthest to the nearest in a fixed order per ray octant (``order4``),
+so the nearest pops first, and picks each box's near and far planes by the ray's signs. Zero-area
 triangles are left out of the BVH (they cannot be hit); each leaf slot carries its triangle's id
 and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH visits them in.
 """
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import (MISS, Bvh4Node, BvhNode, LeafTri, box4_entries, box_entry, leaf_count, leaf_start, safe_inv,
-                           vec_any_stack, vec_stack_f, vec_stack_i)
+from .bvh_traverse import (MISS, Bvh4Node, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
+                           vec4i, vec_any_stack, vec_stack_f, vec_stack_i)
 
 
 @wp.struct
@@ -31,6 +33,9 @@ class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
     nodes: wp.array(dtype=BvhNode)        # the BVH's inner nodes, the root first
     nodes4: wp.array(dtype=Bvh4Node)      # the same tree, 4 wide (any-hit queries)
+    planes4: wp.array(dtype=wp.vec4)      # per node of ``nodes4``: lox, loy, loz, hix, hiy, hiz
+    child4: wp.array(dtype=vec4i)         # per node of ``nodes4``: its child references
+    order4: wp.array(dtype=wp.int32)      # per node of ``nodes4``: child order per ray octant
     leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
@@ -226,16 +231,32 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
     inv = safe_inv(d)
+    nf = near_far(inv, 0, 1, 2, 3)
+    octant = wp.where(inv[0] < 0.0, 1, 0) + wp.where(inv[1] < 0.0, 2, 0) + wp.where(inv[2] < 0.0, 4, 0)
+    oct_word = octant >> 2
+    oct_shift = (octant & 3) * 8
     st_ref = vec_any_stack()
     sp = int(0)
     ref = int(0)
     while True:
         if ref >= 0:
-            nd = g.nodes4[ref]
-            tq = box4_entries(nd, o, inv, tmax)
+            b = 6 * ref
+            lx = g.planes4[b + nf.nx]
+            ly = g.planes4[b + nf.ny]
+            lz = g.planes4[b + nf.nz]
+            ux = g.planes4[b + nf.fx]
+            uy = g.planes4[b + nf.fy]
+            uz = g.planes4[b + nf.fz]
+            ch = g.child4[ref]
+            tq = wp.vec4()
             for q in range(4):
-                if tq[q] < MISS:
-                    st_ref[sp] = nd.child[q]
+                tq[q] = slab_entry((lx[q] - o[0]) * inv[0], (ly[q] - o[1]) * inv[1], (lz[q] - o[2]) * inv[2],
+                                   (ux[q] - o[0]) * inv[0], (uy[q] - o[1]) * inv[1], (uz[q] - o[2]) * inv[2], tmax)
+            pm = g.order4[2 * ref + oct_word] >> oct_shift
+            for q in range(4):
+                j = (pm >> (2 * q)) & 3
+                if tq[j] < MISS and ch[j] != 0:
+                    st_ref[sp] = ch[j]
                     sp += 1
         else:
             s0 = leaf_start(ref)
