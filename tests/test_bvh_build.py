@@ -90,6 +90,15 @@ def test_tree_invariants(name, tri):
     nodes4, depth4 = bvh_build.collapse4(b.nodes)
     assert depth4 <= b.depth and 3 * depth4 + 1 < ANY_STACK
     walk_wide(nodes4, b.order, lo, hi)
+    # the any-hit query's arrays: planes as in the nodes, and one permutation per node and octant
+    planes = bvh_build.planes4(nodes4).reshape(-1, 6, 4)
+    for j, k in enumerate(("lox", "loy", "loz", "hix", "hiy", "hiz")):
+        assert np.array_equal(planes[:, j], nodes4[k])
+    words = bvh_build.order4(nodes4).view(np.uint32).reshape(-1, 2)
+    for octant in range(8):
+        byte = (words[:, octant >> 2] >> (8 * (octant & 3))) & 0xFF
+        perm = np.stack([(byte >> (2 * q)) & 3 for q in range(4)], axis=1)
+        assert np.array_equal(np.sort(perm, axis=1), np.tile(np.arange(4), (len(perm), 1)))
 
 
 def _scenes():
