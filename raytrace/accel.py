@@ -10,7 +10,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build, numerics
-from .bvh_traverse import Bvh4Node, BvhNode, LeafTri, vec4i
+from .bvh_traverse import BvhNode, LeafTri, vec4i
 from .intersect import Geometry
 from .parallel import launch_chunked
 from .query_kernels import any_hit_kernel, closest_hit_kernel
@@ -79,7 +79,6 @@ class Accel:
         leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
             nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
-            nodes4=wp.array(nodes4, dtype=Bvh4Node, device=d),
             planes4=wp.array(bvh_build.planes4(nodes4), dtype=wp.vec4, device=d),
             order4=wp.array(bvh_build.order4(nodes4), dtype=wp.int32, device=d),
             child4=wp.array(np.ascontiguousarray(nodes4["child"]), dtype=vec4i, device=d),
@@ -98,8 +97,8 @@ class Accel:
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
-        for k in ("nodes", "nodes4", "planes4", "child4", "order4", "leaf_tris", "vertices", "faces", "normals", "tri_material", "tri_shading",
-                  "tri_baked", "vertex_emission", "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs"):
+        for k in ("nodes", "planes4", "child4", "order4", "leaf_tris", "vertices", "faces", "normals", "tri_material",
+                  "tri_shading", "tri_baked", "vertex_emission", "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)

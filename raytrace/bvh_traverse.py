@@ -2,8 +2,12 @@
 
 The tree is built by :mod:`raytrace.bvh_build`. Each inner node holds the boxes of both its
 children, so one node fetch (56 bytes) decides which children the ray enters and in which order.
-Any-hit queries use the same tree collapsed to 4-wide nodes (``Bvh4Node``): measured, that is
-faster for shadow rays, and slower for closest hits, which keep the binary tree.
+Any-hit queries use the same tree collapsed to 4-wide nodes (``Bvh4Node`` on the host; the
+kernels read it as separate arrays, ``Geometry.planes4``, ``child4`` and ``order4``): measured,
+that is faster for shadow rays, and slower for closest hits, which keep the binary tree. Any-hit
+traversal picks each box's near and far planes by the ray's signs (``near_far``, ``slab_entry``)
+and pushes a node's children in a fixed order per ray octant, nearest popped first: +11–24 % on
+the four any-hit ray sets of ``raytrace bench`` (docs/performance.md).
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
 over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order).
 
@@ -103,23 +107,6 @@ def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -
     tn = fmax(fmax(fmin(ax, bx), fmin(ay, by)), fmax(fmin(az, bz), 0.0))
     tf = fmin(fmin(fmax(ax, bx), fmax(ay, by)), fmin(fmax(az, bz), tcur))
     return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
-
-
-@wp.func
-def box4_entries(nd: Bvh4Node, o: wp.vec3, inv: wp.vec3, tcur: float) -> wp.vec4:
-    """``box_entry`` of the four children of a 4-wide node (``MISS`` for empty slots)."""
-    out = wp.vec4(MISS)
-    for q in range(4):
-        ax = (nd.lox[q] - o[0]) * inv[0]
-        bx = (nd.hix[q] - o[0]) * inv[0]
-        ay = (nd.loy[q] - o[1]) * inv[1]
-        by = (nd.hiy[q] - o[1]) * inv[1]
-        az = (nd.loz[q] - o[2]) * inv[2]
-        bz = (nd.hiz[q] - o[2]) * inv[2]
-        tn = fmax(fmax(fmin(ax, bx), fmin(ay, by)), fmax(fmin(az, bz), 0.0))
-        tf = fmin(fmin(fmax(ax, bx), fmax(ay, by)), fmin(fmax(az, bz), tcur))
-        out[q] = wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE) and nd.child[q] != 0, tn, MISS)
-    return out
 
 
 @wp.struct

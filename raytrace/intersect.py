@@ -24,7 +24,7 @@ and float32 vertices. Ties in t go to the lower triangle id, whatever order the 
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import (MISS, Bvh4Node, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
+from .bvh_traverse import (MISS, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
                            vec4i, vec_any_stack, vec_stack_f, vec_stack_i)
 
 
@@ -32,10 +32,9 @@ from .bvh_traverse import (MISS, Bvh4Node, BvhNode, LeafTri, box_entry, leaf_cou
 class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
     nodes: wp.array(dtype=BvhNode)        # the BVH's inner nodes, the root first
-    nodes4: wp.array(dtype=Bvh4Node)      # the same tree, 4 wide (any-hit queries)
-    planes4: wp.array(dtype=wp.vec4)      # per node of ``nodes4``: lox, loy, loz, hix, hiy, hiz
-    child4: wp.array(dtype=vec4i)         # per node of ``nodes4``: its child references
-    order4: wp.array(dtype=wp.int32)      # per node of ``nodes4``: child order per ray octant
+    planes4: wp.array(dtype=wp.vec4)      # the same tree 4 wide (any-hit queries), per node: its
+    child4: wp.array(dtype=vec4i)         # children's box planes lox, loy, loz, hix, hiy, hiz, their
+    order4: wp.array(dtype=wp.int32)      # references, and their order per ray octant (bvh_build)
     leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
