@@ -106,6 +106,10 @@ def fit_power(x, y) -> dict | None:
         return None
     A = np.stack([np.ones_like(x), np.log(x)], 1)
     (la, b), *_ = np.linalg.lstsq(A, np.log(y), rcond=None)
+    if not abs(la) < 700:
+        # x barely varies (two timings within noise of each other): the slope, and a with it,
+        # is meaningless and a overflows; no fit
+        return None
     return {"model": "power", "a": float(math.exp(la)), "b": float(b),
             "r2": _r2(np.log(y), A @ np.array([la, b])), "n": int(len(x)),
             "x_range": [float(x.min()), float(x.max())]}
@@ -118,6 +122,8 @@ def fit_exp(x, y) -> dict | None:
         return None
     A = np.stack([np.ones_like(x), x], 1)
     (la, lr), *_ = np.linalg.lstsq(A, np.log(y), rcond=None)
+    if not (abs(la) < 700 and abs(lr) < 700):
+        return None   # x barely varies: no meaningful fit (see fit_power)
     return {"model": "exp", "a": float(math.exp(la)), "r": float(math.exp(lr)),
             "r2": _r2(np.log(y), A @ np.array([la, lr])), "n": int(len(x)),
             "x_range": [float(x.min()), float(x.max())]}

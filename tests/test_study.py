@@ -302,3 +302,12 @@ def test_gather_sweep_without_area_lights_is_skipped(tmp_path, capsys):
     out = tmp_path / "g.json"
     assert run_cli(study, [shipped_scene("edge_rich.toml"), "--knob", "gather", "-o", str(out)]) == 0
     assert "area light" in json.loads(out.read_text())["skipped"]
+
+
+def test_fits_of_points_that_barely_differ_are_none_not_an_overflow():
+    # two timings within noise of each other (seen in CI: 0.01331 s and 0.01324 s) give a slope
+    # whose intercept overflows exp(): no fit, not an OverflowError
+    from raytrace.study import fit_exp, fit_power
+    assert fit_power([0.01330814, 0.01324415], [0.15605189, 0.0462385]) is None
+    assert fit_exp([1.0, 1.0 + 1e-9], [1.0, 10.0]) is None
+    assert fit_power([1.0, 2.0], [1.0, 0.5])["b"] == pytest.approx(-1.0)
