@@ -50,13 +50,14 @@ def _corner_clusters(key: np.ndarray, normals: np.ndarray, cos_max: float) -> np
 def bake_vertices(corners, values, groups, normals, areas, crease_angle_deg=30.0):
     """Turn patches into a mesh with per-vertex values.
 
-    corners (P,3,3), values (P,3), groups (P,) int, normals (P,3), areas (P,).
-    Returns ``(vertices (V,3) float64, faces (P,3) int64, vertex_values (V,3))``
+    corners (P,3,3), values (P,C) (C channels, RGB or several fields side by side), groups (P,)
+    int, normals (P,3), areas (P,).
+    Returns ``(vertices (V,3) float64, faces (P,3) int64, vertex_values (V,C))``
     where ``faces[p]`` are the vertices of patch p (same winding as corners).
     """
     corners = np.asarray(corners, dtype=np.float64).reshape(-1, 3, 3)
     P = len(corners)
-    values = np.asarray(values, dtype=np.float64).reshape(P, 3)
+    values = np.asarray(values, dtype=np.float64).reshape(P, -1)
     groups = np.asarray(groups, dtype=np.int64).reshape(P)
     nrm = np.asarray(normals, dtype=np.float64).reshape(P, 3)
     nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
@@ -82,8 +83,8 @@ def bake_vertices(corners, values, groups, normals, areas, crease_angle_deg=30.0
     cval = np.repeat(values, 3, axis=0)
     wsum = np.bincount(vid, weights=w, minlength=V)
     cnt = np.bincount(vid, minlength=V).astype(np.float64)
-    out = np.empty((V, 3))
-    for ch in range(3):
+    out = np.empty((V, values.shape[1]))
+    for ch in range(values.shape[1]):
         s_w = np.bincount(vid, weights=w * cval[:, ch], minlength=V)
         s_u = np.bincount(vid, weights=cval[:, ch], minlength=V)
         # fall back to a plain mean where all sharing patches have zero area

@@ -90,10 +90,9 @@ def _against_path(scene, sol, ref, mask, device):
     """Relative RMSE (emitter pixels left out) against the path-traced reference of the bake alone,
     the split render (bake of emission + indirect light, direct light from the area lights per
     pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
-    from dataclasses import replace
-
     import raytrace
     from raytrace.radiosity_pass import baked_scene
+    from raytrace.study import with_shadow_samples
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
     ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
@@ -105,8 +104,7 @@ def _against_path(scene, sol, ref, mask, device):
     split_s = time.perf_counter() - t0
     g = GATHER_RENDER
     t0 = time.perf_counter()
-    gs = baked_scene(scene, sol, gather=True)
-    gs = replace(gs, lights=[replace(x, samples=g["light_samples"]) if x.kind == "area" else x for x in gs.lights])
+    gs = with_shadow_samples(baked_scene(scene, sol, gather=True), g["light_samples"])
     gathered = raytrace.render(gs, width=size, height=size, spp=g["spp"], gather=g["gather"], device=device).image
     gather_s = time.perf_counter() - t0
     return {"rel_rmse_bake": err(bake), "rel_rmse_split": err(split), "split_render_s": split_s,

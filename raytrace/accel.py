@@ -11,6 +11,7 @@ import warp as wp
 
 from . import bvh_build, numerics
 from .bvh_traverse import BvhNode, LeafTri, vec4i
+from .integrator import BAKE_CODES, BAKE_NONE
 from .intersect import Geometry
 from .parallel import launch_chunked
 from .query_kernels import any_hit_kernel, closest_hit_kernel
@@ -54,12 +55,10 @@ class Accel:
         self.tri_object = objs
         modes = {"flat": 0, "phong": 1, "gouraud": 2}
         shading = np.array([modes[o.shading] for o in scene.objects], dtype=np.int32)[objs]
-        # integrator.BAKE_*: 0 not baked; 1 all light; 2 emission + indirect light; 3 reflected light
-        bake_codes = {"all": 1, "indirect": 2, "reflected": 3}
-        baked = np.array([bake_codes[o.bake] if o.baked else 0 for o in scene.objects], dtype=np.int32)[objs]
+        baked = np.array([BAKE_CODES[o.bake] if o.baked else BAKE_NONE for o in scene.objects], dtype=np.int32)[objs]
         grid_k, grid_start, grid_values, grid_direct = scene.bake_grids()
         # a face of an in-memory bake left without patches (degenerate) carries no bake
-        baked[np.array([o.bake_grid is not None for o in scene.objects])[objs] & (grid_k == 0)] = 0
+        baked[np.array([o.bake_grid is not None for o in scene.objects])[objs] & (grid_k == 0)] = BAKE_NONE
         pad = lambda a: a if len(a) else np.zeros((1, 3))  # noqa: E731  (Warp arrays may not be empty)
         tri = local[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])

@@ -123,16 +123,15 @@ class NearFar:
 
 
 @wp.func
-def near_far(inv: wp.vec3, lo_x: int, lo_y: int, lo_z: int, hi_step: int) -> NearFar:
-    """Offsets of the near and far planes: lower planes at lo_x, lo_y, lo_z, the upper ones
-    ``hi_step`` further."""
+def near_far(inv: wp.vec3) -> NearFar:
+    """Offsets of the near and far planes among a node's six (lox, loy, loz, hix, hiy, hiz)."""
     r = NearFar()
-    r.nx = wp.where(inv[0] >= 0.0, lo_x, lo_x + hi_step)
-    r.ny = wp.where(inv[1] >= 0.0, lo_y, lo_y + hi_step)
-    r.nz = wp.where(inv[2] >= 0.0, lo_z, lo_z + hi_step)
-    r.fx = 2 * lo_x + hi_step - r.nx
-    r.fy = 2 * lo_y + hi_step - r.ny
-    r.fz = 2 * lo_z + hi_step - r.nz
+    r.nx = wp.where(inv[0] >= 0.0, 0, 3)
+    r.ny = wp.where(inv[1] >= 0.0, 1, 4)
+    r.nz = wp.where(inv[2] >= 0.0, 2, 5)
+    r.fx = 3 - r.nx
+    r.fy = 5 - r.ny
+    r.fz = 7 - r.nz
     return r
 
 

@@ -38,6 +38,8 @@ BAKE_ALL = 1        # all light (emission and every bounce): drawn as it is
 BAKE_INDIRECT = 2   # emission + indirect light: area lights add the direct light per pixel
 BAKE_REFLECTED = 3  # indirect reflected light ρ·F·(B − E)/π, for final-gather rays: emission,
                     # direct light and the gather's first bounce per pixel (``Effects.final_gather``)
+#: ``Object.bake`` → its code
+BAKE_CODES = {"all": BAKE_ALL, "indirect": BAKE_INDIRECT, "reflected": BAKE_REFLECTED}
 
 #: Decorrelates the lattice index of a gather ray's light sample from that of its direction: a
 #: prime above any gather × spp count (both ≤ 2^15), so i → i·p mod count permutes the indices.
@@ -145,11 +147,11 @@ def make_render_kernel(effects: Effects):
         gather_shift = wp.vec2(0.0)
         ps_g = PixelSample()   # the gather rays' light samples: one lattice over all of the pixel's
         if wp.static(GATHER):
-            gather_step = lattice_step(wp.max(st.gather, 1) * st.spp)
-            gather_shift = stream_shift(ps, STREAM_GATHER)
             ps_g.key = wp.rand_init(int(ps.key), 2)
             ps_g.count = wp.max(st.gather, 1) * st.spp
             ps_g.step = lattice_step(ps_g.count)
+            gather_step = ps_g.step     # the directions' lattice has the same count
+            gather_shift = stream_shift(ps, STREAM_GATHER)
         for s in range(st.spp):
             # the camera samples' order in the lattices, scrambled: the pixel's sample grid is
             # row-major, and a plain s would tie the light samples' strata to its rows
@@ -273,11 +275,11 @@ def make_render_kernel(effects: Effects):
                             gh = closest_hit(g, g_o, g_d, 1.0e30)
                             if gh.tri >= 0:
                                 if g.tri_baked[gh.tri] == BAKE_REFLECTED:
-                                    gf = g.faces[gh.tri]
                                     g_sum += baked_radiance(g, gh.tri, gh.u, gh.v)
                                     if gh.t >= st.gather_near:
                                         g_sum += baked_direct(g, gh.tri, gh.u, gh.v)
                                     else:
+                                        gf = g.faces[gh.tri]
                                         q0 = g.vertices[gf[0]]
                                         n_q = wp.normalize(wp.cross(g.vertices[gf[1]] - q0, g.vertices[gf[2]] - q0))
                                         if wp.dot(n_q, g_d) > 0.0:

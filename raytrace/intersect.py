@@ -230,7 +230,7 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
     inv = safe_inv(d)
-    nf = near_far(inv, 0, 1, 2, 3)
+    nf = near_far(inv)
     octant = wp.where(inv[0] < 0.0, 1, 0) + wp.where(inv[1] < 0.0, 2, 0) + wp.where(inv[2] < 0.0, 4, 0)
     oct_word = octant >> 2
     oct_shift = (octant & 3) * 8

@@ -8,6 +8,9 @@ from .sampling import PixelSample, lattice_point, lattice_step, stream_shift
 from .shading import LIGHT_AREA, Lights, light_sample, phong
 from .surfaces import max3, offset_origin
 
+#: 1/π: a Lambertian reflector's BRDF is k_d/π
+INV_PI = 0.3183098861837907
+
 
 @wp.func
 def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
@@ -126,7 +129,7 @@ def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng:
                 acc, n_rays = area_light(g, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
                                          wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
                 rays += n_rays
-                out += acc * wp.where(lambertian, 0.3183098861837907, 1.0)  # 1/π
+                out += acc * wp.where(lambertian, wp.static(INV_PI), 1.0)
             continue
         l, dist, lscale = light_sample(lights, li, p)
         if max3(lscale) <= 0.0:
@@ -155,6 +158,6 @@ def gathered_light(g: Geometry, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
             acc, n_rays = area_light(g, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
-            out += acc * 0.3183098861837907  # 1/π
+            out += acc * wp.static(INV_PI)
             rays += n_rays
     return out, rays

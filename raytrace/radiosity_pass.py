@@ -74,15 +74,14 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
         if not sel.any():
             objects.append(o)
             continue
-        # patch values averaged into the patches' corners (bake_vertices), then laid out on each
-        # face's patch grid: the renderer traces the object's own triangles and looks the grid up
-        _, vid, values = bake.bake_vertices(pt.corners[sel], radiance[sel], np.zeros(sel.sum(), int),
-                                            pt.normal[sel], weights[sel])
-        fields = [values]
-        if kind == "reflected":
-            fields.append(bake.bake_vertices(pt.corners[sel], first[sel] / np.pi, np.zeros(sel.sum(), int),
-                                             pt.normal[sel], weights[sel])[2])
-        k, grids = patch_grids(o, pt.triangle[sel] - first_face[oi], pt.corners[sel], vid, fields)
+        # patch values averaged into the patches' corners (bake_vertices; a reflected-light bake
+        # carries its direct part beside it), then laid out on each face's patch grid: the
+        # renderer traces the object's own triangles and looks the grid up
+        vals = radiance[sel] if kind != "reflected" else np.hstack([radiance[sel], first[sel] / np.pi])
+        _, vid, values = bake.bake_vertices(pt.corners[sel], vals, np.zeros(sel.sum(), int), pt.normal[sel],
+                                            weights[sel])
+        k, grids = patch_grids(o, pt.triangle[sel] - first_face[oi], pt.corners[sel], vid,
+                               [values[:, c:c + 3] for c in range(0, values.shape[1], 3)])
         objects.append(replace(o, bake=kind, bake_grid=k, bake_values=grids[0],
                                bake_direct=grids[1] if len(grids) > 1 else None))
     return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
