@@ -4,7 +4,8 @@ They take the caller's float64 world-space rays as they are and put each one int
 frame themselves (origin re-centred in float64, then rounded to float32; direction normalised in
 float64, then rounded), with the same operations, in the same order, as numpy's
 ``((o - center).astype(float32), (d / norm(d)).astype(float32))``. A ray with a non-finite
-component or a zero direction sets ``bad[0]`` and is reported as a miss.
+component or a zero direction sets ``bad[0]`` and is reported as a miss. ``origins`` or
+``directions`` may hold one row, shared by every ray; the outputs give the ray count.
 """
 import warp as wp
 
@@ -25,8 +26,8 @@ class LocalRay:
 def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d), tmax: wp.array(dtype=wp.float64),
               center: wp.vec3d, i: int) -> LocalRay:
     r = LocalRay()
-    o = origins[i]
-    d = directions[i]
+    o = origins[wp.where(origins.shape[0] > 1, i, 0)]  # one row: shared by every ray
+    d = directions[wp.where(directions.shape[0] > 1, i, 0)]
     # one operation per statement: no fused multiply-add, so the result matches numpy's bit for bit
     s = d[0] * d[0]
     s = s + d[1] * d[1]
@@ -49,7 +50,7 @@ def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origin
                        uv_out: wp.array(dtype=wp.vec2), obj_out: wp.array(dtype=wp.int32),
                        bad: wp.array(dtype=wp.int32)):
     i = wp.tid() + offset
-    if i >= origins.shape[0]:
+    if i >= t_out.shape[0]:
         return
     r = local_ray(origins, directions, tmax, center, i)
     t = float(wp.inf)
@@ -76,7 +77,7 @@ def any_hit_kernel(g: Geometry, origins: wp.array(dtype=wp.vec3d), directions: w
                    tmax: wp.array(dtype=wp.float64), center: wp.vec3d, offset: int, hit_out: wp.array(dtype=wp.uint8),
                    bad: wp.array(dtype=wp.int32)):
     i = wp.tid() + offset
-    if i >= origins.shape[0]:
+    if i >= hit_out.shape[0]:
         return
     r = local_ray(origins, directions, tmax, center, i)
     hit = wp.uint8(0)

@@ -144,6 +144,33 @@ def test_rays_with_zero_or_non_finite_components_are_rejected():
         raytrace.trace(scene, np.array([[np.inf, 0, 0]]), np.array([[1.0, 0, 0]]), accel=accel)
 
 
+def test_a_shared_origin_or_direction_gives_the_same_hits_as_repeated_rows():
+    """One origin (camera rays) or one direction (parallel rays), as (3,), (1, 3) or a
+    ``np.broadcast_to`` view, is read as one row by the kernels: same answers as n copies."""
+    scene = raytrace.load_scene(shipped_scene("cornell_box.toml"))
+    accel = Accel(scene, "cpu")
+    rng = np.random.default_rng(11)
+    n = 3000
+    lo, hi = scene.bounds
+    p = lo + rng.random(3) * (hi - lo)
+    d = rng.normal(size=(n, 3))
+    full = raytrace.trace(scene, np.tile(p, (n, 1)), d, accel=accel)
+    for shared in (p, p[None], np.broadcast_to(p, (n, 3))):
+        got = raytrace.trace(scene, shared, d, accel=accel)
+        for k in full:
+            assert np.array_equal(got[k], full[k]), k
+        assert np.array_equal(raytrace.occluded(scene, shared, d, accel=accel), full["t"] < np.inf)
+    o = lo + rng.random((n, 3)) * (hi - lo)
+    one = rng.normal(size=3)
+    full = raytrace.trace(scene, o, np.tile(one, (n, 1)), accel=accel)
+    got = raytrace.trace(scene, o, np.broadcast_to(one, (n, 3)), accel=accel)
+    assert all(np.array_equal(got[k], full[k]) for k in full)
+    with pytest.raises(ValueError):
+        raytrace.trace(scene, o[:2], d[:3], accel=accel)
+    with pytest.raises(ValueError):
+        raytrace.trace(scene, o[:, :2], d, accel=accel)
+
+
 def test_depth_cap_halves_ranges(monkeypatch):
     """Past SAH_DEPTH_MAX the builder halves ranges, so the depth stays within cap + log2(n)."""
     ico = trimesh.creation.icosphere(4)
