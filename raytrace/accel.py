@@ -13,7 +13,7 @@ from . import bvh_build, numerics
 from .bvh_traverse import BvhNode, LeafTri, vec4i
 from .integrator import BAKE_CODES, BAKE_NONE
 from .intersect import Geometry
-from .parallel import launch_chunked
+from .parallel import launch_claimed
 from .query_kernels import any_hit_kernel, closest_hit_kernel
 from .scene import Scene, load_scene
 
@@ -189,8 +189,8 @@ def trace(scene, origins, directions, tmax=np.inf, device: str | None = None, ac
         _out((n,), np.float32, float, dev), _out((n,), np.int32, wp.int32, dev),
         _out((n, 2), np.float32, wp.vec2, dev), _out((n,), np.int32, wp.int32, dev))
     bad = wp.zeros(1, dtype=wp.int32, device=dev)
-    launch_chunked(closest_hit_kernel, n,
-                   lambda off, cnt: [accel.geometry, accel.tri_object_dev, o, d, tm, c, off, t, tri, uv, ob, bad], dev)
+    launch_claimed(closest_hit_kernel, n, lambda q, claimed, block: [
+        accel.geometry, accel.tri_object_dev, o, d, tm, c, q, claimed, block, t, tri, uv, ob, bad], dev)
     _check(bad)
     if dev != "cpu":
         t_np, tri_np, uv_np, obj = t.numpy(), tri.numpy(), uv.numpy(), ob.numpy()
@@ -205,6 +205,7 @@ def occluded(scene, origins, directions, tmax=np.inf, device: str | None = None,
     c = _center(accel)
     host, out = _out((n,), np.uint8, wp.uint8, dev)
     bad = wp.zeros(1, dtype=wp.int32, device=dev)
-    launch_chunked(any_hit_kernel, n, lambda off, cnt: [accel.geometry, o, d, tm, c, off, out, bad], dev)
+    launch_claimed(any_hit_kernel, n, lambda q, claimed, block: [accel.geometry, o, d, tm, c, q, claimed, block, out, bad],
+                   dev)
     _check(bad)
     return (host if dev == "cpu" else out.numpy()).view(bool)

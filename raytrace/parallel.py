@@ -1,7 +1,9 @@
-"""Splitting one Warp launch into chunks over a thread pool.
+"""Splitting one Warp launch over the CPU's cores.
 
-Warp's CPU launches run on one thread but release the GIL, so launching disjoint chunks of the
-same kernel from several Python threads uses every core. On CUDA one launch already fills the GPU.
+Warp's CPU launches run on one thread but release the GIL, so launching the same kernel from
+several Python threads uses every core: either disjoint chunks (``launch_chunked``, which reports
+progress after each) or one launch per core over a shared work queue (``launch_claimed``, for
+kernels written with :mod:`raytrace.work_queue`). On CUDA one launch already fills the GPU.
 """
 from __future__ import annotations
 
@@ -82,3 +84,35 @@ def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = 
         done += count
         if on_done:
             on_done(done)
+
+
+#: Items a kernel thread claims at a time from a ``launch_claimed`` queue: blocks of 64 cost
+#: more than 512 in the ray-query kernels (the counter's cache line moves between the cores).
+CLAIM_BLOCK = 512
+
+
+def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_BLOCK):
+    """Launch ``kernel`` over ``n`` items from a shared queue; ``inputs_for(counter, claimed, block)``
+    gives the inputs, of which the kernel passes those three to ``work_queue.first_item``.
+
+    On the CPU every core runs one launch of ceil(n / block) threads; each thread claims a block
+    of items and processes those below n (so the threads of later launches find the queue empty
+    and return). On CUDA one launch runs one thread per item.
+    """
+    if n == 0:
+        return
+    load_kernel(kernel, device)
+    counter = wp.zeros(1, dtype=wp.int32, device=device)
+    if device.startswith("cuda"):
+        wp.launch(kernel, dim=n, inputs=inputs_for(counter, 0, 1), device=device)
+        wp.synchronize_device(device)
+        return
+    workers = min(worker_count(), -(-n // block))
+    inputs = inputs_for(counter, 1, block)
+    blocks = -(-n // block)
+
+    def run(_):
+        wp.launch(kernel, dim=blocks, inputs=inputs, device=device)
+
+    pool = _executor(workers) if workers > 1 else None
+    list(pool.map(run, range(workers)) if pool is not None else map(run, range(workers)))

@@ -1,4 +1,5 @@
-"""Kernels behind :func:`raytrace.trace` and :func:`raytrace.occluded`: one ray per thread.
+"""Kernels behind :func:`raytrace.trace` and :func:`raytrace.occluded`: each thread takes a block of
+rays from the shared queue of :mod:`raytrace.work_queue` (one ray per thread on CUDA).
 
 They take the caller's float64 world-space rays as they are and put each one into the kernels'
 frame themselves (origin re-centred in float64, then rounded to float32; direction normalised in
@@ -10,6 +11,7 @@ component or a zero direction sets ``bad[0]`` and is reported as a miss. ``origi
 import warp as wp
 
 from .intersect import Geometry, any_hit, closest_hit
+from .work_queue import first_item
 
 FLT_MAX = 3.4028234663852886e38
 
@@ -46,44 +48,44 @@ def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.v
 @wp.kernel
 def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
                        directions: wp.array(dtype=wp.vec3d), tmax: wp.array(dtype=wp.float64), center: wp.vec3d,
-                       offset: int, t_out: wp.array(dtype=float), tri_out: wp.array(dtype=wp.int32),
-                       uv_out: wp.array(dtype=wp.vec2), obj_out: wp.array(dtype=wp.int32),
-                       bad: wp.array(dtype=wp.int32)):
-    i = wp.tid() + offset
-    if i >= t_out.shape[0]:
-        return
-    r = local_ray(origins, directions, tmax, center, i)
-    t = float(wp.inf)
-    tri = int(-1)
-    obj = int(-1)
-    uv = wp.vec2(0.0, 0.0)
-    if r.ok:
-        h = closest_hit(g, r.o, r.d, r.tmax)
-        if h.tri >= 0:
-            t = h.t
-            tri = h.tri
-            obj = tri_object[h.tri]
-            uv = wp.vec2(h.u, h.v)
-    else:
-        bad[0] = 1
-    t_out[i] = t
-    tri_out[i] = tri
-    uv_out[i] = uv
-    obj_out[i] = obj
+                       queue: wp.array(dtype=wp.int32), claimed: int, block: int, t_out: wp.array(dtype=float),
+                       tri_out: wp.array(dtype=wp.int32), uv_out: wp.array(dtype=wp.vec2),
+                       obj_out: wp.array(dtype=wp.int32), bad: wp.array(dtype=wp.int32)):
+    n = t_out.shape[0]
+    start = first_item(queue, claimed, block, wp.tid())
+    for i in range(start, wp.min(start + block, n)):
+        r = local_ray(origins, directions, tmax, center, i)
+        t = float(wp.inf)
+        tri = int(-1)
+        obj = int(-1)
+        uv = wp.vec2(0.0, 0.0)
+        if r.ok:
+            h = closest_hit(g, r.o, r.d, r.tmax)
+            if h.tri >= 0:
+                t = h.t
+                tri = h.tri
+                obj = tri_object[h.tri]
+                uv = wp.vec2(h.u, h.v)
+        else:
+            bad[0] = 1
+        t_out[i] = t
+        tri_out[i] = tri
+        uv_out[i] = uv
+        obj_out[i] = obj
 
 
 @wp.kernel
 def any_hit_kernel(g: Geometry, origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d),
-                   tmax: wp.array(dtype=wp.float64), center: wp.vec3d, offset: int, hit_out: wp.array(dtype=wp.uint8),
-                   bad: wp.array(dtype=wp.int32)):
-    i = wp.tid() + offset
-    if i >= hit_out.shape[0]:
-        return
-    r = local_ray(origins, directions, tmax, center, i)
-    hit = wp.uint8(0)
-    if r.ok:
-        if any_hit(g, r.o, r.d, r.tmax):
-            hit = wp.uint8(1)
-    else:
-        bad[0] = 1
-    hit_out[i] = hit
+                   tmax: wp.array(dtype=wp.float64), center: wp.vec3d, queue: wp.array(dtype=wp.int32), claimed: int,
+                   block: int, hit_out: wp.array(dtype=wp.uint8), bad: wp.array(dtype=wp.int32)):
+    n = hit_out.shape[0]
+    start = first_item(queue, claimed, block, wp.tid())
+    for i in range(start, wp.min(start + block, n)):
+        r = local_ray(origins, directions, tmax, center, i)
+        hit = wp.uint8(0)
+        if r.ok:
+            if any_hit(g, r.o, r.d, r.tmax):
+                hit = wp.uint8(1)
+        else:
+            bad[0] = 1
+        hit_out[i] = hit
