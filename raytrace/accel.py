@@ -10,7 +10,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build, numerics
-from .bvh_traverse import BvhNode, LeafTri, vec4i
+from .bvh_traverse import BvhNode, LeafTri, vec_wide, vec_wide_i
 from .integrator import BAKE_CODES, BAKE_NONE
 from .intersect import Geometry
 from .parallel import launch_claimed
@@ -73,14 +73,14 @@ class Accel:
         d = self.device
         built = bvh_build.build(lowers, uppers, "cpu")
         self.bvh_depth, self.bvh_nodes = built.depth, built.node_count
-        nodes4, self.bvh4_depth = bvh_build.collapse4(built.nodes)
+        wide, self.wide_stack_need = bvh_build.collapse_wide(built.nodes)
         slots = self.items[built.order]
         leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
             nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
-            planes4=wp.array(bvh_build.planes4(nodes4), dtype=wp.vec4, device=d),
-            order4=wp.array(bvh_build.order4(nodes4), dtype=wp.int32, device=d),
-            child4=wp.array(np.ascontiguousarray(nodes4["child"]), dtype=vec4i, device=d),
+            wide_planes=wp.array(bvh_build.wide_planes(wide), dtype=vec_wide, device=d),
+            wide_order=wp.array(bvh_build.wide_order(wide), dtype=wp.int32, device=d),
+            wide_child=wp.array(np.ascontiguousarray(wide["child"]), dtype=vec_wide_i, device=d),
             leaf_tris=wp.array(leaf, dtype=LeafTri, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),
@@ -96,7 +96,7 @@ class Accel:
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
         g = Geometry()
-        for k in ("nodes", "planes4", "child4", "order4", "leaf_tris", "vertices", "faces", "normals", "tri_material",
+        for k in ("nodes", "wide_planes", "wide_child", "wide_order", "leaf_tris", "vertices", "faces", "normals", "tri_material",
                   "tri_shading", "tri_baked", "vertex_emission", "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs"):
             setattr(g, k, self._arrays[k])
         self.geometry = g

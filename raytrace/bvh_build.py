@@ -5,8 +5,8 @@ the flat arrays the traversal of :mod:`raytrace.intersect` reads (layout in
 The build runs the top of the tree on one thread until every open range holds at most
 ``n / (8 · workers)`` items, then builds those subtrees on every core. It stops SAH splitting at
 depth ``SAH_DEPTH_MAX`` and halves ranges from there, so the depth stays below the traversal stack.
-:func:`collapse4` turns the binary tree into the 4-wide one of any-hit queries (one thread; about
-a tenth of the build time).
+:func:`collapse_wide` turns the binary tree into the ``BVH_WIDTH``-wide one the ray queries
+traverse (one thread; about a tenth of the build time).
 
 Measured (one thread, the 100k-triangle bench mesh and the Cornell box): leaf sizes 2, 4 and 8 and
 traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 and 1 are kept.
@@ -19,7 +19,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build_kernels as bk
-from .bvh_traverse import ANY_STACK, TRAVERSAL_STACK, Bvh4Node, BvhNode, LeafTri
+from .bvh_traverse import BVH_WIDTH, ORDER_BITS, TRAVERSAL_STACK, WIDE_STACK, BvhNode, BvhWideNode, LeafTri, vec_wide, vec_wide_i
 from .parallel import launch_chunked, load_kernel, worker_count
 
 #: Most items in one leaf (the reference encoding allows up to 8).
@@ -117,51 +117,51 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
     return BuiltBvh(nodes, idx.numpy().copy(), depth, node_count)
 
 
-def collapse4(nodes: np.ndarray):
-    """The 4-wide tree (structured ``Bvh4Node`` array, root first) of a binary one, and its depth."""
+def collapse_wide(nodes: np.ndarray):
+    """The ``BVH_WIDTH``-wide tree (structured ``BvhWideNode`` array, root first) of a binary one,
+    and the most traversal-stack slots a query over it can need."""
     d = "cpu"
     arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
     arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
     n = len(nodes)
-    queue, depth = _i32(n, d), _i32(n, d)
-    out = [wp.zeros(n, dtype=wp.vec4, device=d) for _ in range(6)] + [wp.zeros(n, dtype=bk.vec4i, device=d)]
+    queue, pending = _i32(n, d), _i32(n, d)
+    out = [wp.zeros(n, dtype=vec_wide, device=d) for _ in range(6)] + [wp.zeros(n, dtype=vec_wide_i, device=d)]
     count = _i32(2, d)
-    load_kernel(bk.collapse4_kernel, d)
-    wp.launch(bk.collapse4_kernel, dim=1, inputs=[*arrs, queue, depth, *out, count], device=d)
-    m, deep = (int(x) for x in count.numpy())
-    if 3 * deep + 1 >= ANY_STACK:
-        raise RuntimeError(f"4-wide BVH depth {deep} does not fit the any-hit stack ({ANY_STACK})")
-    res = np.zeros(m, dtype=Bvh4Node.numpy_dtype())
+    load_kernel(bk.collapse_wide_kernel, d)
+    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[*arrs, queue, pending, *out, count], device=d)
+    m, need = (int(x) for x in count.numpy())
+    if need > WIDE_STACK:
+        raise RuntimeError(f"the {BVH_WIDTH}-wide BVH needs {need} traversal-stack slots, more than {WIDE_STACK}")
+    res = np.zeros(m, dtype=BvhWideNode.numpy_dtype())
     for name, arr in zip(("lox", "loy", "loz", "hix", "hiy", "hiz", "child"), out):
         res[name] = arr.numpy()[:m]
-    return res, deep
+    return res, need
 
 
-def planes4(nodes4: np.ndarray) -> np.ndarray:
-    """(6·m, 4) float32 box planes of the 4-wide nodes: lox, loy, loz, hix, hiy, hiz per node."""
-    out = np.stack([nodes4[k] for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")], axis=1).astype(np.float32)
+def wide_planes(wide: np.ndarray) -> np.ndarray:
+    """(6·m, BVH_WIDTH) float32 box planes of the wide nodes: lox, loy, loz, hix, hiy, hiz per node."""
+    out = np.stack([wide[k] for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")], axis=1).astype(np.float32)
     if not np.all(out[:, :3] <= out[:, 3:]):
         raise ValueError("a BVH box has lo > hi")
-    return np.ascontiguousarray(out.reshape(-1, 4))
+    return np.ascontiguousarray(out.reshape(-1, BVH_WIDTH))
 
 
-def order4(nodes4: np.ndarray) -> np.ndarray:
-    """Per 4-wide node and ray octant (bit 0: x direction negative, bit 1: y, bit 2: z), the
-    children from the farthest to the nearest by the projection on the octant's diagonal of the
-    box corner its rays reach first (measured better than the box centre on the Cornell box), 2 bits each: int32 (2·m,), word 2k + (octant >> 2), byte octant & 3."""
-    lo = np.stack([nodes4[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)  # (m, 4, 3)
-    hi = np.stack([nodes4[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
-    m = len(nodes4)
-    words = np.zeros((m, 2), dtype=np.int64)
+def wide_order(wide: np.ndarray) -> np.ndarray:
+    """Per wide node and ray octant (bit 0: x direction negative, bit 1: y, bit 2: z), its slots
+    from the farthest to the nearest by the projection on the octant's diagonal of the box corner
+    its rays reach first (measured better than the box centre on the Cornell box): int32 (8·m,),
+    word 8k + octant, ``ORDER_BITS`` bits per slot, the farthest lowest."""
+    lo = np.stack([wide[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)  # (m, W, 3)
+    hi = np.stack([wide[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
+    words = np.zeros((len(wide), 8), dtype=np.int64)
     for octant in range(8):
         s = np.array([-1.0 if octant >> a & 1 else 1.0 for a in range(3)])
         key = np.where(s > 0, lo, hi) @ s      # the box corner the octant's rays reach first
-        key[nodes4["child"] == 0] = -np.inf          # empty slots: "farthest", masked anyway
+        key[wide["child"] == 0] = -np.inf            # empty slots: "farthest", masked anyway
         order = np.argsort(-key, axis=1, kind="stable")  # farthest first
-        byte = order[:, 0] | order[:, 1] << 2 | order[:, 2] << 4 | order[:, 3] << 6
-        words[:, octant >> 2] |= byte.astype(np.int64) << (8 * (octant & 3))
-    words = words.astype(np.uint32).view(np.int32)
-    return np.ascontiguousarray(words.reshape(-1))
+        for q in range(BVH_WIDTH):
+            words[:, octant] |= order[:, q].astype(np.int64) << (ORDER_BITS * q)
+    return np.ascontiguousarray(words.astype(np.int32).reshape(-1))
 
 
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:

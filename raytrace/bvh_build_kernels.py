@@ -11,6 +11,8 @@ over ``idx[start:start + count]`` (1 ≤ count ≤ 8).
 """
 import warp as wp
 
+from .bvh_traverse import BVH_WIDTH, vec_wide, vec_wide_i
+
 #: Bins per axis of the SAH sweep.
 NBINS = 16
 #: Slots of the builder's task stack (a subtree's depth can grow by one per level).
@@ -226,40 +228,53 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
     max_depth[tid] = deepest
 
 
-vec4i = wp.types.vector(length=4, dtype=wp.int32)
-
-
 @wp.kernel
-def collapse4_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
-                     n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
-                     n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
-                     queue: wp.array(dtype=wp.int32), depth: wp.array(dtype=wp.int32),
-                     lox: wp.array(dtype=wp.vec4), loy: wp.array(dtype=wp.vec4), loz: wp.array(dtype=wp.vec4),
-                     hix: wp.array(dtype=wp.vec4), hiy: wp.array(dtype=wp.vec4), hiz: wp.array(dtype=wp.vec4),
-                     child: wp.array(dtype=vec4i), count: wp.array(dtype=wp.int32)):
-    """Binary tree → 4-wide tree, on one thread: each 4-wide node takes a binary node's two
-    children and keeps opening its inner child of largest area until it has four. ``queue[k]`` is
-    the binary node behind 4-wide node k; child 0 marks an empty slot (node 0 is the root)."""
+def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
+                         n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
+                         n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+                         queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
+                         lox: wp.array(dtype=vec_wide), loy: wp.array(dtype=vec_wide), loz: wp.array(dtype=vec_wide),
+                         hix: wp.array(dtype=vec_wide), hiy: wp.array(dtype=vec_wide), hiz: wp.array(dtype=vec_wide),
+                         child: wp.array(dtype=vec_wide_i), count: wp.array(dtype=wp.int32)):
+    """Binary tree → ``BVH_WIDTH``-wide tree, on one thread: each wide node takes a binary node's
+    two children and keeps opening its inner child of largest area until it has ``BVH_WIDTH``.
+    ``queue[k]`` is the binary node behind wide node k; child 0 marks an empty slot (node 0 is the
+    root). ``pending[k]`` is what the stack may hold on arrival at node k (the sum of children − 1
+    over its ancestors); ``count`` gets the node count and the most any visit needs (+ children)."""
     qn = int(1)
     queue[0] = 0
-    depth[0] = 0
+    pending[0] = 0
     k = int(0)
-    deepest = int(0)
+    need = int(0)
     while k < qn:
         b = queue[k]
-        refs = vec4i(n_c0[b], n_c1[b], 0, 0)
+        refs = vec_wide_i()
+        sx = vec_wide()
+        sy = vec_wide()
+        sz = vec_wide()
+        tx = vec_wide()
+        ty = vec_wide()
+        tz = vec_wide()
+        refs[0] = n_c0[b]
+        refs[1] = n_c1[b]
         l0 = n_lo0[b]
         h0 = n_hi0[b]
         l1 = n_lo1[b]
         h1 = n_hi1[b]
-        sx = wp.vec4(l0[0], l1[0], 0.0, 0.0)
-        sy = wp.vec4(l0[1], l1[1], 0.0, 0.0)
-        sz = wp.vec4(l0[2], l1[2], 0.0, 0.0)
-        tx = wp.vec4(h0[0], h1[0], 0.0, 0.0)
-        ty = wp.vec4(h0[1], h1[1], 0.0, 0.0)
-        tz = wp.vec4(h0[2], h1[2], 0.0, 0.0)
+        sx[0] = l0[0]
+        sy[0] = l0[1]
+        sz[0] = l0[2]
+        tx[0] = h0[0]
+        ty[0] = h0[1]
+        tz[0] = h0[2]
+        sx[1] = l1[0]
+        sy[1] = l1[1]
+        sz[1] = l1[2]
+        tx[1] = h1[0]
+        ty[1] = h1[1]
+        tz[1] = h1[2]
         m = int(2)
-        while m < 4:
+        while m < BVH_WIDTH:
             best = int(-1)
             best_a = float(-1.0)
             for q in range(m):
@@ -286,13 +301,13 @@ def collapse4_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.ve
             ty[m] = n_hi1[c][1]
             tz[m] = n_hi1[c][2]
             m += 1
-        out = vec4i(0, 0, 0, 0)
+        need = wp.max(need, pending[k] + m)
+        out = vec_wide_i()
         for q in range(m):
             r = refs[q]
             if r >= 0:
                 queue[qn] = r
-                depth[qn] = depth[k] + 1
-                deepest = wp.max(deepest, depth[k] + 1)
+                pending[qn] = pending[k] + m - 1
                 out[q] = qn
                 qn += 1
             else:
@@ -306,4 +321,4 @@ def collapse4_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.ve
         child[k] = out
         k += 1
     count[0] = qn
-    count[1] = deepest
+    count[1] = need

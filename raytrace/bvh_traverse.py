@@ -1,15 +1,18 @@
 """Node layout and traversal helpers of our BVH, as Warp types and functions (no host code).
 
-The tree is built by :mod:`raytrace.bvh_build`. Each inner node holds the boxes of both its
-children, so one node fetch (56 bytes) decides which children the ray enters and in which order.
-Any-hit queries use the same tree collapsed to 4-wide nodes (``Bvh4Node`` on the host; the
-kernels read it as separate arrays, ``Geometry.planes4``, ``child4`` and ``order4``): measured,
-that is faster for shadow rays, and slower for closest hits, which keep the binary tree. Any-hit
-traversal picks each box's near and far planes by the ray's signs (``near_far``, ``slab_entry``)
-and pushes a node's children in a fixed order per ray octant, nearest popped first: +11–24 % on
-the four any-hit ray sets of ``raytrace bench`` (docs/performance.md).
+The tree is built by :mod:`raytrace.bvh_build` as a binary tree, in which each inner node holds
+the boxes of both its children (``BvhNode``, 56 bytes). Ray queries run on the same tree
+collapsed to ``BVH_WIDTH``-wide nodes (8; ``BvhWideNode`` on the host; the kernels read it as
+separate arrays, ``Geometry.wide_planes``, ``wide_child`` and ``wide_order``). One node visit tests
+all its children's boxes at once (the compiler turns the lane loop into vector instructions), so
+a ray visits fewer nodes than in the binary tree or a 4-wide one. Measured on the bench's rays
+(one thread, same process): closest hit 1.2–1.3× faster than the binary tree, any hit 1.0–1.25×
+faster than 4 wide (docs/performance.md). Traversal picks each box's near and far planes by the
+ray's signs (``near_far``, ``slab_entry``) and takes a node's children in a fixed order per ray
+octant, nearest last. The binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
-over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order).
+over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order); 0 in
+a wide node marks an empty slot (the root is nobody's child).
 
 The slab test is made conservative (Ize, "Robust BVH ray traversal", JCGT 2013): the exit
 distance is scaled up by ``numerics.BOX_TFAR_SCALE`` before it is compared with the entry distance,
@@ -20,17 +23,23 @@ import warp as wp
 
 from . import numerics
 
-#: Slots of the traversal stack. The builder keeps the depth below this (it checks), and an
-#: ordered traversal pushes at most one entry per level.
+#: Slots of the binary tree's traversal stack. The builder keeps the depth below this (it checks),
+#: and a walk of the binary tree pushes at most one entry per level.
 TRAVERSAL_STACK = 64
 
 vec_stack_i = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.int32)
-vec_stack_f = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.float32)
 
-#: Slots of the any-hit stack over the 4-wide tree: a node pushes up to 4 and pops 1, and the
-#: 4-wide tree is never deeper than the binary one.
-ANY_STACK = 3 * TRAVERSAL_STACK
-vec_any_stack = wp.types.vector(length=ANY_STACK, dtype=wp.int32)
+#: Children per node of the tree the ray queries traverse.
+BVH_WIDTH = 8
+#: Bits of one slot index in a ``Geometry.wide_order`` word (BVH_WIDTH slots fit one int32).
+ORDER_BITS = 3
+
+#: Slots of the wide traversal stack. A visit leaves at most (its children − 1) entries pending
+#: for later, so a path needs at most the sum of that over its nodes, plus one; the collapse
+#: checks the tree fits (``bvh_build.collapse_wide``). The bench meshes need 30–40.
+WIDE_STACK = 192
+vec_wide_stack_i = wp.types.vector(length=WIDE_STACK, dtype=wp.int32)
+vec_wide_stack_f = wp.types.vector(length=WIDE_STACK, dtype=wp.float32)
 
 #: Entry distance meaning "the ray misses the box".
 MISS = 3.4e38
@@ -47,20 +56,21 @@ class BvhNode:
     hi1: wp.vec3
 
 
-vec4i = wp.types.vector(length=4, dtype=wp.int32)
+vec_wide = wp.types.vector(length=BVH_WIDTH, dtype=wp.float32)
+vec_wide_i = wp.types.vector(length=BVH_WIDTH, dtype=wp.int32)
 
 
 @wp.struct
-class Bvh4Node:
-    """A 4-wide inner node: its children's boxes, one coordinate of all four per vec4, and their
-    references (0: an empty slot, since the root is nobody's child)."""
-    lox: wp.vec4
-    loy: wp.vec4
-    loz: wp.vec4
-    hix: wp.vec4
-    hiy: wp.vec4
-    hiz: wp.vec4
-    child: vec4i
+class BvhWideNode:
+    """A wide inner node: its children's boxes, one coordinate of all of them per vector, and their
+    references (0: an empty slot)."""
+    lox: vec_wide
+    loy: vec_wide
+    loz: vec_wide
+    hix: vec_wide
+    hiy: vec_wide
+    hiz: vec_wide
+    child: vec_wide_i
 
 
 @wp.struct
@@ -111,7 +121,7 @@ def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -
 
 @wp.struct
 class NearFar:
-    """Per-ray plane offsets into a node's box planes (``Geometry.planes4``, ``bvh_build.planes4``):
+    """Per-ray plane offsets into a node's box planes (``Geometry.wide_planes``, ``bvh_build.wide_planes``):
     for each axis, the plane the ray enters a box through (lower when the direction component is
     positive, upper otherwise) and the one it leaves through."""
     nx: int

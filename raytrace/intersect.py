@@ -13,28 +13,30 @@ whose edge functions nearly cancel.
 
 Scene queries traverse our own BVH (built by :mod:`raytrace.bvh_build`, layout and slab test in
 :mod:`raytrace.bvh_traverse`) over *padded* triangle boxes (see :mod:`raytrace.numerics`), so the
-float32 slab test cannot cull a box the triangle test would have hit. Closest-hit traversal visits
-the nearer child first and skips every box that the ray enters beyond the current hit; any-hit
-traversal runs over the 4-wide collapse of the same tree and stops at the first hit; it pushes a
-node's children from the farthest to the nearest in a fixed order per ray octant (``order4``),
-so the nearest pops first, and picks each box's near and far planes by the ray's signs. Zero-area
-triangles are left out of the BVH (they cannot be hit); each leaf slot carries its triangle's id
-and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH visits them in.
+float32 slab test cannot cull a box the triangle test would have hit. Both queries run over the
+8-wide collapse of the tree, testing a node's eight boxes at once and picking each box's near
+and far planes by the ray's signs. Closest hit goes on to the nearest child entered, leaves the
+others on the stack (in a fixed order per ray octant, ``wide_order``) with their entry distances,
+and skips every box entered beyond the current hit. Any hit pushes the children entered from the
+farthest to the nearest in that order, so the nearest pops first, and stops at the first hit.
+Zero-area triangles are left out of the BVH (they cannot be hit); each leaf slot carries its
+triangle's id and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH
+visits them in.
 """
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import (MISS, BvhNode, LeafTri, box_entry, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
-                           vec4i, vec_any_stack, vec_stack_f, vec_stack_i)
+from .bvh_traverse import (BVH_WIDTH, MISS, ORDER_BITS, BvhNode, LeafTri, NearFar, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
+                           vec_wide, vec_wide_i, vec_wide_stack_f, vec_wide_stack_i)
 
 
 @wp.struct
 class Geometry:
     """Kernel view of the scene's triangles (re-centred world space, float32)."""
-    nodes: wp.array(dtype=BvhNode)        # the BVH's inner nodes, the root first
-    planes4: wp.array(dtype=wp.vec4)      # the same tree 4 wide (any-hit queries), per node: its
-    child4: wp.array(dtype=vec4i)         # children's box planes lox, loy, loz, hix, hiy, hiz, their
-    order4: wp.array(dtype=wp.int32)      # references, and their order per ray octant (bvh_build)
+    nodes: wp.array(dtype=BvhNode)          # the binary BVH's inner nodes, the root first
+    wide_planes: wp.array(dtype=vec_wide)   # the same tree 8 wide (ray queries), per node: its
+    wide_child: wp.array(dtype=vec_wide_i)  # children's box planes lox, loy, loz, hix, hiy, hiz, their
+    wide_order: wp.array(dtype=wp.int32)    # references, and their order per ray octant (bvh_build)
     leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
     vertices: wp.array(dtype=wp.vec3)
     faces: wp.array(dtype=wp.vec3i)
@@ -169,6 +171,29 @@ def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, tma
 
 
 @wp.func
+def octant_of(inv: wp.vec3) -> int:
+    """The ray's octant: bit 0 set when its x direction is negative, bit 1 y, bit 2 z."""
+    return wp.where(inv[0] < 0.0, 1, 0) + wp.where(inv[1] < 0.0, 2, 0) + wp.where(inv[2] < 0.0, 4, 0)
+
+
+@wp.func
+def wide_entries(g: Geometry, ref: int, nf: NearFar, o: wp.vec3, inv: wp.vec3, tcur: float) -> vec_wide:
+    """Entry distances of the ray into node ref's child boxes (``MISS``: missed, or beyond tcur)."""
+    b = 6 * ref
+    lx = g.wide_planes[b + nf.nx]
+    ly = g.wide_planes[b + nf.ny]
+    lz = g.wide_planes[b + nf.nz]
+    ux = g.wide_planes[b + nf.fx]
+    uy = g.wide_planes[b + nf.fy]
+    uz = g.wide_planes[b + nf.fz]
+    tq = vec_wide()
+    for q in range(BVH_WIDTH):
+        tq[q] = slab_entry((lx[q] - o[0]) * inv[0], (ly[q] - o[1]) * inv[1], (lz[q] - o[2]) * inv[2],
+                           (ux[q] - o[0]) * inv[0], (uy[q] - o[1]) * inv[1], (uz[q] - o[2]) * inv[2], tcur)
+    return tq
+
+
+@wp.func
 def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     """Nearest triangle along the unit-direction ray o + t·d, 0 < t ≤ tmax."""
     h = Hit()
@@ -176,31 +201,38 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     h.tri = -1
     r = shear_ray(o, d)
     inv = safe_inv(d)
-    st_ref = vec_stack_i()
-    st_t = vec_stack_f()
+    nf = near_far(inv)
+    octant = octant_of(inv)
+    st_ref = vec_wide_stack_i()
+    st_t = vec_wide_stack_f()
     sp = int(0)
     ref = int(0)
     while True:
         if ref >= 0:
-            nd = g.nodes[ref]
-            t0 = box_entry(nd.lo0, nd.hi0, o, inv, h.t)
-            t1 = box_entry(nd.lo1, nd.hi1, o, inv, h.t)
-            if t0 < MISS:
-                if t1 < MISS:
-                    if t1 < t0:
-                        st_ref[sp] = nd.c0
-                        st_t[sp] = t0
-                        ref = nd.c1
+            tq = wide_entries(g, ref, nf, o, inv, h.t)
+            ch = g.wide_child[ref]
+            pm = g.wide_order[8 * ref + octant]
+            # go on to the nearest child entered; leave the others pending with their distances
+            best = int(-1)
+            tb = float(MISS)
+            for q in range(BVH_WIDTH):
+                j = (pm >> (wp.static(ORDER_BITS) * q)) & wp.static(BVH_WIDTH - 1)
+                if tq[j] < MISS and ch[j] != 0:
+                    if best >= 0:
+                        if tq[j] < tb:
+                            st_ref[sp] = ch[best]
+                            st_t[sp] = tb
+                            best = j
+                            tb = tq[j]
+                        else:
+                            st_ref[sp] = ch[j]
+                            st_t[sp] = tq[j]
+                        sp += 1
                     else:
-                        st_ref[sp] = nd.c1
-                        st_t[sp] = t1
-                        ref = nd.c0
-                    sp += 1
-                else:
-                    ref = nd.c0
-                continue
-            if t1 < MISS:
-                ref = nd.c1
+                        best = j
+                        tb = tq[j]
+            if best >= 0:
+                ref = ch[best]
                 continue
         else:
             s0 = leaf_start(ref)
@@ -212,7 +244,7 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
                     h.tri = lt.tri
                     h.u = res[1]
                     h.v = res[2]
-        # pop the nearest pending entry that still starts before the current hit
+        # pop the latest pending entry that still starts before the current hit
         found = bool(False)
         tcut = h.t * wp.static(numerics.BOX_TFAR_SCALE)
         while sp > 0 and not found:
@@ -231,29 +263,17 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     r = shear_ray(o, d)
     inv = safe_inv(d)
     nf = near_far(inv)
-    octant = wp.where(inv[0] < 0.0, 1, 0) + wp.where(inv[1] < 0.0, 2, 0) + wp.where(inv[2] < 0.0, 4, 0)
-    oct_word = octant >> 2
-    oct_shift = (octant & 3) * 8
-    st_ref = vec_any_stack()
+    octant = octant_of(inv)
+    st_ref = vec_wide_stack_i()
     sp = int(0)
     ref = int(0)
     while True:
         if ref >= 0:
-            b = 6 * ref
-            lx = g.planes4[b + nf.nx]
-            ly = g.planes4[b + nf.ny]
-            lz = g.planes4[b + nf.nz]
-            ux = g.planes4[b + nf.fx]
-            uy = g.planes4[b + nf.fy]
-            uz = g.planes4[b + nf.fz]
-            ch = g.child4[ref]
-            tq = wp.vec4()
-            for q in range(4):
-                tq[q] = slab_entry((lx[q] - o[0]) * inv[0], (ly[q] - o[1]) * inv[1], (lz[q] - o[2]) * inv[2],
-                                   (ux[q] - o[0]) * inv[0], (uy[q] - o[1]) * inv[1], (uz[q] - o[2]) * inv[2], tmax)
-            pm = g.order4[2 * ref + oct_word] >> oct_shift
-            for q in range(4):
-                j = (pm >> (2 * q)) & 3
+            tq = wide_entries(g, ref, nf, o, inv, tmax)
+            ch = g.wide_child[ref]
+            pm = g.wide_order[8 * ref + octant]
+            for q in range(BVH_WIDTH):
+                j = (pm >> (wp.static(ORDER_BITS) * q)) & wp.static(BVH_WIDTH - 1)
                 if tq[j] < MISS and ch[j] != 0:
                     st_ref[sp] = ch[j]
                     sp += 1

@@ -6,7 +6,7 @@ import trimesh
 import raytrace
 from raytrace import bvh_build
 from raytrace.accel import Accel, padded_boxes
-from raytrace.bvh_traverse import ANY_STACK, TRAVERSAL_STACK
+from raytrace.bvh_traverse import BVH_WIDTH, ORDER_BITS, TRAVERSAL_STACK, WIDE_STACK
 from raytrace.embree_ref import EmbreeReference
 from raytrace.scene import shipped_scene
 from raytrace.verify import camera_and_random_rays
@@ -42,27 +42,31 @@ def walk_binary(b: bvh_build.BuiltBvh, lo, hi):
     return depth
 
 
-def walk_wide(nodes4, order, lo, hi):
+def walk_wide(wide, order, lo, hi):
+    """As walk_binary, over the wide tree; returns the most stack slots a visit can need (the sum
+    of children − 1 over the ancestors, plus the node's children)."""
     seen = np.zeros(len(lo), int)
-    stack = [(0, None)]
+    stack, need = [(0, None, 0)], 0
     while stack:
-        ref, box = stack.pop()
+        ref, box, pending = stack.pop()
         if ref >= 0:
-            nd = nodes4[ref]
-            kids = [q for q in range(4) if nd["child"][q] != 0]
-            assert len(kids) >= 2
+            nd = wide[ref]
+            kids = [q for q in range(BVH_WIDTH) if nd["child"][q] != 0]
+            assert len(kids) >= 2 and kids == list(range(len(kids)))  # filled from slot 0
+            need = max(need, pending + len(kids))
             for q in kids:
                 cl = np.array([nd["lox"][q], nd["loy"][q], nd["loz"][q]])
                 ch = np.array([nd["hix"][q], nd["hiy"][q], nd["hiz"][q]])
                 if box is not None:
                     assert np.all(cl >= box[0]) and np.all(ch <= box[1])
-                stack.append((int(nd["child"][q]), (cl, ch)))
+                stack.append((int(nd["child"][q]), (cl, ch), pending + len(kids) - 1))
         else:
             s, c = _leaf(ref)
             items = order[s:s + c]
             seen[items] += 1
             assert np.all(lo[items] >= box[0]) and np.all(hi[items] <= box[1])
     assert len(lo) == 1 or np.all(seen == 1)
+    return need
 
 
 def triangle_sets():
@@ -87,18 +91,16 @@ def test_tree_invariants(name, tri):
     assert sorted(b.order.tolist()) == list(range(len(tri)))
     depth = walk_binary(b, lo, hi)
     assert depth <= b.depth < TRAVERSAL_STACK - 1
-    nodes4, depth4 = bvh_build.collapse4(b.nodes)
-    assert depth4 <= b.depth and 3 * depth4 + 1 < ANY_STACK
-    walk_wide(nodes4, b.order, lo, hi)
-    # the any-hit query's arrays: planes as in the nodes, and one permutation per node and octant
-    planes = bvh_build.planes4(nodes4).reshape(-1, 6, 4)
+    wide, need = bvh_build.collapse_wide(b.nodes)
+    assert need == walk_wide(wide, b.order, lo, hi) and need <= WIDE_STACK
+    # the queries' arrays: planes as in the nodes, and one permutation per node and octant
+    planes = bvh_build.wide_planes(wide).reshape(-1, 6, BVH_WIDTH)
     for j, k in enumerate(("lox", "loy", "loz", "hix", "hiy", "hiz")):
-        assert np.array_equal(planes[:, j], nodes4[k])
-    words = bvh_build.order4(nodes4).view(np.uint32).reshape(-1, 2)
+        assert np.array_equal(planes[:, j], wide[k])
+    words = bvh_build.wide_order(wide).reshape(-1, 8)
     for octant in range(8):
-        byte = (words[:, octant >> 2] >> (8 * (octant & 3))) & 0xFF
-        perm = np.stack([(byte >> (2 * q)) & 3 for q in range(4)], axis=1)
-        assert np.array_equal(np.sort(perm, axis=1), np.tile(np.arange(4), (len(perm), 1)))
+        perm = np.stack([(words[:, octant] >> (ORDER_BITS * q)) & (BVH_WIDTH - 1) for q in range(BVH_WIDTH)], axis=1)
+        assert np.array_equal(np.sort(perm, axis=1), np.tile(np.arange(BVH_WIDTH), (len(perm), 1)))
 
 
 def _scenes():
@@ -179,5 +181,5 @@ def test_depth_cap_halves_ranges(monkeypatch):
     monkeypatch.setattr(bvh_build, "SAH_DEPTH_MAX", 2)
     b = bvh_build.build(lo, hi)
     assert walk_binary(b, lo, hi) <= 2 + int(np.ceil(np.log2(len(tri))))
-    nodes4, _ = bvh_build.collapse4(b.nodes)
-    walk_wide(nodes4, b.order, lo, hi)
+    wide, need = bvh_build.collapse_wide(b.nodes)
+    assert walk_wide(wide, b.order, lo, hi) == need
