@@ -121,8 +121,8 @@ def _ray_rows(a, name: str) -> np.ndarray:
     (1, 3) or a stride-0 view (``np.broadcast_to``), stays one row: the kernels index it with 0
     instead of copying it n times (for 300k camera rays the copy cost 4 ms of a 25 ms query)."""
     a = np.asarray(a, dtype=np.float64)
-    if a.ndim == 1 or (a.ndim == 2 and len(a) > 1 and a.strides[0] == 0):
-        a = a.reshape(-1, 3)[:1]
+    if a.shape == (3,) or (a.ndim == 2 and len(a) > 1 and a.strides[0] == 0):
+        a = a.reshape(-1, a.shape[-1])[:1]
     if a.ndim != 2 or a.shape[1] != 3:
         raise ValueError(f"{name} must be (n, 3) or (3,), not {a.shape}")
     return np.ascontiguousarray(a)

@@ -169,8 +169,9 @@ def test_a_shared_origin_or_direction_gives_the_same_hits_as_repeated_rows():
     assert all(np.array_equal(got[k], full[k]) for k in full)
     with pytest.raises(ValueError):
         raytrace.trace(scene, o[:2], d[:3], accel=accel)
-    with pytest.raises(ValueError):
-        raytrace.trace(scene, o[:, :2], d, accel=accel)
+    for bad in (o[:, :2], np.zeros(4), np.broadcast_to(np.zeros(2), (n, 2))):
+        with pytest.raises(ValueError, match="origins must be"):
+            raytrace.trace(scene, bad, d, accel=accel)
 
 
 def test_depth_cap_halves_ranges(monkeypatch):
