@@ -9,7 +9,7 @@ a ray visits fewer nodes than in the binary tree or a 4-wide one. Measured on th
 (one thread, same process): closest hit 1.2–1.3× faster than the binary tree, any hit 1.0–1.25×
 faster than 4 wide (docs/performance.md). Traversal picks each box's near and far planes by the
 ray's signs (``near_far``, ``slab_entry``) and takes a node's children in a fixed order per ray
-octant, nearest last. The binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
+octant (``bvh_build.wide_order``: leaves before subtrees, nearest first). The binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
 over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order); 0 in
 a wide node marks an empty slot (the root is nobody's child).

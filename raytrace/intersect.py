@@ -17,8 +17,9 @@ float32 slab test cannot cull a box the triangle test would have hit. Both queri
 8-wide collapse of the tree, testing a node's eight boxes at once and picking each box's near
 and far planes by the ray's signs. Closest hit goes on to the nearest child entered, leaves the
 others on the stack (in a fixed order per ray octant, ``wide_order``) with their entry distances,
-and skips every box entered beyond the current hit. Any hit pushes the children entered from the
-farthest to the nearest in that order, so the nearest pops first, and stops at the first hit.
+and skips every box entered beyond the current hit. Any hit pushes the children entered in that
+order, in which a node's leaves pop before its subtrees and the nearest of each first, and stops
+at the first hit.
 Zero-area triangles are left out of the BVH (they cannot be hit); each leaf slot carries its
 triangle's id and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH
 visits them in.
