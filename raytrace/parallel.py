@@ -93,7 +93,8 @@ CLAIM_BLOCK = 512
 
 def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_BLOCK):
     """Launch ``kernel`` over ``n`` items from a shared queue; ``inputs_for(counter, claimed, block)``
-    gives the inputs, of which the kernel passes those three to ``work_queue.first_item``.
+    gives the inputs, of which the kernel passes those three (and its thread index) to
+    ``work_queue.first_item``.
 
     On the CPU every core runs one launch of ceil(n / block) threads; each thread claims a block
     of items and processes those below n (so the threads of later launches find the queue empty
@@ -107,9 +108,9 @@ def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_B
         wp.launch(kernel, dim=n, inputs=inputs_for(counter, 0, 1), device=device)
         wp.synchronize_device(device)
         return
-    workers = min(worker_count(), -(-n // block))
-    inputs = inputs_for(counter, 1, block)
     blocks = -(-n // block)
+    workers = min(worker_count(), blocks)
+    inputs = inputs_for(counter, 1, block)
 
     def run(_):
         wp.launch(kernel, dim=blocks, inputs=inputs, device=device)
