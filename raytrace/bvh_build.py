@@ -153,19 +153,15 @@ def wide_order(wide: np.ndarray) -> np.ndarray:
     any hit on the bench's random rays 1.17–1.24× faster on the Cornell box, 1.03–1.06× on the
     100k mesh), each group from the farthest to the nearest by the projection on the octant's
     diagonal of the box corner its rays reach first (measured better than the box centre on the
-    Cornell box): int32 (8·m,), word 8k + octant, ``ORDER_BITS`` bits per slot, the first lowest."""
-    lo = np.stack([wide[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)  # (m, W, 3)
-    hi = np.stack([wide[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
-    child = wide["child"]
-    group = np.where(child == 0, 0, np.where(child > 0, 1, 2))
-    words = np.zeros((len(wide), 8), dtype=np.int64)
-    for octant in range(8):
-        s = np.array([-1.0 if octant >> a & 1 else 1.0 for a in range(3)])
-        key = np.where(s > 0, lo, hi) @ s      # the box corner the octant's rays reach first
-        order = np.lexsort((-key, group), axis=1)  # by group, then farthest first
-        for q in range(BVH_WIDTH):
-            words[:, octant] |= order[:, q].astype(np.int64) << (ORDER_BITS * q)
-    return np.ascontiguousarray(words.astype(np.int32).reshape(-1))
+    Cornell box): int32 (8·m,), word 8k + octant, ``ORDER_BITS`` bits per slot, the first lowest.
+    Computed by ``wide_order_kernel`` on every core (numpy's sorts took 1.7 s for 284k nodes)."""
+    d = "cpu"
+    m = len(wide)
+    arrs = [wp.array(np.ascontiguousarray(wide[k]), dtype=vec_wide, device=d) for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")]
+    child = wp.array(np.ascontiguousarray(wide["child"]), dtype=vec_wide_i, device=d)
+    words = wp.zeros(8 * m, dtype=wp.int32, device=d)
+    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [*arrs, child, off, words], d)
+    return words.numpy()
 
 
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ over ``idx[start:start + count]`` (1 ≤ count ≤ 8).
 """
 import warp as wp
 
-from .bvh_traverse import BVH_WIDTH, vec_wide, vec_wide_i
+from .bvh_traverse import BVH_WIDTH, ORDER_BITS, vec_wide, vec_wide_i
 
 #: Bins per axis of the SAH sweep.
 NBINS = 16
@@ -322,3 +322,51 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
         k += 1
     count[0] = qn
     count[1] = need
+
+
+vec_wide_d = wp.types.vector(length=BVH_WIDTH, dtype=wp.float64)
+
+
+@wp.kernel
+def wide_order_kernel(lox: wp.array(dtype=vec_wide), loy: wp.array(dtype=vec_wide), loz: wp.array(dtype=vec_wide),
+                      hix: wp.array(dtype=vec_wide), hiy: wp.array(dtype=vec_wide), hiz: wp.array(dtype=vec_wide),
+                      child: wp.array(dtype=vec_wide_i), offset: int, words: wp.array(dtype=wp.int32)):
+    """``bvh_build.wide_order`` for node tid + offset: per ray octant, its slots by group (empty,
+    inner, leaf), then farthest first by the corner key (float64, as numpy's), ties by slot."""
+    k = wp.tid() + offset
+    if k >= child.shape[0]:
+        return
+    ch = child[k]
+    lx = lox[k]
+    ly = loy[k]
+    lz = loz[k]
+    ux = hix[k]
+    uy = hiy[k]
+    uz = hiz[k]
+    for octant in range(8):
+        key = vec_wide_d()
+        grp = vec_wide_i()
+        idx = vec_wide_i()
+        for q in range(BVH_WIDTH):
+            cx = wp.where(octant & 1 == 0, wp.float64(lx[q]), -wp.float64(ux[q]))
+            cy = wp.where(octant & 2 == 0, wp.float64(ly[q]), -wp.float64(uy[q]))
+            cz = wp.where(octant & 4 == 0, wp.float64(lz[q]), -wp.float64(uz[q]))
+            key[q] = cx + cy + cz
+            grp[q] = wp.where(ch[q] == 0, 0, wp.where(ch[q] > 0, 1, 2))
+            idx[q] = q
+        # stable insertion sort of the slots by (group ascending, key descending)
+        for a in range(1, BVH_WIDTH):
+            j = a
+            while j > 0:
+                p = idx[j - 1]
+                c = idx[j]
+                if grp[p] > grp[c] or (grp[p] == grp[c] and key[p] < key[c]):
+                    idx[j - 1] = c
+                    idx[j] = p
+                    j -= 1
+                else:
+                    j = 0
+        word = int(0)
+        for q in range(BVH_WIDTH):
+            word = word | (idx[q] << (ORDER_BITS * q))
+        words[8 * k + octant] = word

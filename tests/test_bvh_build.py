@@ -69,6 +69,23 @@ def walk_wide(wide, order, lo, hi):
     return need
 
 
+def wide_order_reference(wide):
+    """``bvh_build.wide_order`` in numpy: per octant, slots by group (empty, inner, leaf), then
+    farthest first by the corner the octant's rays reach first, ties by slot."""
+    lo = np.stack([wide[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)
+    hi = np.stack([wide[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
+    child = wide["child"]
+    group = np.where(child == 0, 0, np.where(child > 0, 1, 2))
+    words = np.zeros((len(wide), 8), dtype=np.int64)
+    for octant in range(8):
+        corner = [np.where(octant >> a & 1, -hi[..., a], lo[..., a]) for a in range(3)]
+        key = corner[0] + corner[1] + corner[2]
+        order = np.lexsort((-key, group), axis=1)
+        for q in range(BVH_WIDTH):
+            words[:, octant] |= order[:, q].astype(np.int64) << (ORDER_BITS * q)
+    return words.astype(np.int32)
+
+
 def triangle_sets():
     ico = trimesh.creation.icosphere(5)
     yield "icosphere5", ico.vertices[ico.faces]
@@ -98,6 +115,7 @@ def test_tree_invariants(name, tri):
     for j, k in enumerate(("lox", "loy", "loz", "hix", "hiy", "hiz")):
         assert np.array_equal(planes[:, j], wide[k])
     words = bvh_build.wide_order(wide).reshape(-1, 8)
+    assert np.array_equal(words, wide_order_reference(wide))
     for octant in range(8):
         perm = np.stack([(words[:, octant] >> (ORDER_BITS * q)) & (BVH_WIDTH - 1) for q in range(BVH_WIDTH)], axis=1)
         assert np.array_equal(np.sort(perm, axis=1), np.tile(np.arange(BVH_WIDTH), (len(perm), 1)))
