@@ -73,14 +73,15 @@ class Accel:
         d = self.device
         built = bvh_build.build(lowers, uppers, "cpu")
         self.bvh_depth, self.bvh_nodes = built.depth, built.node_count
-        wide, self.wide_stack_need = bvh_build.collapse_wide(built.nodes)
+        wide = bvh_build.collapse_wide(built.nodes)
+        self.wide_stack_need = wide.stack_need
         slots = self.items[built.order]
         leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
             nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
-            wide_planes=wp.array(bvh_build.wide_planes(wide), dtype=vec_wide, device=d),
+            wide_planes=wp.array(wide.planes, dtype=vec_wide, device=d),
             wide_order=wp.array(bvh_build.wide_order(wide), dtype=wp.int32, device=d),
-            wide_child=wp.array(np.ascontiguousarray(wide["child"]), dtype=vec_wide_i, device=d),
+            wide_child=wp.array(wide.child, dtype=vec_wide_i, device=d),
             leaf_tris=wp.array(leaf, dtype=LeafTri, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),
             faces=wp.array(faces.astype(np.int32), dtype=wp.vec3i, device=d),

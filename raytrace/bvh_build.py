@@ -19,7 +19,7 @@ import numpy as np
 import warp as wp
 
 from . import bvh_build_kernels as bk
-from .bvh_traverse import BVH_WIDTH, ORDER_BITS, TRAVERSAL_STACK, WIDE_STACK, BvhNode, BvhWideNode, LeafTri, vec_wide, vec_wide_i
+from .bvh_traverse import BVH_WIDTH, TRAVERSAL_STACK, WIDE_STACK, BvhNode, LeafTri, vec_wide, vec_wide_i
 from .parallel import launch_chunked, load_kernel, worker_count
 
 #: Most items in one leaf (the reference encoding allows up to 8).
@@ -117,36 +117,36 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
     return BuiltBvh(nodes, idx.numpy().copy(), depth, node_count)
 
 
-def collapse_wide(nodes: np.ndarray):
-    """The ``BVH_WIDTH``-wide tree (structured ``BvhWideNode`` array, root first) of a binary one,
-    and the most traversal-stack slots a query over it can need."""
+@dataclass
+class WideBvh:
+    planes: np.ndarray     # (6·m, BVH_WIDTH) float32: per node lox, loy, loz, hix, hiy, hiz of its children
+    child: np.ndarray      # (m, BVH_WIDTH) int32 child references, 0 for an empty slot; node 0 is the root
+    stack_need: int        # the most traversal-stack slots a query over it can need
+
+
+def collapse_wide(nodes: np.ndarray) -> WideBvh:
+    """The ``BVH_WIDTH``-wide tree of a binary one, in the layout the queries read."""
     d = "cpu"
     arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
     arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
     n = len(nodes)
     queue, pending = _i32(n, d), _i32(n, d)
-    out = [wp.zeros(n, dtype=vec_wide, device=d) for _ in range(6)] + [wp.zeros(n, dtype=vec_wide_i, device=d)]
+    planes = wp.zeros(6 * n, dtype=vec_wide, device=d)
+    child = wp.zeros(n, dtype=vec_wide_i, device=d)
     count = _i32(2, d)
     load_kernel(bk.collapse_wide_kernel, d)
-    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[*arrs, queue, pending, *out, count], device=d)
+    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[*arrs, queue, pending, planes, child, count], device=d)
     m, need = (int(x) for x in count.numpy())
     if need > WIDE_STACK:
         raise RuntimeError(f"the {BVH_WIDTH}-wide BVH needs {need} traversal-stack slots, more than {WIDE_STACK}")
-    res = np.zeros(m, dtype=BvhWideNode.numpy_dtype())
-    for name, arr in zip(("lox", "loy", "loz", "hix", "hiy", "hiz", "child"), out):
-        res[name] = arr.numpy()[:m]
-    return res, need
-
-
-def wide_planes(wide: np.ndarray) -> np.ndarray:
-    """(6·m, BVH_WIDTH) float32 box planes of the wide nodes: lox, loy, loz, hix, hiy, hiz per node."""
-    out = np.stack([wide[k] for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")], axis=1).astype(np.float32)
-    if not np.all(out[:, :3] <= out[:, 3:]):
+    pl = planes.numpy()[:6 * m]
+    box = pl.reshape(m, 6, BVH_WIDTH)
+    if not np.all(box[:, :3] <= box[:, 3:]):
         raise ValueError("a BVH box has lo > hi")
-    return np.ascontiguousarray(out.reshape(-1, BVH_WIDTH))
+    return WideBvh(pl, child.numpy()[:m], need)
 
 
-def wide_order(wide: np.ndarray) -> np.ndarray:
+def wide_order(wide: WideBvh) -> np.ndarray:
     """Per wide node and ray octant (bit 0: x direction negative, bit 1: y, bit 2: z), its slots
     in the order a query pushes them, the last popped first: empty slots, then the inner
     children, then the leaves (so a node's leaves are tested before its subtrees are entered:
@@ -156,11 +156,11 @@ def wide_order(wide: np.ndarray) -> np.ndarray:
     Cornell box): int32 (8·m,), word 8k + octant, ``ORDER_BITS`` bits per slot, the first lowest.
     Computed by ``wide_order_kernel`` on every core (numpy's sorts took 1.7 s for 284k nodes)."""
     d = "cpu"
-    m = len(wide)
-    arrs = [wp.array(np.ascontiguousarray(wide[k]), dtype=vec_wide, device=d) for k in ("lox", "loy", "loz", "hix", "hiy", "hiz")]
-    child = wp.array(np.ascontiguousarray(wide["child"]), dtype=vec_wide_i, device=d)
+    m = len(wide.child)
+    planes = wp.array(wide.planes, dtype=vec_wide, device=d)
+    child = wp.array(wide.child, dtype=vec_wide_i, device=d)
     words = wp.zeros(8 * m, dtype=wp.int32, device=d)
-    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [*arrs, child, off, words], d)
+    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, off, words], d)
     return words.numpy()
 
 

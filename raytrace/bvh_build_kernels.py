@@ -233,14 +233,15 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
                          n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
                          n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
                          queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
-                         lox: wp.array(dtype=vec_wide), loy: wp.array(dtype=vec_wide), loz: wp.array(dtype=vec_wide),
-                         hix: wp.array(dtype=vec_wide), hiy: wp.array(dtype=vec_wide), hiz: wp.array(dtype=vec_wide),
-                         child: wp.array(dtype=vec_wide_i), count: wp.array(dtype=wp.int32)):
+                         planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i),
+                         count: wp.array(dtype=wp.int32)):
     """Binary tree → ``BVH_WIDTH``-wide tree, on one thread: each wide node takes a binary node's
     two children and keeps opening its inner child of largest area until it has ``BVH_WIDTH``.
     ``queue[k]`` is the binary node behind wide node k; child 0 marks an empty slot (node 0 is the
-    root). ``pending[k]`` is what the stack may hold on arrival at node k (the sum of children − 1
-    over its ancestors); ``count`` gets the node count and the most any visit needs (+ children)."""
+    root). Node k's box planes go to ``planes[6k … 6k + 5]`` (lox, loy, loz, hix, hiy, hiz of its
+    children, the layout the queries read). ``pending[k]`` is what the stack may hold on arrival at
+    node k (the sum of children − 1 over its ancestors); ``count`` gets the node count and the most
+    any visit needs (+ children)."""
     qn = int(1)
     queue[0] = 0
     pending[0] = 0
@@ -312,12 +313,12 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
                 qn += 1
             else:
                 out[q] = r
-        lox[k] = sx
-        loy[k] = sy
-        loz[k] = sz
-        hix[k] = tx
-        hiy[k] = ty
-        hiz[k] = tz
+        planes[6 * k] = sx
+        planes[6 * k + 1] = sy
+        planes[6 * k + 2] = sz
+        planes[6 * k + 3] = tx
+        planes[6 * k + 4] = ty
+        planes[6 * k + 5] = tz
         child[k] = out
         k += 1
     count[0] = qn
@@ -328,21 +329,20 @@ vec_wide_d = wp.types.vector(length=BVH_WIDTH, dtype=wp.float64)
 
 
 @wp.kernel
-def wide_order_kernel(lox: wp.array(dtype=vec_wide), loy: wp.array(dtype=vec_wide), loz: wp.array(dtype=vec_wide),
-                      hix: wp.array(dtype=vec_wide), hiy: wp.array(dtype=vec_wide), hiz: wp.array(dtype=vec_wide),
-                      child: wp.array(dtype=vec_wide_i), offset: int, words: wp.array(dtype=wp.int32)):
+def wide_order_kernel(planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i), offset: int,
+                      words: wp.array(dtype=wp.int32)):
     """``bvh_build.wide_order`` for node tid + offset: per ray octant, its slots by group (empty,
     inner, leaf), then farthest first by the corner key (float64, as numpy's), ties by slot."""
     k = wp.tid() + offset
     if k >= child.shape[0]:
         return
     ch = child[k]
-    lx = lox[k]
-    ly = loy[k]
-    lz = loz[k]
-    ux = hix[k]
-    uy = hiy[k]
-    uz = hiz[k]
+    lx = planes[6 * k]
+    ly = planes[6 * k + 1]
+    lz = planes[6 * k + 2]
+    ux = planes[6 * k + 3]
+    uy = planes[6 * k + 4]
+    uz = planes[6 * k + 5]
     for octant in range(8):
         key = vec_wide_d()
         grp = vec_wide_i()

@@ -2,14 +2,15 @@
 
 The tree is built by :mod:`raytrace.bvh_build` as a binary tree, in which each inner node holds
 the boxes of both its children (``BvhNode``, 56 bytes). Ray queries run on the same tree
-collapsed to ``BVH_WIDTH``-wide nodes (8; ``BvhWideNode`` on the host; the kernels read it as
-separate arrays, ``Geometry.wide_planes``, ``wide_child`` and ``wide_order``). One node visit tests
-all its children's boxes at once (the compiler turns the lane loop into vector instructions), so
-a ray visits fewer nodes than in the binary tree or a 4-wide one. Measured on the bench's rays
-(one thread, same process): closest hit 1.2–1.3× faster than the binary tree, any hit 1.0–1.25×
-faster than 4 wide (docs/performance.md). Traversal picks each box's near and far planes by the
-ray's signs (``near_far``, ``slab_entry``) and takes a node's children in a fixed order per ray
-octant (``bvh_build.wide_order``: leaves before subtrees, nearest first). The binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
+collapsed to ``BVH_WIDTH``-wide nodes (8; ``bvh_build.WideBvh`` on the host), which the kernels
+read as separate arrays, ``Geometry.wide_planes``, ``wide_child`` and ``wide_order``. One node
+visit tests all its children's boxes at once (the compiler turns the lane loop into vector
+instructions), so a ray visits fewer nodes than in the binary tree or a 4-wide one. Measured on
+the bench's rays (one thread, same process): closest hit 1.2–1.3× faster than the binary tree,
+any hit 1.0–1.25× faster than 4 wide (docs/performance.md). Traversal picks each box's near and
+far planes by the ray's signs (``near_far``, ``slab_entry``) and takes a node's children in a
+fixed order per ray octant (``bvh_build.wide_order``: leaves before subtrees, nearest first). The
+binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
 over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order); 0 in
 a wide node marks an empty slot (the root is nobody's child).
@@ -58,19 +59,6 @@ class BvhNode:
 
 vec_wide = wp.types.vector(length=BVH_WIDTH, dtype=wp.float32)
 vec_wide_i = wp.types.vector(length=BVH_WIDTH, dtype=wp.int32)
-
-
-@wp.struct
-class BvhWideNode:
-    """A wide inner node: its children's boxes, one coordinate of all of them per vector, and their
-    references (0: an empty slot)."""
-    lox: vec_wide
-    loy: vec_wide
-    loz: vec_wide
-    hix: vec_wide
-    hiy: vec_wide
-    hiz: vec_wide
-    child: vec_wide_i
 
 
 @wp.struct

@@ -45,26 +45,25 @@ def walk_binary(b: bvh_build.BuiltBvh, lo, hi):
 def walk_wide(wide, order, lo, hi):
     """As walk_binary, over the wide tree; returns the most stack slots a visit can need (the sum
     of children − 1 over the ancestors, plus the node's children)."""
+    box = wide.planes.reshape(-1, 6, BVH_WIDTH)
     seen = np.zeros(len(lo), int)
     stack, need = [(0, None, 0)], 0
     while stack:
-        ref, box, pending = stack.pop()
+        ref, parent, pending = stack.pop()
         if ref >= 0:
-            nd = wide[ref]
-            kids = [q for q in range(BVH_WIDTH) if nd["child"][q] != 0]
+            kids = [q for q in range(BVH_WIDTH) if wide.child[ref, q] != 0]
             assert len(kids) >= 2 and kids == list(range(len(kids)))  # filled from slot 0
             need = max(need, pending + len(kids))
             for q in kids:
-                cl = np.array([nd["lox"][q], nd["loy"][q], nd["loz"][q]])
-                ch = np.array([nd["hix"][q], nd["hiy"][q], nd["hiz"][q]])
-                if box is not None:
-                    assert np.all(cl >= box[0]) and np.all(ch <= box[1])
-                stack.append((int(nd["child"][q]), (cl, ch), pending + len(kids) - 1))
+                cl, ch = box[ref, :3, q], box[ref, 3:, q]
+                if parent is not None:
+                    assert np.all(cl >= parent[0]) and np.all(ch <= parent[1])
+                stack.append((int(wide.child[ref, q]), (cl, ch), pending + len(kids) - 1))
         else:
             s, c = _leaf(ref)
             items = order[s:s + c]
             seen[items] += 1
-            assert np.all(lo[items] >= box[0]) and np.all(hi[items] <= box[1])
+            assert np.all(lo[items] >= parent[0]) and np.all(hi[items] <= parent[1])
     assert len(lo) == 1 or np.all(seen == 1)
     return need
 
@@ -72,13 +71,11 @@ def walk_wide(wide, order, lo, hi):
 def wide_order_reference(wide):
     """``bvh_build.wide_order`` in numpy: per octant, slots by group (empty, inner, leaf), then
     farthest first by the corner the octant's rays reach first, ties by slot."""
-    lo = np.stack([wide[k] for k in ("lox", "loy", "loz")], axis=-1).astype(np.float64)
-    hi = np.stack([wide[k] for k in ("hix", "hiy", "hiz")], axis=-1).astype(np.float64)
-    child = wide["child"]
-    group = np.where(child == 0, 0, np.where(child > 0, 1, 2))
-    words = np.zeros((len(wide), 8), dtype=np.int64)
+    box = wide.planes.reshape(-1, 6, BVH_WIDTH).astype(np.float64)
+    group = np.where(wide.child == 0, 0, np.where(wide.child > 0, 1, 2))
+    words = np.zeros((len(wide.child), 8), dtype=np.int64)
     for octant in range(8):
-        corner = [np.where(octant >> a & 1, -hi[..., a], lo[..., a]) for a in range(3)]
+        corner = [-box[:, 3 + a] if octant >> a & 1 else box[:, a] for a in range(3)]
         key = corner[0] + corner[1] + corner[2]
         order = np.lexsort((-key, group), axis=1)
         for q in range(BVH_WIDTH):
@@ -108,12 +105,9 @@ def test_tree_invariants(name, tri):
     assert sorted(b.order.tolist()) == list(range(len(tri)))
     depth = walk_binary(b, lo, hi)
     assert depth <= b.depth < TRAVERSAL_STACK - 1
-    wide, need = bvh_build.collapse_wide(b.nodes)
-    assert need == walk_wide(wide, b.order, lo, hi) and need <= WIDE_STACK
-    # the queries' arrays: planes as in the nodes, and one permutation per node and octant
-    planes = bvh_build.wide_planes(wide).reshape(-1, 6, BVH_WIDTH)
-    for j, k in enumerate(("lox", "loy", "loz", "hix", "hiy", "hiz")):
-        assert np.array_equal(planes[:, j], wide[k])
+    wide = bvh_build.collapse_wide(b.nodes)
+    assert wide.stack_need == walk_wide(wide, b.order, lo, hi) and wide.stack_need <= WIDE_STACK
+    # the order words: one permutation of the slots per node and octant, as the numpy reference
     words = bvh_build.wide_order(wide).reshape(-1, 8)
     assert np.array_equal(words, wide_order_reference(wide))
     for octant in range(8):
@@ -200,5 +194,5 @@ def test_depth_cap_halves_ranges(monkeypatch):
     monkeypatch.setattr(bvh_build, "SAH_DEPTH_MAX", 2)
     b = bvh_build.build(lo, hi)
     assert walk_binary(b, lo, hi) <= 2 + int(np.ceil(np.log2(len(tri))))
-    wide, need = bvh_build.collapse_wide(b.nodes)
-    assert walk_wide(wide, b.order, lo, hi) == need
+    wide = bvh_build.collapse_wide(b.nodes)
+    assert walk_wide(wide, b.order, lo, hi) == wide.stack_need
