@@ -80,7 +80,7 @@ class Accel:
         self._arrays = dict(
             nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
             wide_planes=wp.array(wide.planes, dtype=vec_wide, device=d),
-            wide_order=wp.array(bvh_build.wide_order(wide), dtype=wp.int32, device=d),
+            wide_order=wp.array(wide.order, dtype=wp.int32, device=d),
             wide_child=wp.array(wide.child, dtype=vec_wide_i, device=d),
             leaf_tris=wp.array(leaf, dtype=LeafTri, device=d),
             vertices=wp.array(local.astype(np.float32), dtype=wp.vec3, device=d),

@@ -6,7 +6,7 @@ The build runs the top of the tree on one thread until every open range holds at
 ``n / (8 · workers)`` items, then builds those subtrees on every core. It stops SAH splitting at
 depth ``SAH_DEPTH_MAX`` and halves ranges from there, so the depth stays below the traversal stack.
 :func:`collapse_wide` turns the binary tree into the ``BVH_WIDTH``-wide one the ray queries
-traverse (one thread; about a tenth of the build time).
+traverse (about a quarter of the binary build's time: 1.5 + 0.5 s against 5.6 s at 5.2 M triangles).
 
 Measured (one thread, the 100k-triangle bench mesh and the Cornell box): leaf sizes 2, 4 and 8 and
 traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 and 1 are kept.
@@ -121,11 +121,22 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
 class WideBvh:
     planes: np.ndarray     # (6·m, BVH_WIDTH) float32: per node lox, loy, loz, hix, hiy, hiz of its children
     child: np.ndarray      # (m, BVH_WIDTH) int32 child references, 0 for an empty slot; node 0 is the root
+    order: np.ndarray      # (8·m,) int32: per node and ray octant, the order its slots are pushed in
     stack_need: int        # the most traversal-stack slots a query over it can need
 
 
 def collapse_wide(nodes: np.ndarray) -> WideBvh:
-    """The ``BVH_WIDTH``-wide tree of a binary one, in the layout the queries read."""
+    """The ``BVH_WIDTH``-wide tree of a binary one, in the layout the queries read.
+
+    ``order`` word 8k + octant (bit 0: x direction negative, bit 1: y, bit 2: z) lists node k's
+    slots, ``ORDER_BITS`` bits each, the first lowest, in the order a query pushes them, the last
+    popped first: empty slots, then the inner children, then the leaves (so a node's leaves are
+    tested before its subtrees are entered: any hit on the bench's random rays 1.17–1.24× faster on
+    the Cornell box, 1.03–1.06× on the 100k mesh), each group from the farthest to the nearest by
+    the projection on the octant's diagonal of the box corner its rays reach first (measured better
+    than the box centre on the Cornell box). The collapse runs on one thread, the orders on every
+    core (``wide_order_kernel``; numpy's sorts took 1.7 s for 284k nodes).
+    """
     d = "cpu"
     arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
     arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
@@ -143,25 +154,9 @@ def collapse_wide(nodes: np.ndarray) -> WideBvh:
     box = pl.reshape(m, 6, BVH_WIDTH)
     if not np.all(box[:, :3] <= box[:, 3:]):
         raise ValueError("a BVH box has lo > hi")
-    return WideBvh(pl, child.numpy()[:m], need)
-
-
-def wide_order(wide: WideBvh) -> np.ndarray:
-    """Per wide node and ray octant (bit 0: x direction negative, bit 1: y, bit 2: z), its slots
-    in the order a query pushes them, the last popped first: empty slots, then the inner
-    children, then the leaves (so a node's leaves are tested before its subtrees are entered:
-    any hit on the bench's random rays 1.17–1.24× faster on the Cornell box, 1.03–1.06× on the
-    100k mesh), each group from the farthest to the nearest by the projection on the octant's
-    diagonal of the box corner its rays reach first (measured better than the box centre on the
-    Cornell box): int32 (8·m,), word 8k + octant, ``ORDER_BITS`` bits per slot, the first lowest.
-    Computed by ``wide_order_kernel`` on every core (numpy's sorts took 1.7 s for 284k nodes)."""
-    d = "cpu"
-    m = len(wide.child)
-    planes = wp.array(wide.planes, dtype=vec_wide, device=d)
-    child = wp.array(wide.child, dtype=vec_wide_i, device=d)
     words = wp.zeros(8 * m, dtype=wp.int32, device=d)
-    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, off, words], d)
-    return words.numpy()
+    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, m, off, words], d)
+    return WideBvh(pl, child.numpy()[:m], words.numpy(), need)
 
 
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:

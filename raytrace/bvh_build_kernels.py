@@ -228,6 +228,15 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
     max_depth[tid] = deepest
 
 
+@wp.func
+def two_slots(a: float, b: float) -> vec_wide:
+    """A wide node's per-coordinate vector with its first two slots set (the rest 0: empty)."""
+    v = vec_wide()
+    v[0] = a
+    v[1] = b
+    return v
+
+
 @wp.kernel
 def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
                          n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
@@ -250,30 +259,18 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
     while k < qn:
         b = queue[k]
         refs = vec_wide_i()
-        sx = vec_wide()
-        sy = vec_wide()
-        sz = vec_wide()
-        tx = vec_wide()
-        ty = vec_wide()
-        tz = vec_wide()
         refs[0] = n_c0[b]
         refs[1] = n_c1[b]
         l0 = n_lo0[b]
         h0 = n_hi0[b]
         l1 = n_lo1[b]
         h1 = n_hi1[b]
-        sx[0] = l0[0]
-        sy[0] = l0[1]
-        sz[0] = l0[2]
-        tx[0] = h0[0]
-        ty[0] = h0[1]
-        tz[0] = h0[2]
-        sx[1] = l1[0]
-        sy[1] = l1[1]
-        sz[1] = l1[2]
-        tx[1] = h1[0]
-        ty[1] = h1[1]
-        tz[1] = h1[2]
+        sx = two_slots(l0[0], l1[0])
+        sy = two_slots(l0[1], l1[1])
+        sz = two_slots(l0[2], l1[2])
+        tx = two_slots(h0[0], h1[0])
+        ty = two_slots(h0[1], h1[1])
+        tz = two_slots(h0[2], h1[2])
         m = int(2)
         while m < BVH_WIDTH:
             best = int(-1)
@@ -329,12 +326,12 @@ vec_wide_d = wp.types.vector(length=BVH_WIDTH, dtype=wp.float64)
 
 
 @wp.kernel
-def wide_order_kernel(planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i), offset: int,
+def wide_order_kernel(planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i), m: int, offset: int,
                       words: wp.array(dtype=wp.int32)):
-    """``bvh_build.wide_order`` for node tid + offset: per ray octant, its slots by group (empty,
-    inner, leaf), then farthest first by the corner key (float64, as numpy's), ties by slot."""
+    """``WideBvh.order`` of node tid + offset (of m): per ray octant, its slots by group (empty,
+    inner, leaf), then farthest first by the corner key (in float64), ties by slot."""
     k = wp.tid() + offset
-    if k >= child.shape[0]:
+    if k >= m:
         return
     ch = child[k]
     lx = planes[6 * k]

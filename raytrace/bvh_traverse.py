@@ -9,7 +9,7 @@ instructions), so a ray visits fewer nodes than in the binary tree or a 4-wide o
 the bench's rays (one thread, same process): closest hit 1.2–1.3× faster than the binary tree,
 any hit 1.0–1.25× faster than 4 wide (docs/performance.md). Traversal picks each box's near and
 far planes by the ray's signs (``near_far``, ``slab_entry``) and takes a node's children in a
-fixed order per ray octant (``bvh_build.wide_order``: leaves before subtrees, nearest first). The
+fixed order per ray octant (``bvh_build.WideBvh.order``: leaves before subtrees, nearest first). The
 binary nodes stay for ``surfaces.coincident_dielectric``'s short walk.
 A child reference ``>= 0`` is an inner node; ``< 0`` is a leaf, ``-(start·8 + count − 1) − 1``,
 over the triangle slots ``start … start + count − 1`` (stored contiguously, in leaf order); 0 in
@@ -37,7 +37,7 @@ ORDER_BITS = 3
 
 #: Slots of the wide traversal stack. A visit leaves at most (its children − 1) entries pending
 #: for later, so a path needs at most the sum of that over its nodes, plus one; the collapse
-#: checks the tree fits (``bvh_build.collapse_wide``). The bench meshes need 30–40.
+#: checks the tree fits (``bvh_build.collapse_wide``). The bench meshes need 44 and 53.
 WIDE_STACK = 192
 vec_wide_stack_i = wp.types.vector(length=WIDE_STACK, dtype=wp.int32)
 vec_wide_stack_f = wp.types.vector(length=WIDE_STACK, dtype=wp.float32)
@@ -141,6 +141,12 @@ def slab_entry(tnx: float, tny: float, tnz: float, tfx: float, tfy: float, tfz: 
     tn = fmax(fmax(tnx, tny), fmax(tnz, 0.0))
     tf = fmin(fmin(tfx, tfy), fmin(tfz, tcur))
     return wp.where(tn <= tf * wp.static(numerics.BOX_TFAR_SCALE), tn, MISS)
+
+
+@wp.func
+def order_slot(word: int, q: int) -> int:
+    """The q-th slot (0 first) listed in an order word of ``Geometry.wide_order``."""
+    return (word >> (ORDER_BITS * q)) & (BVH_WIDTH - 1)
 
 
 @wp.func

@@ -27,8 +27,8 @@ visits them in.
 import warp as wp
 
 from . import numerics
-from .bvh_traverse import (BVH_WIDTH, MISS, ORDER_BITS, BvhNode, LeafTri, NearFar, leaf_count, leaf_start, near_far, safe_inv, slab_entry,
-                           vec_wide, vec_wide_i, vec_wide_stack_f, vec_wide_stack_i)
+from .bvh_traverse import (BVH_WIDTH, MISS, BvhNode, LeafTri, NearFar, leaf_count, leaf_start, near_far, order_slot,
+                           safe_inv, slab_entry, vec_wide, vec_wide_i, vec_wide_stack_f, vec_wide_stack_i)
 
 
 @wp.struct
@@ -217,7 +217,7 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
             best = int(-1)
             tb = float(MISS)
             for q in range(BVH_WIDTH):
-                j = (pm >> (wp.static(ORDER_BITS) * q)) & wp.static(BVH_WIDTH - 1)
+                j = order_slot(pm, q)
                 if tq[j] < MISS and ch[j] != 0:
                     if best >= 0:
                         if tq[j] < tb:
@@ -274,7 +274,7 @@ def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
             ch = g.wide_child[ref]
             pm = g.wide_order[8 * ref + octant]
             for q in range(BVH_WIDTH):
-                j = (pm >> (wp.static(ORDER_BITS) * q)) & wp.static(BVH_WIDTH - 1)
+                j = order_slot(pm, q)
                 if tq[j] < MISS and ch[j] != 0:
                     st_ref[sp] = ch[j]
                     sp += 1

@@ -69,7 +69,7 @@ def walk_wide(wide, order, lo, hi):
 
 
 def wide_order_reference(wide):
-    """``bvh_build.wide_order`` in numpy: per octant, slots by group (empty, inner, leaf), then
+    """``WideBvh.order`` in numpy: per octant, slots by group (empty, inner, leaf), then
     farthest first by the corner the octant's rays reach first, ties by slot."""
     box = wide.planes.reshape(-1, 6, BVH_WIDTH).astype(np.float64)
     group = np.where(wide.child == 0, 0, np.where(wide.child > 0, 1, 2))
@@ -108,7 +108,7 @@ def test_tree_invariants(name, tri):
     wide = bvh_build.collapse_wide(b.nodes)
     assert wide.stack_need == walk_wide(wide, b.order, lo, hi) and wide.stack_need <= WIDE_STACK
     # the order words: one permutation of the slots per node and octant, as the numpy reference
-    words = bvh_build.wide_order(wide).reshape(-1, 8)
+    words = wide.order.reshape(-1, 8)
     assert np.array_equal(words, wide_order_reference(wide))
     for octant in range(8):
         perm = np.stack([(words[:, octant] >> (ORDER_BITS * q)) & (BVH_WIDTH - 1) for q in range(BVH_WIDTH)], axis=1)
