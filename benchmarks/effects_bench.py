@@ -11,9 +11,9 @@ import argparse
 import time
 
 import raytrace
-from raytrace.effect_scenes import FAMILY
-from raytrace.effects import KERNEL_EFFECTS
-from raytrace.scene import shipped_scene
+from raytrace.tools.effect_scenes import FAMILY
+from raytrace.render.effects import KERNEL_EFFECTS
+from raytrace.scene.model import shipped_scene
 
 ALL_ON = {k: True for k in KERNEL_EFFECTS if k != "baked"}
 
@@ -40,9 +40,9 @@ def main():
     print(f"{'scene':<20} {'planned s':>10} {'all-on s':>10} {'ratio':>7}  rays planned / all-on   effects on")
     for name, scene in scenes.items():
         raytrace.render(scene, width=8, height=8, spp=a.spp)            # compile both variants first
-        raytrace.render(scene, width=8, height=8, spp=a.spp, force=ALL_ON)
+        raytrace.render(scene, width=8, height=8, spp=a.spp, effects=ALL_ON)
         tp, sp = best(scene, a.repeat, **kw)
-        tf, sf = best(scene, a.repeat, force=ALL_ON, **kw)
+        tf, sf = best(scene, a.repeat, effects=ALL_ON, **kw)
         on = [k for k, v in sp["effects"].items() if isinstance(v, dict) and v.get("on")]
         print(f"{name:<20} {tp:10.3f} {tf:10.3f} {tf / tp:7.2f}  {sp['rays_total']:>9} / {sf['rays_total']:<9}  "
               f"{', '.join(on)}")

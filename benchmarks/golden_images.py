@@ -26,10 +26,11 @@ SIZE = dict(width=96, height=72, spp=2)
 
 
 def _render(path, **extra):
-    try:
+    if "effects" not in extra:
         return raytrace.render(str(path), **SIZE, **extra).image
-    except TypeError:  # the API before effects= was named force=
-        return raytrace.render(str(path), **SIZE, force=extra.pop("effects"), **extra).image
+    if hasattr(radiosity, "render"):  # the two-pass render
+        return radiosity.render(str(path), **SIZE, **extra).image
+    return raytrace.render(str(path), **SIZE, force=extra.pop("effects"), **extra).image  # the code before it
 
 
 def _digest(a: np.ndarray) -> str:

@@ -117,7 +117,7 @@ def _mesh(mi, name, obj, props):
 
 def to_mitsuba(mi, scene, width: int, height: int, spp: int, point_scale: float = math.pi,
                emitters: bool = True, point_lights: bool = True, area_emitters: bool = True):
-    """Our :class:`raytrace.scene.Scene` as a loaded Mitsuba scene, and notes on the conversion.
+    """Our :class:`raytrace.scene.model.Scene` as a loaded Mitsuba scene, and notes on the conversion.
 
     ``point_scale`` multiplies point-light intensities (π: our diffuse BRDF is k_d, Mitsuba's k_d/π;
     1 for a scene where our radiance is physical, e.g. radiosity). ``point_lights`` and
@@ -181,7 +181,7 @@ def rel_rmse(a, b, mask=None) -> float:
 
 def diffuse_mask(scene, accel, width, height):
     """Pixels whose 3×3 grid of film points (corners, edge midpoints, centre) all hit diffuse
-    surfaces (no mirror, glass or emitter), through our camera convention (``raytrace/camera.py``)."""
+    surfaces (no mirror, glass or emitter), through our camera convention (``raytrace/render/camera.py``)."""
     import raytrace
     cam = scene.camera
     f = cam.look_at - cam.position
@@ -250,9 +250,9 @@ def main(argv=None) -> int:
     import drjit as dr
 
     import raytrace
-    from raytrace.accel import Accel
-    from raytrace.film import save_image, write_json
-    from raytrace.scene import shipped_scene
+    from raytrace.accel.accel import Accel
+    from raytrace.render.film import save_image, write_json
+    from raytrace.scene.model import shipped_scene
 
     path = args.scene or shipped_scene("cornell_box.toml")
     scene = raytrace.load_scene(path)

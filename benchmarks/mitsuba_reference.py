@@ -13,7 +13,7 @@ spread of the passes, which gives the reference's own noise as a relative RMSE.
 
 Then, for each ``--areas`` max patch area, it bakes our radiosity (``radiosity.solve``, the
 defaults of ``radiosity bench``) and renders the bake alone from the same camera, as ``radiosity
-bench`` does (``raytrace.radiosity_pass.baked_scene(..., direct=False)``: the baked radiance B/π,
+bench`` does (``radiosity.two_pass.baked_scene(..., direct=False)``: the baked radiance B/π,
 no lights, no ambient, no exposure), and reports the relative RMSE of linear radiance
 sqrt(mean((ours − ref)²)) / sqrt(mean(ref²)):
 
@@ -21,7 +21,7 @@ sqrt(mean((ours − ref)²)) / sqrt(mean(ref²)):
   and ``1 spp, no emitter`` (the pixels below);
 * ``16 spp, all``: our render box-filtered like Mitsuba's pixels (16 jittered samples);
 * ``16 spp, no emitter``: pixels that see the emitter, or whose neighbours do, left out
-  (``radiosity.bench.emitter_free_pixels``, the pixels ``radiosity bench`` compares). The
+  (``radiosity.tools.reference.emitter_free_pixels``, the pixels ``radiosity bench`` compares). The
   panel's radiance is ~40× the walls', so in the other two measures the emitter's outline pixels
   carry much of the figure; with it, the mean of ours over the reference's (no emitter, 16 spp),
   which shows a bias in brightness apart from the pixel-to-pixel error.
@@ -96,11 +96,11 @@ def main(argv=None) -> int:
         ap.error("--size, --spp and --chunks must be ≥ 1")
 
     import raytrace
-    from raytrace.film import write_json
-    from raytrace.radiosity_pass import baked_scene
-    from raytrace.scene import shipped_scene
+    from raytrace.render.film import write_json
+    from radiosity.two_pass import baked_scene
+    from raytrace.scene.model import shipped_scene
 
-    from radiosity.bench import emitter_free_pixels
+    from radiosity.tools.reference import emitter_free_pixels
     from radiosity.pipeline import solve
 
     scene = raytrace.load_scene(args.scene or shipped_scene("cornell_box_classic.toml"))

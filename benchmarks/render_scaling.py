@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 
 import raytrace
-from raytrace.scene import shipped_scene
+from raytrace.scene.model import shipped_scene
 
 
 def best(scene, n=2, **kw):

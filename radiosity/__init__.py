@@ -1,11 +1,12 @@
 """warplight's patch radiosity: form factors with visibility on the ray tracer's BVH, and solvers.
 
-Public API: :func:`solve`, :func:`form_factors`.
+Public API: :func:`solve`, :func:`form_factors`, :func:`render` (the two-pass render).
 """
 import warp as _wp
 
 _wp.config.log_level = _wp.LOG_WARNING
 
-from .pipeline import RadiositySolution, form_factors, solve  # noqa: E402
+from radiosity.pipeline import RadiositySolution, form_factors, solve  # noqa: E402
+from radiosity.two_pass import render  # noqa: E402
 
-__all__ = ["RadiositySolution", "form_factors", "solve"]
+__all__ = ["RadiositySolution", "form_factors", "render", "solve"]

@@ -20,12 +20,12 @@ import numpy as np
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel import Accel
+from raytrace.accel.accel import Accel
 from raytrace.parallel import launch_chunked
 from raytrace.progress import Progress
 
-from . import shafts
-from .ff_kernels import far_field_kernel, pair_list_kernel
+from radiosity import shafts
+from radiosity.ff_kernels import far_field_kernel, pair_list_kernel
 
 #: Patches per cluster when none is given: the P·C far field and the near field, which grows with
 #: the patches per cluster, cost about the same at √(P / NEAR_CLUSTERS).

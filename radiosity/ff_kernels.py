@@ -14,10 +14,10 @@ A receiver that faces away from p contributes 0 (one-sided patches).
 import warp as wp
 
 from raytrace import numerics
-from raytrace.surfaces import offset_origin
-from raytrace.intersect import Geometry, any_hit
+from raytrace.render.surfaces import offset_origin
+from raytrace.accel.intersect import Geometry, any_hit
 
-from .ff_funcs import lambert_point_triangle, point_to_point_kernel
+from radiosity.ff_funcs import lambert_point_triangle, point_to_point_kernel
 
 
 @wp.func

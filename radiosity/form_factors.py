@@ -14,12 +14,12 @@ import numpy as np
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel import Accel
+from raytrace.accel.accel import Accel
 from raytrace.parallel import launch_chunked
 from raytrace.progress import Progress
 
-from . import patches as patches_mod
-from .ff_kernels import analytic_kernel, montecarlo_kernel
+from radiosity import patches as patches_mod
+from radiosity.ff_kernels import analytic_kernel, montecarlo_kernel
 
 METHODS = ("analytic", "montecarlo")
 

@@ -46,7 +46,7 @@ def _directions(normals: np.ndarray) -> np.ndarray:
 def buried(scene, accel, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
     buried, i.e. does every test ray from it first meet a back face?"""
-    from raytrace.accel import trace
+    from raytrace.accel.accel import trace
     from raytrace.numerics import offset_points
     P, s = points.shape[:2]
     nrm = np.repeat(normals, s, axis=0)

@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from raytrace.accel import Accel
-from raytrace.scene import load_scene
+from raytrace.accel.accel import Accel
+from raytrace.scene.model import load_scene
 
-from . import solver as solver_mod
-from . import clustered
-from .form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
-from .openness import openness
+from radiosity import solver as solver_mod
+from radiosity import clustered
+from radiosity.form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
+from radiosity.openness import openness
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -106,7 +106,7 @@ def reciprocity_total(F, areas) -> float:
 
 def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
     """Fraction of cosine-distributed rays from patch centroids that leave the scene (0: closed)."""
-    from raytrace.accel import trace
+    from raytrace.accel.accel import trace
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, pt.count, rays)
     n = pt.normal[idx]

@@ -6,14 +6,9 @@ import warp as _wp
 
 _wp.config.log_level = _wp.LOG_WARNING  # no banner or per-module timing lines on stdout
 
-from .accel import Accel, occluded, trace  # noqa: E402
-from .scene import Scene, load_scene  # noqa: E402
-from .schema import SceneError  # noqa: E402
+from raytrace.accel.accel import Accel, occluded, trace  # noqa: E402
+from raytrace.scene.model import Scene, load_scene  # noqa: E402
+from raytrace.scene.schema import SceneError  # noqa: E402
+from raytrace import render  # noqa: E402  (the render layer, callable as the render function)
 
 __all__ = ["Accel", "Scene", "SceneError", "load_scene", "trace", "occluded", "render"]
-
-
-def render(scene, **settings):
-    """Render a scene; see :func:`raytrace.render_host.render` for the settings."""
-    from .render_host import render as _render
-    return _render(scene, **settings)

@@ -5,7 +5,7 @@ for that, and are *relative*: each one scales with the scene or with the point i
 the same scene at scale 1e-4, 1 or 1e4 renders the same image.
 
 Before anything reaches a kernel the scene is re-centred on its bounding-box centre (in float64,
-see :mod:`raytrace.accel`), so a scene translated far from the origin loses no precision either.
+see :mod:`raytrace.accel.accel`), so a scene translated far from the origin loses no precision either.
 """
 
 #: Relative padding of every triangle's bounding box before the BVH is built. The BVH's ray/box
@@ -52,7 +52,7 @@ SHADOW_END_REL = 1e-4
 #: falls below this is not traced.
 DEFAULT_CUTOFF = 1e-3
 
-#: Final gather (``raytrace.radiosity_pass``): a gather ray that lands nearer than this many
+#: Final gather (``radiosity.two_pass``): a gather ray that lands nearer than this many
 #: patch sizes (√ of the bake's median triangle area) samples the area lights where it lands;
 #: farther, it takes the bake's direct light, whose patch-sized steps no longer show at that
 #: distance. Measured on the classic Cornell box (docs/performance.md).

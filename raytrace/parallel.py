@@ -3,7 +3,7 @@
 Warp's CPU launches run on one thread but release the GIL, so launching the same kernel from
 several Python threads uses every core: either disjoint chunks (``launch_chunked``, which reports
 progress after each) or one launch per core over a shared work queue (``launch_claimed``, for
-kernels written with :mod:`raytrace.work_queue`). On CUDA one launch already fills the GPU.
+kernels written with :mod:`raytrace.accel.work_queue`). On CUDA one launch already fills the GPU.
 """
 from __future__ import annotations
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 import raytrace
-from raytrace.accel import Accel
-from raytrace.embree_ref import EmbreeReference
-from raytrace.verify import edge_margin, verify
+from raytrace.accel.accel import Accel
+from raytrace.tools.embree_ref import EmbreeReference
+from raytrace.tools.verify import edge_margin, verify
 
 #: float32 unit round-off
 U32 = 2.0 ** -24

@@ -16,9 +16,9 @@ import pytest
 import trimesh
 
 import raytrace
-from raytrace.accel import Accel
-from raytrace.scene import shipped_scene
-from raytrace.verify import verify
+from raytrace.accel.accel import Accel
+from raytrace.scene.model import shipped_scene
+from raytrace.tools.verify import verify
 from conftest import mesh_scene
 from hc_tools import U32, conditioned_disagreements, embree_hits, ray_margin, summary
 

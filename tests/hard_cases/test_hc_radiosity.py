@@ -14,7 +14,7 @@ import radiosity
 from radiosity import analytic
 from radiosity.form_factors import sample_points
 from radiosity.pipeline import reciprocity_total
-from raytrace.scene import load_scene, shipped_scene
+from raytrace.scene.model import load_scene, shipped_scene
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 
@@ -54,7 +54,7 @@ def test_touching_patches_are_finite_and_reciprocal(report):
     point-to-point kernel cos·cos/(π r²) is singular. Measured (max_patch_area 0.005, 4 samples):
     F_ab − exact = 1.6e-4, object-level reciprocity 3.7e-4, Σ|A_i F_ij − A_j F_ji| / Σ A_i F_ij
     = 0.073 (per-pair sampling noise of 4 points; it falls with more samples, see
-    tests/test_radiosity_pipeline.py). Asserted: 1e-3, 1e-3 and 0.1."""
+    tests/radiosity/test_radiosity_pipeline.py). Asserted: 1e-3, 1e-3 and 0.1."""
     pt, F, _ = radiosity.form_factors(plates(quad("a", []), EDGE_PLATE), max_patch_area=0.005, samples=4)
     assert np.isfinite(F).all() and F.min() >= 0 and F.sum(axis=1).max() <= 1 + 1e-4
     f_ab, f_ba = object_ff(pt, F, 0, 1), object_ff(pt, F, 1, 0)

@@ -97,8 +97,8 @@ def test_shadow_rays_never_hit_their_own_convex_surface(s, shift, report):
     a shadow ray that starts too close to its surface re-hits a neighbouring facet (acne).
     """
     kw = dict(width=SIZE, height=SIZE, spp=1, device="cpu")
-    on = raytrace.render(lone_sphere(s, shift), force={"shadows": True}, **kw)
-    off = raytrace.render(lone_sphere(s, shift), force={"shadows": False}, **kw)
+    on = raytrace.render(lone_sphere(s, shift), effects={"shadows": True}, **kw)
+    off = raytrace.render(lone_sphere(s, shift), effects={"shadows": False}, **kw)
     assert on.stats["rays"]["shadow"] > 500  # the sphere's lit side covers ~580 pixels
     lit = off.image.max(axis=-1) > 0.02 * 0.7 + 1e-6   # above the ambient term: the light reaches it
     diff = np.abs(on.image - off.image).max(axis=-1)

@@ -13,7 +13,7 @@ import pytest
 import trimesh
 
 import raytrace
-from raytrace.scene import shipped_scene
+from raytrace.scene.model import shipped_scene
 from conftest import mesh_scene
 from hc_tools import trace_and_verify, unique_rows, vertex_and_edge_targets
 

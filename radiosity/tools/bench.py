@@ -1,0 +1,184 @@
+"""``radiosity bench``: form-factor and solve throughput, and how they grow with the patch count.
+
+For the classic Cornell box at several patch sizes it measures, in one process: patches, form-factor
+pairs per second and rows per second, visibility rays per second (one per sample per pair of
+patches with a non-zero form factor, dense; per non-zero form factor that shaft culling left
+traced, clustered), the form factors' memory (the dense matrix up to
+``pipeline.DENSE_MAX_PATCHES`` patches, clustered form factors beyond), solve time and iterations,
+and the whole bake. It also renders a dense bake at a fine patch size as the reference and reports
+each setting's relative RMSE of linear radiance (same camera, same pixels) against it, with the
+time that setting took, and whether the 20,000-patch bake met its one-minute target. For the
+shipped classic box it also compares with the shipped path-traced reference (Mitsuba 3, 8192 spp):
+the bake alone, the split render (indirect light baked, direct light per pixel) and the
+final-gather render (``GATHER_RENDER``), emitter pixels left out, and whether either reached 1.3 %
+in 3.3 s (bake + render).
+"""
+from __future__ import annotations
+
+import platform
+import time
+
+import numpy as np
+
+from radiosity.tools.reference import emitter_free_pixels, path_reference
+
+DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
+TARGET_PATCHES, TARGET_S = 20000, 60.0   # issue 7: a 20,000-patch bake in under a minute
+
+
+def add_bench_parser(sub):
+    b = sub.add_parser("bench", help="form-factor and solve throughput against patch count",
+                       description=__doc__.split("\n\n")[0])
+    b.add_argument("scene", nargs="?", help="scene (default: the shipped cornell_box_classic.toml)")
+    b.add_argument("--areas", type=float, nargs="+", default=list(DEFAULT_AREAS),
+                   help="max patch areas to sweep (scene units²)")
+    b.add_argument("--reference-area", type=float, default=300.0, help="patch area of the reference bake")
+    b.add_argument("--size", type=int, default=128, help="width and height of the comparison renders")
+    b.add_argument("--samples", type=int, default=4,
+                   help="form-factor sample points per patch in the sweep (the reference keeps 4; default 4)")
+    b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
+                   help="form-factor storage for the sweep (the reference is always dense; default auto)")
+    b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
+    b.add_argument("--device", choices=("cpu", "cuda"))
+    return b
+
+
+TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # issue 7: 1.3 % relative RMSE against a converged reference in 3.3 s
+REFERENCE_SPP = 16                       # our renders against the path-traced reference: box-filtered pixels
+#: The final-gather render against the path-traced reference: camera samples per pixel, samples per
+#: area light at each, gather rays at each (docs/performance.md: the choice within 3.3 s).
+GATHER_RENDER = {"spp": 32, "light_samples": 8, "gather": 32}
+
+
+def _render_bake(scene, sol, size, device):
+    import raytrace
+    from radiosity.two_pass import baked_scene
+    res = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=1, device=device)
+    return res.image
+
+
+def _against_path(scene, sol, ref, mask, device):
+    """Relative RMSE (emitter pixels left out) against the path-traced reference of the bake alone,
+    the split render (bake of emission + indirect light, direct light from the area lights per
+    pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
+    import raytrace
+    from radiosity.two_pass import baked_scene
+    from raytrace.tools.study import with_shadow_samples
+    size = ref.shape[0]
+    err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
+    ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
+    bake = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=REFERENCE_SPP,
+                           device=device).image
+    t0 = time.perf_counter()
+    split = raytrace.render(baked_scene(scene, sol, split=True), width=size, height=size, spp=REFERENCE_SPP,
+                            gather=0, device=device).image
+    split_s = time.perf_counter() - t0
+    g = GATHER_RENDER
+    t0 = time.perf_counter()
+    gs = with_shadow_samples(baked_scene(scene, sol, gather=True), g["light_samples"])
+    gathered = raytrace.render(gs, width=size, height=size, spp=g["spp"], gather=g["gather"], device=device).image
+    gather_s = time.perf_counter() - t0
+    return {"rel_rmse_bake": err(bake), "rel_rmse_split": err(split), "split_render_s": split_s,
+            "mean_ratio_split": ratio(split), "rel_rmse_gather": err(gathered), "gather_render_s": gather_s,
+            "mean_ratio_gather": ratio(gathered)}
+
+
+def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
+        matrix="auto", samples=4):
+    import raytrace
+    from raytrace.scene.model import shipped_scene
+
+    from radiosity.pipeline import solve
+    scene = raytrace.load_scene(scene_path or shipped_scene("cornell_box_classic.toml"))
+    for m in ("dense", "clustered"):  # compile the kernels first
+        solve(scene, max_patch_area=max(areas), device=device, matrix=m)
+    t0 = time.perf_counter()
+    ref = solve(scene, max_patch_area=reference_area, device=device, matrix="dense")
+    ref_s = time.perf_counter() - t0
+    ref_img = _render_bake(scene, ref, size, device)
+    out(f"reference: {ref.stats['patches']} patches, bake {ref_s:.2f} s")
+    path_ref = path_info = mask = None
+    if scene_path is None:   # the shipped classic box: also against the shipped path-traced reference
+        path_ref, path_info = path_reference()
+        mask = emitter_free_pixels(scene, path_ref.shape[0], device)
+        out(f"path-traced reference: {path_info['made_by']}; {int(mask.sum())} of {mask.size} pixels "
+            f"see no emitter; its own noise there {path_info['noise'].split('; ')[-1]}")
+    rows = []
+    for a in areas:
+        t0 = time.perf_counter()
+        sol = solve(scene, max_patch_area=a, device=device, matrix=matrix, samples=samples)
+        bake_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        img = _render_bake(scene, sol, size, device)
+        render_s = time.perf_counter() - t1
+        s = sol.stats
+        n = s["patches"]
+        F = sol.F
+        dense = isinstance(F, np.ndarray)
+        nonzero = int((F > 0).sum()) if dense else int(F.near.nonzero + (F.far > 0).sum())
+        # rays cast: the dense kernel casts one per sample for both F_ij and F_ji; shaft-culled
+        # cluster pairs cast none
+        traced = int(np.triu((F > 0) | (F.T > 0), 1).sum()) if dense else F.nonzero_with_rays()
+        rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
+        row = {"max_patch_area": a, "patches": n, "matrix": s["matrix"], "clusters": s["clusters"],
+               "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "solver": s["solver"],
+               "iterations": s["iterations"], "bake_s": bake_s, "render_s": render_s,
+               "rows_per_s": n / s["form_factor_s"], "form_factors_nonzero": nonzero,
+               "visibility_rays_per_s": traced * s["samples"] / s["form_factor_s"],
+               "form_factor_mib": s["form_factor_mib"], "dense_matrix_mib": n * n * 8 / 2 ** 20,
+               "rel_rmse_vs_reference": rmse}
+        if path_ref is not None:
+            row["path_reference"] = _against_path(scene, sol, path_ref, mask, device)
+        rows.append(row)
+        kind = "dense" if s["matrix"] == "dense" else f"clustered ({s['clusters']} clusters)"
+        out(f"area {a:>7g}: {n:>6} patches, {kind}: form factors {s['form_factor_s']:6.2f} s "
+            f"({row['rows_per_s']:8.0f} rows/s, {row['visibility_rays_per_s'] / 1e6:5.2f} M visibility rays/s, "
+            f"{row['form_factor_mib']:.0f} MiB; dense {row['dense_matrix_mib']:.0f} MiB), "
+            f"solve {s['solve_s']:.3f} s ({s['solver']}), bake {bake_s:.2f} s + render {render_s:.2f} s, "
+            f"rel. RMSE {rmse:.4f}")
+        if path_ref is not None:
+            pr = row["path_reference"]
+            out(f"        against path tracing (no emitter pixels): bake alone {pr['rel_rmse_bake']:.4f}, "
+                f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
+                f"(mean ours/reference {pr['mean_ratio_split']:.3f}), final gather {pr['rel_rmse_gather']:.4f} in "
+                f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f})")
+    big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
+    target = None
+    if big:
+        r = min(big, key=lambda r: r["patches"])
+        target = {"patches": r["patches"], "bake_s": r["bake_s"], "met": r["bake_s"] < TARGET_S}
+        out(f"target: {r['patches']} patches baked in {r['bake_s']:.1f} s "
+            f"({'meets' if target['met'] else 'misses'} the {TARGET_S:g} s target for {TARGET_PATCHES} patches)")
+    return {"machine": platform.machine(), "scene": scene.source, "reference_patches": ref.stats["patches"],
+            "reference_bake_s": ref_s, "results": rows, "target_20k": target,
+            "path_reference": path_info, "target_rmse": _rmse_target(rows, out) if path_ref is not None else None}
+
+
+def _rmse_target(rows, out):
+    """The fastest render (split or final gather, at any swept patch size) that reached 1.3 %
+    against the path-traced reference, and whether it took under 3.3 s (bake + render)."""
+    cands = [{"render": kind, "patches": r["patches"], "rel_rmse": r["path_reference"][f"rel_rmse_{kind}"],
+              "seconds": r["bake_s"] + r["path_reference"][f"{kind}_render_s"]}
+             for r in rows for kind in ("split", "gather")]
+    ok = [c for c in cands if c["rel_rmse"] <= TARGET_RMSE]
+    best = min(cands, key=lambda c: c["rel_rmse"])
+    if not ok:
+        out(f"target: no setting reached {TARGET_RMSE:.1%} against path tracing (best {best['rel_rmse']:.2%}, "
+            f"{best['render']} render at {best['patches']} patches in {best['seconds']:.2f} s)")
+        return {"met": False, "best_rel_rmse": best["rel_rmse"], "patches": best["patches"],
+                "render": best["render"], "seconds": best["seconds"]}
+    c = min(ok, key=lambda c: c["seconds"])
+    out(f"target: {c['rel_rmse']:.2%} ({c['render']} render) at {c['patches']} patches in {c['seconds']:.2f} s "
+        f"({'meets' if c['seconds'] < TARGET_RMSE_S else 'misses'} the {TARGET_RMSE_S:g} s target)")
+    return {"met": c["seconds"] < TARGET_RMSE_S, **c}
+
+
+def run_bench(args) -> int:
+    if args.samples < 1:
+        raise ValueError("--samples must be at least 1")
+    res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
+              samples=args.samples)
+    if args.json:
+        from raytrace.render.film import write_json
+        write_json(args.json, res)
+    return 0

@@ -1,0 +1,171 @@
+"""The two-pass render (effect ``radiosity``): a radiosity solve, then the Whitted render of its bake.
+
+:func:`render` is what ``raytrace render --effect radiosity=on`` runs.
+
+The scene's radiosity is solved (``radiosity.solve``) and every diffuse object (no k_r, no k_t)
+carries its bake; mirrors and glass block light in the exchange but take no part in it (they
+neither reflect nor emit diffusely there). The bake stays on the object's own triangles: values at
+the grid points of each face's patches (``Object.bake_grid``), which the renderer interpolates
+where a ray lands (``raytrace.render.bake_lookup``). What it holds (``Object.bake``):
+
+* ``all``: B/π (emission and all interreflection from emissive surfaces), drawn in place of
+  emission and ambient; direct Phong light from point, spot and directional lights adds (their
+  light is not interreflected: only emissive surfaces are);
+* ``indirect`` (``baked_scene(split=True)``, every emitter an area light): emission + indirect
+  light; the area lights add the direct light per pixel, so shadows and falloff keep per-pixel
+  detail;
+* ``reflected`` (``gather=True``; what ``raytrace render`` uses with ``gather`` > 0): the indirect
+  reflected light, for a final gather per pixel.
+
+Against a path tracer on the classic Cornell box (docs/performance.md): 7.7 % relative RMSE for
+the bake alone, 2.8 % split, 1.3 % with the final gather, at the default patch size.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from radiosity import bake
+from radiosity.pipeline import solve
+from raytrace.accel.accel import default_device
+from raytrace.render.host import RenderResult
+from raytrace.render.host import render as render_one_pass
+from raytrace.scene.model import DEFAULT_RENDER, Object, Scene, load_scene
+
+
+#: Form-factor sample points per patch of the radiosity pass when it bakes for a final gather.
+GATHER_FF_SAMPLES = 2
+
+
+def emitters_without_area_light(scene: Scene) -> list[str]:
+    """Names of the emissive objects that no area light samples (a split bake needs none)."""
+    lit = {x.object for x in scene.lights if x.kind == "area"}
+    return sorted(o.name for o in scene.objects
+                  if np.any(scene.materials[o.material].emission > 0) and o.name not in lit)
+
+
+def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gather: bool = False) -> Scene:
+    """``scene`` with each object that has patches in ``sol`` replaced by its bake.
+
+    ``direct=False`` drops the lights (the bake alone: what ``radiosity bake --preview`` shows).
+    ``split=True`` bakes emission + indirect light only, (B − ρ·F·E)/π, and leaves the first
+    bounce from emitters to the renderer's area lights (sampled per pixel, so shadows and falloff
+    keep their detail); every emissive object must then be an area light.
+    ``gather=True`` (a split as well) bakes the indirect reflected light ρ·F·(B − E)/π instead: the
+    renderer adds emission and the area lights' direct light per pixel, and the indirect light by
+    final gather: k_d · the mean, over cosine-distributed rays (the render's ``gather`` per camera
+    sample), of the light reflected where they land, that point's direct light (one sample of
+    each area light) plus the bake there. The bake's patch-sized errors then reach the image only
+    after two bounces, and through that average.
+    """
+    pt = sol.patches
+    radiance = sol.radiance
+    kind = "all"
+    if split or gather:
+        unlit = emitters_without_area_light(scene)
+        if not direct or unlit:
+            raise ValueError("a split bake needs direct light on and every emissive object an area light "
+                             f"(not: {', '.join(unlit) or 'direct is off'})")
+        first = sol.rho * (sol.F @ sol.E)                 # the first bounce ρ·F·E
+        if gather:
+            radiance, kind = (sol.B - sol.E - first) / np.pi, "reflected"
+        else:
+            radiance, kind = (sol.B - first) / np.pi, "indirect"   # E + ρ·F·(B − E)
+    weights = bake.vertex_weights(sol)
+    first_face = np.cumsum([0] + [len(o.faces) for o in scene.objects])
+    objects = []
+    for oi, o in enumerate(scene.objects):
+        sel = pt.object == oi
+        if not sel.any():
+            objects.append(o)
+            continue
+        # patch values averaged into the patches' corners (bake_vertices; a reflected-light bake
+        # carries its direct part beside it), then laid out on each face's patch grid: the
+        # renderer traces the object's own triangles and looks the grid up
+        vals = radiance[sel] if kind != "reflected" else np.hstack([radiance[sel], first[sel] / np.pi])
+        _, vid, values = bake.bake_vertices(pt.corners[sel], vals, np.zeros(sel.sum(), int), pt.normal[sel],
+                                            weights[sel])
+        k, grids = patch_grids(o, pt.triangle[sel] - first_face[oi], pt.corners[sel], vid,
+                               [values[:, c:c + 3] for c in range(0, values.shape[1], 3)])
+        objects.append(replace(o, bake=kind, bake_grid=k, bake_values=grids[0],
+                               bake_direct=grids[1] if len(grids) > 1 else None))
+    return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
+                 scene.ambient, scene.background, scene.render,
+                 {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)
+
+
+def patch_grids(o: Object, face, corners, vid, fields):
+    """(k per face (F,), per field (G, 3) values at the grid points): the grid layout of
+    ``Object.bake_grid`` for an object whose patches (``corners`` (P, 3, 3), cut from the object's
+    faces ``face`` (P,) on ``radiosity.patches``' barycentric grid) carry per-corner vertex ids
+    ``vid`` (P, 3) into each of ``fields`` (V, 3)."""
+    n_faces = len(o.faces)
+    k = np.rint(np.sqrt(np.bincount(face, minlength=n_faces))).astype(np.int64)
+    size = np.where(k > 0, (k + 1) * (k + 2) // 2, 0)
+    start = np.concatenate([[0], np.cumsum(size)[:-1]])
+    tri = o.vertices[o.faces[face]]                      # (P, 3, 3) each patch's face
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    d = corners - tri[:, :1]                             # (P, 3 corners, 3)
+    g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    r1, r2 = np.einsum("pcd,pd->pc", d, e1), np.einsum("pcd,pd->pc", d, e2)
+    det = (g11 * g22 - g12 ** 2)[:, None]
+    kk = k[face][:, None]
+    i = np.rint((g22[:, None] * r1 - g12[:, None] * r2) / det * kk).astype(np.int64)
+    j = np.rint((g11[:, None] * r2 - g12[:, None] * r1) / det * kk).astype(np.int64)
+    point = start[face][:, None] + i * (kk + 1) - i * (i - 1) // 2 + j
+    out = []
+    for values in fields:
+        grid = np.zeros((int(size.sum()), 3))
+        grid[point.ravel()] = np.asarray(values)[vid.ravel()]
+        out.append(grid)
+    return k, out
+
+
+def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16):
+    """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats).
+
+    When every emitter is an area light the bake leaves the direct light to the renderer, and with
+    ``gather`` > 0 it holds the reflected light for the final gather (``baked_scene``)."""
+
+    diffuse = [i for i, o in enumerate(scene.objects)
+               if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
+    # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
+    split = not emitters_without_area_light(scene)
+    gathered = split and gather > 0
+    # the final gather takes the bake's errors two bounces away: 2 form-factor samples serve as
+    # well as the default 4 there (classic box against a path tracer: 1.22 against 1.23 % at 2,188
+    # patches, 1.34 against 1.35 % at 1,244), for 40 % less bake time
+    sol = solve(scene, device=device, progress=progress, objects=diffuse,
+                          **({"samples": GATHER_FF_SAMPLES} if gathered else {}))
+    stats = {k: sol.stats[k] for k in ("patches", "samples", "form_factor_s", "solve_s", "total_s", "iterations",
+                                       "residual", "converged")}
+    if gathered:
+        stats["bake"] = (f"indirect reflected light, gathered per pixel ({gather} rays per camera sample); "
+                         "emission, direct light and the gather's first bounce per pixel")
+    elif split:
+        stats["bake"] = "emission + indirect light; direct light from the area lights per pixel"
+    else:
+        stats["bake"] = "all light of emitters (some emitter is not an area light)"
+    return baked_scene(scene, sol, split=split, gather=gathered), stats
+
+
+def render(scene, effects: dict | None = None, gather: int | None = None, device: str | None = None,
+           progress: bool = False, **settings) -> RenderResult:
+    """Render ``scene`` with indirect diffuse light: solve its radiosity, then render the bake.
+
+    Takes :func:`raytrace.render`'s settings (``effects`` may name ``radiosity``; it is on here
+    whatever it says). The stats carry the solve's under ``radiosity``.
+    """
+    t_start = time.perf_counter()
+    scene = load_scene(scene)
+    device = device or default_device()
+    n_gather = int(scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
+    baked, solve_stats = with_radiosity(scene, device=device, progress=progress, gather=n_gather)
+    forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
+    result = render_one_pass(baked, effects=forced, gather=gather, device=device, progress=progress, **settings)
+    result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested", "forced": True}
+    result.stats["radiosity"] = solve_stats
+    result.stats["time_s"] = time.perf_counter() - t_start
+    return result

@@ -1,0 +1,167 @@
+"""Host side of our BVH: a binned-SAH build (kernels in :mod:`raytrace.accel.bvh_build_kernels`) and
+the flat arrays the traversal of :mod:`raytrace.accel.intersect` reads (layout in
+:mod:`raytrace.accel.bvh_traverse`).
+
+The build runs the top of the tree on one thread until every open range holds at most
+``n / (8 · workers)`` items, then builds those subtrees on every core. It stops SAH splitting at
+depth ``SAH_DEPTH_MAX`` and halves ranges from there, so the depth stays below the traversal stack.
+:func:`collapse_wide` turns the binary tree into the ``BVH_WIDTH``-wide one the ray queries
+traverse (about a quarter of the binary build's time: 1.5 + 0.5 s against 5.6 s at 5.2 M triangles).
+
+Measured (one thread, the 100k-triangle bench mesh and the Cornell box): leaf sizes 2, 4 and 8 and
+traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 and 1 are kept.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from raytrace.accel import bvh_build_kernels as bk
+from raytrace.accel.bvh_traverse import BVH_WIDTH, TRAVERSAL_STACK, WIDE_STACK, BvhNode, LeafTri, vec_wide, vec_wide_i
+from raytrace.parallel import launch_chunked, load_kernel, worker_count
+
+#: Most items in one leaf (the reference encoding allows up to 8).
+LEAF_MAX = 4
+#: Cost of one node visit relative to one triangle test, in the SAH.
+TRAVERSAL_COST = 1.0
+#: Below this depth the builder splits by SAH; from it on it halves ranges (depth ≤ this + log2 n).
+SAH_DEPTH_MAX = 32
+
+
+@dataclass
+class BuiltBvh:
+    nodes: np.ndarray      # structured (BvhNode.numpy_dtype()), node 0 is the root
+    order: np.ndarray      # (n,) int32: item of each leaf slot
+    depth: int             # deepest node (root = 0)
+    node_count: int
+
+
+def _i32(n, device, values=None):
+    if values is None:
+        return wp.zeros(max(n, 1), dtype=wp.int32, device=device)
+    return wp.array(np.asarray(values, dtype=np.int32), dtype=wp.int32, device=device)
+
+
+def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max: int = LEAF_MAX,
+          traversal_cost: float = TRAVERSAL_COST) -> BuiltBvh:
+    """Binned-SAH BVH over float32 item boxes (n, 3)."""
+    lowers = np.ascontiguousarray(lowers, dtype=np.float32)
+    uppers = np.ascontiguousarray(uppers, dtype=np.float32)
+    n = len(lowers)
+    if n == 0:
+        raise ValueError("a BVH needs at least one item")
+    if not 1 <= leaf_max <= 8:
+        raise ValueError("leaf_max must be in 1..8")
+    dtype = BvhNode.numpy_dtype()
+    if n == 1:
+        nodes = np.zeros(1, dtype=dtype)
+        for k in ("lo0", "lo1"):
+            nodes[k][0] = lowers[0]
+        for k in ("hi0", "hi1"):
+            nodes[k][0] = uppers[0]
+        nodes["c0"][0] = nodes["c1"][0] = -1  # leaf (0, 1) on both sides: a duplicate test is harmless
+        return BuiltBvh(nodes, np.zeros(1, np.int32), 1, 1)
+    d = device
+    lo = wp.array(lowers, dtype=wp.vec3, device=d)
+    hi = wp.array(uppers, dtype=wp.vec3, device=d)
+    cen = wp.array(0.5 * lowers + 0.5 * uppers, dtype=wp.vec3, device=d)
+    idx = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
+    n_nodes = n - 1
+    node_arrays = [wp.zeros(n_nodes, dtype=wp.vec3, device=d) for _ in range(4)] + [_i32(n_nodes, d), _i32(n_nodes, d)]
+    workers = worker_count()
+    emit_below = max(leaf_max, n // (8 * workers)) if workers > 1 else 0
+    out = [_i32(n, d) for _ in range(5)]
+    out_n = _i32(1, d)
+    load_kernel(bk.build_kernel, d)
+
+    def launch(tasks, bases, offset, count, emit, scratch):
+        used, deep = scratch[-2:]
+        wp.launch(bk.build_kernel, dim=count,
+                  inputs=[lo, hi, cen, idx, *tasks, bases, offset, emit, leaf_max, SAH_DEPTH_MAX,
+                          float(traversal_cost), *out, out_n, *node_arrays, used, deep, *scratch[:-2]],
+                  device=d)
+
+    def scratch_for(k):
+        return [_i32(k, d), _i32(k, d)]
+
+    root = [_i32(1, d, [v]) for v in (0, n, -1, 0, 0)]
+    s1 = scratch_for(1)
+    launch(root, _i32(1, d, [0]), 0, 1, emit_below, s1)
+    top_nodes = int(s1[-2].numpy()[0])
+    depth = int(s1[-1].numpy()[0])
+    k = int(out_n.numpy()[0])
+    node_count = top_nodes
+    if k:
+        t = [a.numpy()[:k].copy() for a in out]
+        order = np.argsort(-t[1], kind="stable")  # biggest subtrees first, for load balance
+        t = [a[order] for a in t]
+        bases = top_nodes + np.concatenate([[0], np.cumsum(t[1] - 1)[:-1]])
+        tasks = [_i32(k, d, a) for a in t]
+        wb = _i32(k, d, bases)
+        s2 = scratch_for(k)
+        out_n.zero_()
+        launch_chunked(bk.build_kernel, k,
+                       lambda off, cnt: [lo, hi, cen, idx, *tasks, wb, off, 0, leaf_max, SAH_DEPTH_MAX,
+                                         float(traversal_cost), *out, out_n, *node_arrays, s2[-2], s2[-1], *s2[:-2]],
+                       d, chunk=1)
+        used = s2[-2].numpy()[:k]
+        depth = max(depth, int(s2[-1].numpy()[:k].max()))
+        node_count = top_nodes + int(used.sum())
+    if depth + 1 >= TRAVERSAL_STACK:
+        raise RuntimeError(f"BVH depth {depth} does not fit the traversal stack ({TRAVERSAL_STACK})")
+    nodes = np.zeros(n_nodes, dtype=dtype)
+    for name, arr in zip(("lo0", "hi0", "lo1", "hi1", "c0", "c1"), node_arrays):
+        nodes[name] = arr.numpy()[:n_nodes]
+    return BuiltBvh(nodes, idx.numpy().copy(), depth, node_count)
+
+
+@dataclass
+class WideBvh:
+    planes: np.ndarray     # (6·m, BVH_WIDTH) float32: per node lox, loy, loz, hix, hiy, hiz of its children
+    child: np.ndarray      # (m, BVH_WIDTH) int32 child references, 0 for an empty slot; node 0 is the root
+    order: np.ndarray      # (8·m,) int32: per node and ray octant, the order its slots are pushed in
+    stack_need: int        # the most traversal-stack slots a query over it can need
+
+
+def collapse_wide(nodes: np.ndarray) -> WideBvh:
+    """The ``BVH_WIDTH``-wide tree of a binary one, in the layout the queries read.
+
+    ``order`` word 8k + octant (bit 0: x direction negative, bit 1: y, bit 2: z) lists node k's
+    slots, ``ORDER_BITS`` bits each, the first lowest, in the order a query pushes them, the last
+    popped first: empty slots, then the inner children, then the leaves (so a node's leaves are
+    tested before its subtrees are entered: any hit on the bench's random rays 1.17–1.24× faster on
+    the Cornell box, 1.03–1.06× on the 100k mesh), each group from the farthest to the nearest by
+    the projection on the octant's diagonal of the box corner its rays reach first (measured better
+    than the box centre on the Cornell box). The collapse runs on one thread, the orders on every
+    core (``wide_order_kernel``; numpy's sorts took 1.7 s for 284k nodes).
+    """
+    d = "cpu"
+    arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
+    arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
+    n = len(nodes)
+    queue, pending = _i32(n, d), _i32(n, d)
+    planes = wp.zeros(6 * n, dtype=vec_wide, device=d)
+    child = wp.zeros(n, dtype=vec_wide_i, device=d)
+    count = _i32(2, d)
+    load_kernel(bk.collapse_wide_kernel, d)
+    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[*arrs, queue, pending, planes, child, count], device=d)
+    m, need = (int(x) for x in count.numpy())
+    if need > WIDE_STACK:
+        raise RuntimeError(f"the {BVH_WIDTH}-wide BVH needs {need} traversal-stack slots, more than {WIDE_STACK}")
+    pl = planes.numpy()[:6 * m]
+    box = pl.reshape(m, 6, BVH_WIDTH)
+    if not np.all(box[:, :3] <= box[:, 3:]):
+        raise ValueError("a BVH box has lo > hi")
+    words = wp.zeros(8 * m, dtype=wp.int32, device=d)
+    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, m, off, words], d)
+    return WideBvh(pl, child.numpy()[:m], words.numpy(), need)
+
+
+def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:
+    """Structured (LeafTri) array: the float32 vertices (k, 3, 3) and ids of the leaf slots."""
+    out = np.zeros(len(tri32), dtype=LeafTri.numpy_dtype())
+    out["p0"], out["p1"], out["p2"] = tri32[:, 0], tri32[:, 1], tri32[:, 2]
+    out["tri"] = tri_ids
+    return out

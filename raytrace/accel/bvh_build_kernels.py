@@ -1,0 +1,369 @@
+"""Warp kernels of our BVH builder (see :mod:`raytrace.accel.bvh_build` for the host side).
+
+A top-down binned-SAH build over item boxes. One thread builds one subtree from a task (a range
+of the item permutation ``idx``, the parent node and the side it hangs from), depth first with an
+explicit stack, partitioning ``idx`` in place. The host runs the top of the tree on one thread
+until the remaining tasks are small, then the tasks on every core.
+
+Inner node ``n`` keeps both children's boxes (``lo0``/``hi0`` and ``lo1``/``hi1``) and references
+(``c0``/``c1``): a reference ``>= 0`` is an inner node, ``< 0`` a leaf ``-(start·8 + count − 1) − 1``
+over ``idx[start:start + count]`` (1 ≤ count ≤ 8).
+"""
+import warp as wp
+
+from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, vec_wide, vec_wide_i
+
+#: Bins per axis of the SAH sweep.
+NBINS = 16
+#: Slots of the builder's task stack (a subtree's depth can grow by one per level).
+BUILD_STACK = 64
+
+vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
+vec_bins_i = wp.types.vector(length=3 * NBINS, dtype=wp.int32)
+vec_bins_f = wp.types.vector(length=3 * NBINS, dtype=wp.float32)
+
+BIG = 3.0e38
+
+
+@wp.func
+def half_area(lo: wp.vec3, hi: wp.vec3) -> float:
+    e = hi - lo
+    return e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+
+
+@wp.func
+def leaf_ref(start: int, count: int) -> int:
+    return -(start * 8 + count - 1) - 1
+
+
+@wp.func
+def bin_of(c: float, cmin: float, scale: float, nb: int) -> int:
+    b = int((c - cmin) * scale)
+    return wp.clamp(b, 0, nb - 1)
+
+
+@wp.kernel
+def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: wp.array(dtype=wp.vec3),
+                 idx: wp.array(dtype=wp.int32),
+                 task_start: wp.array(dtype=wp.int32), task_count: wp.array(dtype=wp.int32),
+                 task_parent: wp.array(dtype=wp.int32), task_side: wp.array(dtype=wp.int32),
+                 task_depth: wp.array(dtype=wp.int32), task_node_base: wp.array(dtype=wp.int32),
+                 offset: int, emit_below: int, leaf_max: int, sah_depth_max: int, trav_cost: float,
+                 out_start: wp.array(dtype=wp.int32), out_count: wp.array(dtype=wp.int32),
+                 out_parent: wp.array(dtype=wp.int32), out_side: wp.array(dtype=wp.int32),
+                 out_depth: wp.array(dtype=wp.int32), out_n: wp.array(dtype=wp.int32),
+                 n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
+                 n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
+                 n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+                 nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32)):
+    tid = wp.tid() + offset
+    st_s = vec_stack_i()
+    st_c = vec_stack_i()
+    st_p = vec_stack_i()
+    st_side = vec_stack_i()
+    st_d = vec_stack_i()
+    st_s[0] = task_start[tid]
+    st_c[0] = task_count[tid]
+    st_p[0] = task_parent[tid]
+    st_side[0] = task_side[tid]
+    st_d[0] = task_depth[tid]
+    sp = int(1)
+    node_next = task_node_base[tid]
+    deepest = int(0)
+    while sp > 0:
+        sp -= 1
+        s = st_s[sp]
+        c = st_c[sp]
+        p = st_p[sp]
+        side = st_side[sp]
+        depth = st_d[sp]
+        deepest = wp.max(deepest, depth)
+        if p >= 0 and c <= emit_below:
+            k = wp.atomic_add(out_n, 0, 1)
+            out_start[k] = s
+            out_count[k] = c
+            out_parent[k] = p
+            out_side[k] = side
+            out_depth[k] = depth
+            continue
+        if p >= 0 and c == 1:
+            if side == 0:
+                n_c0[p] = leaf_ref(s, 1)
+            else:
+                n_c1[p] = leaf_ref(s, 1)
+            continue
+        # node box and centroid bounds
+        blo_n = wp.vec3(BIG)
+        bhi_n = wp.vec3(-BIG)
+        cmin = wp.vec3(BIG)
+        cmax = wp.vec3(-BIG)
+        for i in range(s, s + c):
+            j = idx[i]
+            blo_n = wp.min(blo_n, lo[j])
+            bhi_n = wp.max(bhi_n, hi[j])
+            cmin = wp.min(cmin, cen[j])
+            cmax = wp.max(cmax, cen[j])
+        ext = cmax - cmin
+        nb = wp.min(NBINS, wp.max(4, c))  # fewer bins for small ranges: their set-up dominates there
+        scale = wp.vec3(0.0)
+        for a in range(3):
+            if ext[a] > 0.0:
+                scale[a] = float(nb) * 0.99999 / ext[a]
+        best_cost = float(BIG)
+        best_axis = int(-1)
+        best_bin = int(0)
+        if depth < sah_depth_max:
+            bcnt = vec_bins_i()
+            blx = vec_bins_f(BIG)
+            bly = vec_bins_f(BIG)
+            blz = vec_bins_f(BIG)
+            bhx = vec_bins_f(-BIG)
+            bhy = vec_bins_f(-BIG)
+            bhz = vec_bins_f(-BIG)
+            rcost = vec_bins_f()
+            for i in range(s, s + c):
+                j = idx[i]
+                cj = cen[j]
+                lj = lo[j]
+                hj = hi[j]
+                for a in range(3):
+                    if scale[a] > 0.0:
+                        q = a * NBINS + bin_of(cj[a], cmin[a], scale[a], nb)
+                        bcnt[q] = bcnt[q] + 1
+                        blx[q] = wp.min(blx[q], lj[0])
+                        bly[q] = wp.min(bly[q], lj[1])
+                        blz[q] = wp.min(blz[q], lj[2])
+                        bhx[q] = wp.max(bhx[q], hj[0])
+                        bhy[q] = wp.max(bhy[q], hj[1])
+                        bhz[q] = wp.max(bhz[q], hj[2])
+            for a in range(3):
+                if scale[a] > 0.0:
+                    rl = wp.vec3(BIG)
+                    rh = wp.vec3(-BIG)
+                    rn = int(0)
+                    for bb in range(nb - 1):
+                        b = nb - 1 - bb
+                        q = a * NBINS + b
+                        rl = wp.min(rl, wp.vec3(blx[q], bly[q], blz[q]))
+                        rh = wp.max(rh, wp.vec3(bhx[q], bhy[q], bhz[q]))
+                        rn += bcnt[q]
+                        rcost[q] = wp.where(rn > 0, half_area(rl, rh) * float(rn), 0.0)
+                    ll = wp.vec3(BIG)
+                    lh = wp.vec3(-BIG)
+                    ln = int(0)
+                    for b in range(1, nb):
+                        q = a * NBINS + b - 1
+                        ll = wp.min(ll, wp.vec3(blx[q], bly[q], blz[q]))
+                        lh = wp.max(lh, wp.vec3(bhx[q], bhy[q], bhz[q]))
+                        ln += bcnt[q]
+                        if ln > 0 and ln < c:
+                            cost = half_area(ll, lh) * float(ln) + rcost[q + 1]
+                            if cost < best_cost:
+                                best_cost = cost
+                                best_axis = a
+                                best_bin = b
+        area = half_area(blo_n, bhi_n)
+        split_cost = trav_cost + best_cost / wp.max(area, 1.0e-30)
+        if p >= 0 and c <= leaf_max and float(c) <= split_cost:
+            if side == 0:
+                n_c0[p] = leaf_ref(s, c)
+            else:
+                n_c1[p] = leaf_ref(s, c)
+            continue
+        nl = int(0)
+        l0 = wp.vec3(BIG)
+        h0 = wp.vec3(-BIG)
+        l1 = wp.vec3(BIG)
+        h1 = wp.vec3(-BIG)
+        if best_axis >= 0:
+            i = s
+            jj = s + c - 1
+            while i <= jj:
+                j = idx[i]
+                if bin_of(cen[j][best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
+                    l0 = wp.min(l0, lo[j])
+                    h0 = wp.max(h0, hi[j])
+                    i += 1
+                else:
+                    l1 = wp.min(l1, lo[j])
+                    h1 = wp.max(h1, hi[j])
+                    idx[i] = idx[jj]
+                    idx[jj] = j
+                    jj -= 1
+            nl = i - s
+        else:
+            # no SAH split (too deep, or every centroid equal): halve the range as it stands
+            nl = c // 2
+            for i in range(s, s + nl):
+                l0 = wp.min(l0, lo[idx[i]])
+                h0 = wp.max(h0, hi[idx[i]])
+            for i in range(s + nl, s + c):
+                l1 = wp.min(l1, lo[idx[i]])
+                h1 = wp.max(h1, hi[idx[i]])
+        n = node_next
+        node_next += 1
+        if p >= 0:
+            if side == 0:
+                n_c0[p] = n
+            else:
+                n_c1[p] = n
+        n_lo0[n] = l0
+        n_hi0[n] = h0
+        n_lo1[n] = l1
+        n_hi1[n] = h1
+        # right below left, so the left subtree is built (and numbered) first
+        st_s[sp] = s + nl
+        st_c[sp] = c - nl
+        st_p[sp] = n
+        st_side[sp] = 1
+        st_d[sp] = depth + 1
+        sp += 1
+        st_s[sp] = s
+        st_c[sp] = nl
+        st_p[sp] = n
+        st_side[sp] = 0
+        st_d[sp] = depth + 1
+        sp += 1
+    nodes_used[tid] = node_next - task_node_base[tid]
+    max_depth[tid] = deepest
+
+
+@wp.func
+def two_slots(a: float, b: float) -> vec_wide:
+    """A wide node's per-coordinate vector with its first two slots set (the rest 0: empty)."""
+    v = vec_wide()
+    v[0] = a
+    v[1] = b
+    return v
+
+
+@wp.kernel
+def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
+                         n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
+                         n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+                         queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
+                         planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i),
+                         count: wp.array(dtype=wp.int32)):
+    """Binary tree → ``BVH_WIDTH``-wide tree, on one thread: each wide node takes a binary node's
+    two children and keeps opening its inner child of largest area until it has ``BVH_WIDTH``.
+    ``queue[k]`` is the binary node behind wide node k; child 0 marks an empty slot (node 0 is the
+    root). Node k's box planes go to ``planes[6k … 6k + 5]`` (lox, loy, loz, hix, hiy, hiz of its
+    children, the layout the queries read). ``pending[k]`` is what the stack may hold on arrival at
+    node k (the sum of children − 1 over its ancestors); ``count`` gets the node count and the most
+    any visit needs (+ children)."""
+    qn = int(1)
+    queue[0] = 0
+    pending[0] = 0
+    k = int(0)
+    need = int(0)
+    while k < qn:
+        b = queue[k]
+        refs = vec_wide_i()
+        refs[0] = n_c0[b]
+        refs[1] = n_c1[b]
+        l0 = n_lo0[b]
+        h0 = n_hi0[b]
+        l1 = n_lo1[b]
+        h1 = n_hi1[b]
+        sx = two_slots(l0[0], l1[0])
+        sy = two_slots(l0[1], l1[1])
+        sz = two_slots(l0[2], l1[2])
+        tx = two_slots(h0[0], h1[0])
+        ty = two_slots(h0[1], h1[1])
+        tz = two_slots(h0[2], h1[2])
+        m = int(2)
+        while m < BVH_WIDTH:
+            best = int(-1)
+            best_a = float(-1.0)
+            for q in range(m):
+                if refs[q] >= 0:
+                    a = half_area(wp.vec3(sx[q], sy[q], sz[q]), wp.vec3(tx[q], ty[q], tz[q]))
+                    if a > best_a:
+                        best_a = a
+                        best = q
+            if best < 0:
+                break
+            c = refs[best]
+            refs[best] = n_c0[c]
+            sx[best] = n_lo0[c][0]
+            sy[best] = n_lo0[c][1]
+            sz[best] = n_lo0[c][2]
+            tx[best] = n_hi0[c][0]
+            ty[best] = n_hi0[c][1]
+            tz[best] = n_hi0[c][2]
+            refs[m] = n_c1[c]
+            sx[m] = n_lo1[c][0]
+            sy[m] = n_lo1[c][1]
+            sz[m] = n_lo1[c][2]
+            tx[m] = n_hi1[c][0]
+            ty[m] = n_hi1[c][1]
+            tz[m] = n_hi1[c][2]
+            m += 1
+        need = wp.max(need, pending[k] + m)
+        out = vec_wide_i()
+        for q in range(m):
+            r = refs[q]
+            if r >= 0:
+                queue[qn] = r
+                pending[qn] = pending[k] + m - 1
+                out[q] = qn
+                qn += 1
+            else:
+                out[q] = r
+        planes[6 * k] = sx
+        planes[6 * k + 1] = sy
+        planes[6 * k + 2] = sz
+        planes[6 * k + 3] = tx
+        planes[6 * k + 4] = ty
+        planes[6 * k + 5] = tz
+        child[k] = out
+        k += 1
+    count[0] = qn
+    count[1] = need
+
+
+vec_wide_d = wp.types.vector(length=BVH_WIDTH, dtype=wp.float64)
+
+
+@wp.kernel
+def wide_order_kernel(planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i), m: int, offset: int,
+                      words: wp.array(dtype=wp.int32)):
+    """``WideBvh.order`` of node tid + offset (of m): per ray octant, its slots by group (empty,
+    inner, leaf), then farthest first by the corner key (in float64), ties by slot."""
+    k = wp.tid() + offset
+    if k >= m:
+        return
+    ch = child[k]
+    lx = planes[6 * k]
+    ly = planes[6 * k + 1]
+    lz = planes[6 * k + 2]
+    ux = planes[6 * k + 3]
+    uy = planes[6 * k + 4]
+    uz = planes[6 * k + 5]
+    for octant in range(8):
+        key = vec_wide_d()
+        grp = vec_wide_i()
+        idx = vec_wide_i()
+        for q in range(BVH_WIDTH):
+            cx = wp.where(octant & 1 == 0, wp.float64(lx[q]), -wp.float64(ux[q]))
+            cy = wp.where(octant & 2 == 0, wp.float64(ly[q]), -wp.float64(uy[q]))
+            cz = wp.where(octant & 4 == 0, wp.float64(lz[q]), -wp.float64(uz[q]))
+            key[q] = cx + cy + cz
+            grp[q] = wp.where(ch[q] == 0, 0, wp.where(ch[q] > 0, 1, 2))
+            idx[q] = q
+        # stable insertion sort of the slots by (group ascending, key descending)
+        for a in range(1, BVH_WIDTH):
+            j = a
+            while j > 0:
+                p = idx[j - 1]
+                c = idx[j]
+                if grp[p] > grp[c] or (grp[p] == grp[c] and key[p] < key[c]):
+                    idx[j - 1] = c
+                    idx[j] = p
+                    j -= 1
+                else:
+                    j = 0
+        word = int(0)
+        for q in range(BVH_WIDTH):
+            word = word | (idx[q] << (ORDER_BITS * q))
+        words[8 * k + octant] = word

@@ -1,0 +1,163 @@
+"""Direct light at a surface point, as Warp functions: point, spot, directional and area lights
+with their shadow rays, and the environment seen by escaping rays."""
+import warp as wp
+
+from raytrace import numerics
+from raytrace.accel.intersect import Geometry, any_hit
+from raytrace.render.sampling import PixelSample, lattice_point, lattice_step, stream_shift
+from raytrace.render.shading import LIGHT_AREA, Lights, light_sample, phong
+from raytrace.render.surfaces import max3, offset_origin
+
+#: 1/π: a Lambertian reflector's BRDF is k_d/π
+INV_PI = 0.3183098861837907
+
+
+@wp.func
+def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
+    """Bilinear lat-long lookup (y up): u = ½ + atan2(d_x, −d_z)/2π across, v = acos(d_y)/π down;
+    wraps around in u, clamps in v."""
+    h = env.shape[0]
+    w = env.shape[1]
+    u = 0.5 + wp.atan2(d[0], -d[2]) / (2.0 * wp.pi)
+    v = wp.acos(wp.clamp(d[1], -1.0, 1.0)) / wp.pi
+    x = u * float(w) - 0.5
+    y = wp.clamp(v * float(h) - 0.5, 0.0, float(h - 1))
+    x0 = int(wp.floor(x))
+    y0 = int(wp.floor(y))
+    fx = x - float(x0)
+    fy = y - float(y0)
+    xa = ((x0 % w) + w) % w
+    xb = (xa + 1) % w
+    ya = y0
+    yb = wp.min(y0 + 1, h - 1)
+    top = (1.0 - fx) * env[ya, xa] + fx * env[ya, xb]
+    bottom = (1.0 - fx) * env[yb, xa] + fx * env[yb, xb]
+    return (1.0 - fy) * top + fy * bottom
+
+
+@wp.func
+def area_light(g: Geometry, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+               view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, ps: PixelSample, shadows: bool,
+               scale: float):
+    """Phong light from an area light: N = ``n_s`` samples by area over its triangles.
+
+    Each sample q on the emitter (radiance L_e, area A) acts as a point light of intensity
+    L_e·A·cos θ_q / N, so the sum estimates ∫ L_e·cos θ_q/d² (k_d (n·l) + k_s (r·v)^n) dA.
+    The samples are points of the pixel's lattice (:mod:`raytrace.render.sampling`): x picks the triangle
+    in the cumulative-area table and, rescaled within its share, the first coordinate on it; y the
+    second. Returns (RGB contribution, shadow rays cast).
+    """
+    start = lights.area_start[li]
+    count = lights.area_count[li]
+    step = ps.step
+    if step == 0 or n_s != 1:
+        step = lattice_step(n_s * ps.count)
+    shift = stream_shift(ps, li)
+    acc = wp.vec3(0.0)
+    rays = int(0)
+    for s in range(n_s):
+        uv = lattice_point(s, n_s, ps, step, shift)
+        u = uv[0]
+        lo = int(0)
+        hi = count - 1
+        while lo < hi:
+            mid = (lo + hi) / 2
+            if lights.area_cdf[start + mid] < u:
+                lo = mid + 1
+            else:
+                hi = mid
+        c0 = float(0.0)
+        if lo > 0:
+            c0 = lights.area_cdf[start + lo - 1]
+        share = lights.area_cdf[start + lo] - c0
+        a_t = wp.clamp((u - c0) / wp.max(share, 1.0e-30), 0.0, 1.0)
+        tri = lights.area_tris[start + lo]
+        f = g.faces[tri]
+        a = g.vertices[f[0]]
+        b = g.vertices[f[1]]
+        c = g.vertices[f[2]]
+        r1 = wp.sqrt(a_t)
+        r2 = uv[1]
+        q = (1.0 - r1) * a + r1 * (1.0 - r2) * b + r1 * r2 * c
+        to = q - p
+        dist = wp.length(to)
+        if dist <= 0.0:
+            continue
+        l = to / dist
+        nq = wp.normalize(wp.cross(b - a, c - a))
+        cos_q = -wp.dot(l, nq)
+        if cos_q <= 0.0:
+            continue  # an area light emits from its front face only (its winding's normal)
+        if wp.dot(ng, l) <= 0.0:
+            continue
+        contrib = phong(kd, ks, shininess, ns, l, view)
+        if max3(contrib) <= 0.0:
+            continue
+        if shadows:
+            rays += 1
+            # the shadow ray runs between the two offset surface points (the lamp is geometry too)
+            q_off = offset_origin(q, wp.where(wp.dot(nq, l) > 0.0, -nq, nq), scale)
+            seg = q_off - p_out
+            seg_len = wp.length(seg)
+            if seg_len > 0.0:
+                if any_hit(g, p_out, seg / seg_len, seg_len):
+                    continue
+        acc += contrib * (cos_q / (dist * dist))
+    return wp.cw_mul(lights.intensity[li], acc) * (lights.area_total[li] / float(n_s)), rays
+
+
+@wp.func
+def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+                 view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, bake_mode: int, ps: PixelSample,
+                 scale: float, shadows: bool, area: bool):
+    """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
+    shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
+
+    ``bake_mode`` (``Geometry.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
+    the light of emitters (area lights add nothing); 2 a bake of emission + indirect light only,
+    or 3 one of reflected light gathered per pixel: area lights add their direct light as a
+    Lambertian reflector does, k_d/π · ∫ L cos cos / d² dA, the same light the radiosity solve's
+    first bounce would have carried."""
+    out = wp.vec3(0.0)
+    rays = int(0)
+    p_out = offset_origin(p_shadow, ng, scale)
+    for li in range(lights.count):
+        if lights.kind[li] == LIGHT_AREA:
+            if area and bake_mode != 1:
+                # a plain surface: Phong; an indirect-only or gathered bake: Lambertian, no highlight, k_d/π
+                lambertian = bake_mode >= 2
+                acc, n_rays = area_light(g, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
+                                         wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
+                rays += n_rays
+                out += acc * wp.where(lambertian, wp.static(INV_PI), 1.0)
+            continue
+        l, dist, lscale = light_sample(lights, li, p)
+        if max3(lscale) <= 0.0:
+            continue  # (a light behind the shading normal gets n·l ≤ 0 in phong())
+        contrib = phong(kd, ks, shininess, ns, l, view)
+        if max3(contrib) <= 0.0:
+            continue
+        if shadows:
+            if lights.occludable[li] != 0:
+                rays += 1
+                if any_hit(g, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+                    continue
+        out += wp.cw_mul(lscale, contrib)
+    return out, rays
+
+
+@wp.func
+def gathered_light(g: Geometry, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.vec3, ps: PixelSample, scale: float,
+                   shadows: bool):
+    """Direct light a final-gather ray finds reflected where it lands (p, geometric normal ng
+    facing the ray): one sample of each area light, Lambertian, k_d/π · ∫ L cos cos / d² dA (the
+    light of the solve's first bounce). Returns (RGB, shadow rays cast)."""
+    out = wp.vec3(0.0)
+    rays = int(0)
+    p_out = offset_origin(p, ng, scale)
+    for li in range(lights.count):
+        if lights.kind[li] == LIGHT_AREA:
+            acc, n_rays = area_light(g, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
+            out += acc * wp.static(INV_PI)
+            rays += n_rays
+    return out, rays

@@ -1,0 +1,222 @@
+"""Object geometry: primitives and mesh files (through trimesh), and their transforms.
+
+Every object becomes a triangle list ``vertices (V, 3) float64``, ``faces (F, 3) int64`` and
+per-vertex normals ``normals (V, 3) float64`` (used only by smoothly shaded objects).
+
+Primitive parameters (all lengths in scene units):
+
+==============  ================================================================  ==================
+type            parameters (default)                                              smooth by default
+==============  ================================================================  ==================
+``mesh``        ``file`` (OBJ, PLY, STL, GLB/glTF, … anything trimesh reads), or  no
+                inline ``vertices`` + ``faces``
+``polygons``    ``polygons``: list of planar convex polygons, each a list of       no
+                vertices, counter-clockwise seen from the front (fan-triangulated)
+``quad``        ``size`` [w, h] ([1, 1]); in the z = 0 plane, centred, facing +z    no
+``box``         ``size`` [x, y, z] ([1, 1, 1]); centred on the origin              no
+``uv_sphere``   ``radius`` (1), ``rings`` (32), ``segments`` (64)                  yes
+``icosphere``   ``radius`` (1), ``subdivisions`` (3)                               yes
+``cylinder``    ``radius`` (1), ``height`` (1), ``sections`` (32); axis z          no
+``cone``        ``radius`` (1), ``height`` (1), ``sections`` (32); base z = 0      no
+``torus``       ``major_radius`` (1), ``minor_radius`` (0.25),                     yes
+                ``major_sections`` (48), ``minor_sections`` (24); axis z
+``bezier``      ``file`` (.bpt bicubic Bézier patches), ``resolution`` (8)        yes
+                cells per patch side; normals from the exact derivatives
+==============  ================================================================  ==================
+
+Transforms are a list applied in the written order, each a table with one of
+``translate = [x, y, z]``, ``rotate = [ax, ay, az]`` with ``degrees = a``, or
+``scale = s | [sx, sy, sz]``; ``rotate`` and ``scale`` take an optional ``pivot = [x, y, z]``.
+Points map by the 4×4 matrix M; normals by the inverse transpose of its 3×3 part.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import trimesh
+
+from raytrace.scene.schema import Table
+
+PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
+SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
+
+
+def build_geometry(t: Table, kind: str, base_dir: str | None):
+    """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms."""
+    if kind == "bezier":
+        from raytrace.scene import bezier
+        name = t.string("file", required=True)
+        path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+        if not os.path.isfile(path):
+            t.fail(f"no such file '{path}'", "file")
+        try:
+            patches = bezier.read_bpt(path)
+        except (ValueError, IndexError) as e:
+            t.fail(f"cannot read '{path}': {e}", "file")
+        if not np.all(np.isfinite(patches)):
+            t.fail(f"'{path}' has non-finite control points", "file")
+        v, f, n = bezier.tessellate(patches, t.number("resolution", 8, lo=1, hi=256, integer=True))
+        return v, f, n, None
+    if kind == "mesh":
+        if t.has("file"):
+            mesh = _load_mesh_file(t, base_dir)
+        else:
+            v = np.asarray(t.raw("vertices", required=True), dtype=object)
+            f = t.raw("faces", required=True)
+            try:
+                v = np.asarray(v.tolist(), dtype=np.float64).reshape(-1, 3)
+                f = np.asarray(f, dtype=np.int64).reshape(-1, 3)
+            except (TypeError, ValueError):
+                t.fail("vertices must be a list of [x, y, z] and faces a list of [i, j, k]", "vertices")
+            if f.size and (f.min() < 0 or f.max() >= len(v)):
+                t.fail(f"face index out of range 0..{len(v) - 1}", "faces")
+            mesh = trimesh.Trimesh(v, f, process=False)
+    elif kind == "polygons":
+        mesh = _polygons(t)
+    elif kind == "quad":
+        w, h = t.vector("size", 2, [1.0, 1.0], lo=0.0)
+        v = np.array([[-w / 2, -h / 2, 0], [w / 2, -h / 2, 0], [w / 2, h / 2, 0], [-w / 2, h / 2, 0]])
+        mesh = trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
+    elif kind == "box":
+        mesh = trimesh.creation.box(extents=t.vector("size", 3, [1.0, 1.0, 1.0], lo=0.0))
+    elif kind == "uv_sphere":
+        count = [t.number("rings", 32, lo=3, integer=True), t.number("segments", 64, lo=3, integer=True)]
+        mesh = trimesh.creation.uv_sphere(radius=t.number("radius", 1.0, lo=0, lo_open=True), count=count)
+    elif kind == "icosphere":
+        mesh = trimesh.creation.icosphere(subdivisions=t.number("subdivisions", 3, lo=0, hi=8, integer=True),
+                                          radius=t.number("radius", 1.0, lo=0, lo_open=True))
+    elif kind in ("cylinder", "cone"):
+        make = trimesh.creation.cylinder if kind == "cylinder" else trimesh.creation.cone
+        mesh = make(radius=t.number("radius", 1.0, lo=0, lo_open=True),
+                    height=t.number("height", 1.0, lo=0, lo_open=True),
+                    sections=t.number("sections", 32, lo=3, integer=True))
+    elif kind == "torus":
+        mesh = trimesh.creation.torus(major_radius=t.number("major_radius", 1.0, lo=0, lo_open=True),
+                                      minor_radius=t.number("minor_radius", 0.25, lo=0, lo_open=True),
+                                      major_sections=t.number("major_sections", 48, lo=3, integer=True),
+                                      minor_sections=t.number("minor_sections", 24, lo=3, integer=True))
+    else:  # pragma: no cover - checked by the caller
+        raise AssertionError(kind)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    if not np.all(np.isfinite(vertices)):
+        bad = int(np.argwhere(~np.isfinite(vertices))[0, 0])
+        t.fail(f"vertex {bad} is not finite ({vertices[bad].tolist()})", "file" if t.has("file") else "vertices")
+    normals = _vertex_normals(mesh, vertices, faces)
+    return vertices, faces, normals, _uvs(mesh, kind, vertices)
+
+
+def _uvs(mesh, kind: str, vertices: np.ndarray):
+    """Texture coordinates: the file's, or generated for quads (0..1) and UV spheres (longitude,
+    latitude); None for the other primitives."""
+    if kind == "quad":
+        return np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    if kind == "uv_sphere":
+        d = vertices / np.maximum(np.linalg.norm(vertices, axis=1, keepdims=True), 1e-300)
+        return np.stack([0.5 + np.arctan2(d[:, 1], d[:, 0]) / (2 * np.pi), np.arccos(np.clip(d[:, 2], -1, 1)) / np.pi], 1)
+    uv = getattr(getattr(mesh, "visual", None), "uv", None)
+    if uv is not None and len(uv) == len(vertices):
+        return np.asarray(uv, np.float64)
+    return None
+
+
+def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
+    name = t.string("file")
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    if not os.path.isfile(path):
+        t.fail(f"no such file '{path}'", "file")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds; the user needs one line
+        t.fail(f"cannot read '{path}': {e}".splitlines()[0], "file")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        t.fail(f"'{path}' holds no triangles", "file")
+    return mesh
+
+
+def baked_radiance(t: Table, base_dir: str | None, n_vertices: int) -> np.ndarray:
+    """Per-vertex radiance of a baked mesh: the ``.npz`` that ``radiosity bake`` writes beside it."""
+    name = t.string("file")
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    npz = os.path.splitext(path)[0] + ".npz"
+    if not os.path.isfile(npz):
+        t.fail(f"baked mesh needs its radiance file '{npz}' (written by 'radiosity bake')", "baked")
+    with np.load(npz) as z:
+        values = np.asarray(z["vertex_values"], np.float64)
+    if values.shape != (n_vertices, 3) or not np.all(np.isfinite(values)):
+        t.fail(f"'{npz}' does not match the mesh's {n_vertices} vertices", "baked")
+    return np.maximum(values, 0.0)
+
+
+def _polygons(t: Table) -> trimesh.Trimesh:
+    polys = t.raw("polygons", required=True)
+    if not isinstance(polys, list) or not polys:
+        t.fail("expected a list of polygons", "polygons")
+    verts, faces = [], []
+    for i, poly in enumerate(polys):
+        if not isinstance(poly, list) or len(poly) < 3:
+            t.fail(f"polygon {i} needs at least 3 vertices", "polygons")
+        base = len(verts)
+        for v in poly:
+            verts.append(t.check_vector(v, 3, f"polygons[{i}]"))
+        faces += [[base, base + k, base + k + 1] for k in range(1, len(poly) - 1)]
+    return trimesh.Trimesh(np.array(verts), np.array(faces), process=False)
+
+
+def _vertex_normals(mesh: trimesh.Trimesh, vertices, faces) -> np.ndarray:
+    """Normals from the file when it has them, else area-weighted face normals."""
+    n = None
+    cached = getattr(mesh, "_cache", None)
+    if cached is not None and "vertex_normals" in cached:
+        n = np.asarray(cached["vertex_normals"], dtype=np.float64)
+    if n is None or n.shape != vertices.shape or not np.all(np.isfinite(n)):
+        tri = vertices[faces]
+        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 * area
+        n = np.zeros_like(vertices)
+        for k in range(3):
+            np.add.at(n, faces[:, k], fn)
+    return _normalize(n)
+
+
+def _normalize(n: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+
+
+def transform_matrix(t: Table) -> np.ndarray:
+    """The 4×4 matrix of an object's ``transforms`` list, applied in the written order."""
+    m = np.eye(4)
+    for step in t.tables("transforms"):
+        ops = [k for k in ("translate", "rotate", "scale") if step.has(k)]
+        if len(ops) != 1:
+            step.fail("each transform needs exactly one of translate, rotate, scale")
+        op = ops[0]
+        if op == "translate":
+            s = trimesh.transformations.translation_matrix(step.vector("translate"))
+        elif op == "rotate":
+            axis = step.vector("rotate")
+            if np.linalg.norm(axis) == 0:
+                step.fail("rotation axis is zero", "rotate")
+            s = trimesh.transformations.rotation_matrix(np.radians(step.number("degrees", required=True)),
+                                                        axis, step.vector("pivot", default=[0, 0, 0]))
+        else:
+            raw = step.raw("scale")
+            factors = np.full(3, step.number("scale")) if not isinstance(raw, list) else step.vector("scale")
+            if np.any(factors == 0):
+                step.fail("a scale factor of 0 flattens the object", "scale")
+            pivot = step.vector("pivot", default=[0, 0, 0])
+            s = (trimesh.transformations.translation_matrix(pivot) @ np.diag([*factors, 1.0])
+                 @ trimesh.transformations.translation_matrix(-pivot))
+        step.finish()
+        m = s @ m
+    return m
+
+
+def apply_transform(m: np.ndarray, vertices, faces, normals):
+    """Transform points by M and normals by the inverse transpose; mirror transforms keep winding."""
+    v = vertices @ m[:3, :3].T + m[:3, 3]
+    n = _normalize(normals @ np.linalg.inv(m[:3, :3]))  # (M^-T n) for row vectors
+    if np.linalg.det(m[:3, :3]) < 0:
+        faces = faces[:, ::-1].copy()
+    return v, faces, n

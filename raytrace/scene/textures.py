@@ -1,0 +1,65 @@
+"""Textures: image files (pillow) and a procedural checkerboard, looked up through mesh UVs.
+
+Material keys (``docs/scene-format.md``)::
+
+    kd_texture = "wood.png"            # or "checker"
+    ks_texture = "gloss.png"
+    texture_wrap = "repeat"            # or "clamp"
+    texture_scale = [4, 4]             # UVs are multiplied by this before the lookup
+    checker_squares = 8                # for "checker": squares along u and v
+    checker_colors = [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]]
+
+An image's texels are sRGB-decoded to linear and multiply the material's k_d (or k_s), which
+defaults to 1 when a texture is given; k_a is not textured. Quads (0..1) and UV spheres
+(longitude, latitude) have generated UVs; mesh files bring theirs; other primitives have none, and
+a textured material on them is an error at load. Images are filtered bilinearly, the checkerboard by nearest
+texel (its squares stay sharp). UV (0, 0) is the image's bottom-left corner, as in OBJ and glTF's
+flipped convention that trimesh loads.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+WRAP_REPEAT = 0
+WRAP_CLAMP = 1
+
+
+@dataclass
+class Texture:
+    texels: np.ndarray   # (H, W, 3) linear
+    wrap: int
+    nearest: bool
+    scale: np.ndarray    # (2,) UV multiplier
+    name: str
+
+
+def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Texture:
+    """Read the texture named by material table ``t``'s ``key`` (a file or "checker").
+
+    Colour textures are sRGB-decoded; data textures (height and normal maps, ``srgb=False``) are
+    read as stored, 0..1.
+    """
+    name = t.string(key)
+    wrap = {"repeat": WRAP_REPEAT, "clamp": WRAP_CLAMP}[t.string("texture_wrap", "repeat", choices=("repeat", "clamp"))]
+    scale = t.vector("texture_scale", 2, [1.0, 1.0])
+    if name == "checker":
+        n = int(t.number("checker_squares", 8, lo=1, hi=4096, integer=True))
+        cols = t.raw("checker_colors", [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]])
+        if not isinstance(cols, list) or len(cols) != 2:
+            t.fail("expected two colours", "checker_colors")
+        a, b = (t.check_vector(c, 3, "checker_colors", lo=0.0) for c in cols)
+        ij = np.add.outer(np.arange(n), np.arange(n)) % 2
+        return Texture(np.where(ij[..., None] == 0, a, b), wrap, True, scale, "checker")
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    if not os.path.isfile(path):
+        t.fail(f"no such file '{path}'", key)
+    try:
+        from PIL import Image
+        c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+    except Exception as e:  # a broken image is one line for the user
+        t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) if srgb else c
+    return Texture(lin[::-1].copy(), wrap, False, scale, os.path.basename(path))  # row 0 = v = 0
