@@ -35,8 +35,9 @@ import time
 
 import numpy as np
 
-from raytrace.tools.study import (best_of, describe_fit, emit, finish_series, fit_power, fit_power_vs_truth, new_result,
-                            parse_values, relative_rmse, timed_rounds)
+from raytrace.fits import describe_fit, fit_power, fit_power_vs_truth
+from raytrace.tools.study import (best_of, emit, finish_series, new_result,
+                                  parse_values, relative_rmse, timed_rounds)
 
 KNOBS = ("patch-size", "form-factors", "solver")
 DEFAULT_SCENE = "cornell_box_classic.toml"

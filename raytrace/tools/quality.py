@@ -38,7 +38,7 @@ on the clustered bakes the patch-size study times, whatever the solver: it is Ja
 P the scene's patch count at f × its default area, t_ff, t_other power laws in P (and b_P the
 exponent of the solve time in P) from the patch-size study, b_s from the samples study, e_patch the
 patch-size error against the truth (the fine reference's own error taken out in quadrature, see
-:func:`raytrace.tools.study.fit_power_vs_truth`), e_smp the error of B from sampling the form factors
+:func:`raytrace.fits.fit_power_vs_truth`), e_smp the error of B from sampling the form factors
 (Cornell box, against 64 samples at the same patches, likewise), e_solve
 the solver's error against the direct solve. The patch-size curve was measured at 4 samples with
 Gauss–Seidel at 1e-4, so only what is worse than those settings adds to its error. Tolerances
@@ -52,7 +52,8 @@ import json
 import math
 import os
 
-from raytrace.tools.study import evaluate, is_square
+from raytrace.fits import evaluate
+from raytrace.tools.study import is_square
 
 MODELS_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "cost_models.json")
 QUALITIES = ("draft", "default", "high")

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from radiosity.tools import study as rstudy
+from raytrace import fits
 from raytrace.tools import quality
 from raytrace.tools import study
 from raytrace.scene.model import shipped_scene
@@ -140,28 +141,28 @@ def test_furnace_with_analytic_form_factors_is_exact_at_every_patch_size():
 
 def test_fits_recover_known_laws():
     x = np.array([1, 2, 4, 8, 16.0])
-    p = study.fit_power(x, 3 * x ** -0.5)
+    p = fits.fit_power(x, 3 * x ** -0.5)
     assert p["a"] == pytest.approx(3) and p["b"] == pytest.approx(-0.5) and p["r2"] == pytest.approx(1)
-    e = study.fit_exp(x, 2 * 0.7 ** x)
+    e = fits.fit_exp(x, 2 * 0.7 ** x)
     assert e["r"] == pytest.approx(0.7)
-    lin = study.fit_linear(x, 0.01 + 0.002 * x)
+    lin = fits.fit_linear(x, 0.01 + 0.002 * x)
     assert lin["a"] == pytest.approx(0.01) and lin["b"] == pytest.approx(0.002)
-    assert study.evaluate(p, 4.0) == pytest.approx(1.5)
+    assert fits.evaluate(p, 4.0) == pytest.approx(1.5)
 
 
 def test_error_against_the_truth_takes_the_reference_out():
     x = np.array([4, 2, 1.0])
     c, d, x_ref = 0.1, 0.7, 0.5
     measured = np.hypot(c * x ** d, c * x_ref ** d)
-    f = study.fit_power_vs_truth(x, measured, x_ref)
+    f = fits.fit_power_vs_truth(x, measured, x_ref)
     assert f["b"] == pytest.approx(d, abs=0.02) and f["a"] == pytest.approx(c, rel=0.03)
 
 
 def test_knee_of_an_elbow_and_none_for_a_straight_line():
     t = np.array([1, 2, 3, 4, 8, 16, 32.0])
     e = np.array([1, 0.3, 0.1, 0.05, 0.04, 0.035, 0.03])
-    assert study.knee_index(t, e) in (2, 3)      # (3, 0.1) or (4, 0.05): where the fall stops
-    assert study.knee_index(t, 1 / t) is None
+    assert fits.knee_index(t, e) in (2, 3)      # (3, 0.1) or (4, 0.05): where the fall stops
+    assert fits.knee_index(t, 1 / t) is None
 
 
 def test_shipped_fits_match_their_measured_points():
@@ -172,7 +173,7 @@ def test_shipped_fits_match_their_measured_points():
                 continue
             for r in s["rows"]:
                 if isinstance(r["x"], (int, float)) and r["error"] and (f["model"] == "exp" or r["x"] > 0):
-                    assert abs(math.log(study.evaluate(f, r["x"]) / r["error"])) < math.log(3), (key, s["name"], r)
+                    assert abs(math.log(fits.evaluate(f, r["x"]) / r["error"])) < math.log(3), (key, s["name"], r)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -308,7 +309,6 @@ def test_gather_sweep_without_area_lights_is_skipped(tmp_path, capsys):
 def test_fits_of_points_that_barely_differ_are_none_not_an_overflow():
     # two timings within noise of each other (seen in CI: 0.01331 s and 0.01324 s) give a slope
     # whose intercept overflows exp(): no fit, not an OverflowError
-    from raytrace.tools.study import fit_exp, fit_power
-    assert fit_power([0.01330814, 0.01324415], [0.15605189, 0.0462385]) is None
-    assert fit_exp([1.0, 1.0 + 1e-9], [1.0, 10.0]) is None
-    assert fit_power([1.0, 2.0], [1.0, 0.5])["b"] == pytest.approx(-1.0)
+    assert fits.fit_power([0.01330814, 0.01324415], [0.15605189, 0.0462385]) is None
+    assert fits.fit_exp([1.0, 1.0 + 1e-9], [1.0, 10.0]) is None
+    assert fits.fit_power([1.0, 2.0], [1.0, 0.5])["b"] == pytest.approx(-1.0)
