@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from radiosity.tools.reference import emitter_free_pixels, path_reference
+from raytrace.scene.model import with_shadow_samples
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # issue 7: a 20,000-patch bake in under a minute
@@ -63,7 +64,6 @@ def _against_path(scene, sol, ref, mask, device):
     pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
     import raytrace
     from radiosity.two_pass import baked_scene
-    from raytrace.tools.study import with_shadow_samples
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
     ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731

@@ -19,6 +19,8 @@ Measured on the classic Cornell box against Mitsuba's direct light (docs/perform
 camera samples × 4 light samples per pixel, 1.03 % relative RMSE with independent light samples,
 0.71 % with the pooled lattice, 0.52 % with the scrambled order too.
 """
+import math
+
 import warp as wp
 
 #: Stream of the final-gather directions (area lights use their light index, 0 … count − 1).
@@ -98,3 +100,9 @@ def cosine_in_frame(uv: wp.vec2, frame: wp.mat33) -> wp.vec3:
 def cosine_direction(uv: wp.vec2, n: wp.vec3) -> wp.vec3:
     """Cosine-weighted direction about the unit normal n (pdf cos θ/π) of the point uv in [0, 1)²."""
     return cosine_in_frame(uv, tangent_frame(n))
+
+
+def is_square(spp: int) -> bool:
+    """spp that the integrator samples on a jittered r×r grid (else a jittered rank-1 lattice)."""
+    r = int(math.floor(math.sqrt(spp) + 0.5))
+    return r * r == spp

@@ -13,6 +13,7 @@ A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-f
 """
 from __future__ import annotations
 
+import copy
 import math
 import os
 import tomllib
@@ -426,3 +427,13 @@ def shipped_scene(name: str) -> str:
         return here
     from importlib import resources
     return str(resources.files("warplight_scenes") / name)
+
+
+def with_shadow_samples(scene, n: int):
+    """A copy of ``scene`` whose every area light casts ``n`` shadow rays per shading point."""
+    sc = copy.copy(scene)
+    sc.lights = [copy.copy(x) for x in scene.lights]
+    for x in sc.lights:
+        if x.kind == "area":
+            x.samples = int(n)
+    return sc

@@ -53,7 +53,8 @@ import math
 import os
 
 from raytrace.fits import evaluate
-from raytrace.tools.study import is_square
+from raytrace.render.sampling import is_square
+from raytrace.scene.model import with_shadow_samples
 
 MODELS_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "cost_models.json")
 QUALITIES = ("draft", "default", "high")
@@ -235,7 +236,6 @@ def apply_scene(scene, choice: dict):
     """The scene with the choice's scene-level settings (shadow samples of every area light)
     applied: a copy; render it with ``raytrace.render(scene, **choice["render_kwargs"])``."""
     from raytrace.scene.model import load_scene
-    from raytrace.tools.study import with_shadow_samples
     sc = load_scene(scene)
     n = (choice.get("scene_overrides") or {}).get("area_light_samples")
     return with_shadow_samples(sc, n) if n else sc

@@ -54,6 +54,8 @@ import time
 
 import numpy as np
 
+from raytrace.render.sampling import is_square
+from raytrace.scene.model import with_shadow_samples
 from raytrace.fits import (FITTERS, describe_fit, evaluate, fit_exp, fit_linear, fit_power,  # noqa: F401
                           fit_power_vs_truth, fit_saturating, knee_index, relative_rmse)
 
@@ -418,12 +420,6 @@ def _render_fn(scene, accel, **kw):
     return fn
 
 
-def is_square(spp: int) -> bool:
-    """spp that the integrator samples on a jittered r×r grid (else a jittered rank-1 lattice)."""
-    r = int(math.floor(math.sqrt(spp) + 0.5))
-    return r * r == spp
-
-
 SPP_FAMILIES = (("grid", "square spp: jittered grid (spp 1: pixel centre)"),
                 ("lattice", "other spp: jittered lattice"))
 
@@ -571,17 +567,6 @@ def study_depth(scene=None, values=None, reference=None, width=None, height=None
     res["series"].append(s)
     res["error_label"] = "relative RMSE of linear radiance"
     return res
-
-
-def with_shadow_samples(scene, n: int):
-    """A copy of ``scene`` whose every area light casts ``n`` shadow rays per shading point."""
-    import copy
-    sc = copy.copy(scene)
-    sc.lights = [copy.copy(x) for x in scene.lights]
-    for x in sc.lights:
-        if x.kind == "area":
-            x.samples = int(n)
-    return sc
 
 
 def study_shadow_samples(scene=None, values=None, reference=None, width=None, height=None, repeat=3, device=None,
