@@ -18,13 +18,16 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 
 import numpy as np
+from PIL import Image
 
 from raytrace.scene import shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_rgbe
 from raytrace.scene.schema import SceneError, Table
+from raytrace.scene.textures import load_texture
 
 #: ``Object.bake`` as the kernels see it: what a radiosity bake's per-vertex radiance holds
 BAKE_NONE = 0
@@ -309,7 +312,6 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
         elif ext == ".hdr":
             img = read_rgbe(path).astype(np.float64)
         else:
-            from PIL import Image
             c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
             img = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
     except Exception as e:  # a broken file is one line for the user
@@ -339,7 +341,6 @@ def _camera(t: Table) -> Camera:
 
 
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
-    from raytrace.scene.textures import load_texture
     tex = {}
     for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
         if t.has(key):
@@ -425,7 +426,6 @@ def shipped_scene(name: str) -> str:
     here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes", name)
     if os.path.isfile(here):
         return here
-    from importlib import resources
     return str(resources.files("warplight_scenes") / name)
 
 

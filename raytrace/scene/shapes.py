@@ -36,6 +36,7 @@ import os
 import numpy as np
 import trimesh
 
+from raytrace.scene import bezier
 from raytrace.scene.schema import Table
 
 PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
@@ -45,7 +46,6 @@ SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
 def build_geometry(t: Table, kind: str, base_dir: str | None):
     """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms."""
     if kind == "bezier":
-        from raytrace.scene import bezier
         name = t.string("file", required=True)
         path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
         if not os.path.isfile(path):
