@@ -233,6 +233,11 @@ def light_can_be_blocked(scene, light) -> tuple[bool, str]:
     diag = float(np.linalg.norm(hi - lo)) or 1.0
     tol = 1e-6 * diag
     info = [_shape_info(o) for o in scene.objects]
+    boxes = np.stack([x["box"] for x in info]) if info else np.zeros((0, 2, 3))
+    planar = np.array([x["planar"] for x in info], bool)
+    # each planar object's first face plane (unit normal, offset), for the vectorised side test
+    plane_n = np.array([x["normals"][0] if x["planar"] else np.zeros(3) for x in info]).reshape(-1, 3)
+    plane_d = np.array([x["points"][0] @ x["normals"][0] if x["planar"] else 0.0 for x in info])
     for i, o in enumerate(scene.objects):
         m = scene.materials[o.material]
         if not (np.any(m.kd > 0) or np.any(m.ks > 0)):
@@ -249,7 +254,13 @@ def light_can_be_blocked(scene, light) -> tuple[bool, str]:
             lpts = light.position[None]
         pts = np.vstack([o.vertices, lpts])
         span = np.stack([pts.min(0), pts.max(0)])
-        for j, b in enumerate(scene.objects):
+        # the two cheapest separations of _separated, for every object at once: boxes apart, or a
+        # planar object with all of A ∪ {L} on one side of its plane; the rest are checked one by one
+        near = ~(np.any(boxes[:, 0] > span[1] + tol, axis=1) | np.any(boxes[:, 1] < span[0] - tol, axis=1))
+        side = pts @ plane_n.T - plane_d
+        near &= ~(planar & (np.all(side >= -tol, axis=0) | np.all(side <= tol, axis=0)))
+        for j in np.flatnonzero(near):
+            b = scene.objects[j]
             own = j == light.object_index and info[j]["convex"]  # a convex emitter cannot block itself
             if j != i and not own and not _separated(info[i], lpts, pts, span, info[j], b, tol):
                 return True, f"'{b.name}' may stand between it and '{o.name}'"
