@@ -1,4 +1,4 @@
-"""Helpers shared by the hard-case tests (issue 5): ray targets, float32 reach, Embree comparison.
+"""Helpers shared by the hard-case tests: ray targets, float32 reach, Embree comparison.
 
 Imported by the test modules of this folder as ``hc_tools`` (pytest puts this folder on
 ``sys.path``). The general helpers (``mesh_scene``, ``pixel_camera``, the ``report`` fixture) come
