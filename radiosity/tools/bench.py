@@ -20,11 +20,15 @@ import time
 
 import numpy as np
 
+import raytrace
+from radiosity.pipeline import solve
 from radiosity.tools.reference import emitter_free_pixels, path_reference
-from raytrace.scene.model import with_shadow_samples
+from radiosity.two_pass import baked_scene
+from raytrace.render.film import write_json
+from raytrace.scene.model import shipped_scene, with_shadow_samples
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
-TARGET_PATCHES, TARGET_S = 20000, 60.0   # issue 7: a 20,000-patch bake in under a minute
+TARGET_PATCHES, TARGET_S = 20000, 60.0   # the target: a 20,000-patch bake in under a minute
 
 
 def add_bench_parser(sub):
@@ -44,7 +48,7 @@ def add_bench_parser(sub):
     return b
 
 
-TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # issue 7: 1.3 % relative RMSE against a converged reference in 3.3 s
+TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # the target: 1.3 % relative RMSE against a converged reference in 3.3 s
 REFERENCE_SPP = 16                       # our renders against the path-traced reference: box-filtered pixels
 #: The final-gather render against the path-traced reference: camera samples per pixel, samples per
 #: area light at each, gather rays at each (docs/performance.md: the choice within 3.3 s).
@@ -52,8 +56,6 @@ GATHER_RENDER = {"spp": 32, "light_samples": 8, "gather": 32}
 
 
 def _render_bake(scene, sol, size, device):
-    import raytrace
-    from radiosity.two_pass import baked_scene
     res = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=1, device=device)
     return res.image
 
@@ -62,8 +64,6 @@ def _against_path(scene, sol, ref, mask, device):
     """Relative RMSE (emitter pixels left out) against the path-traced reference of the bake alone,
     the split render (bake of emission + indirect light, direct light from the area lights per
     pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
-    import raytrace
-    from radiosity.two_pass import baked_scene
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
     ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
@@ -85,10 +85,6 @@ def _against_path(scene, sol, ref, mask, device):
 
 def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
         matrix="auto", samples=4):
-    import raytrace
-    from raytrace.scene.model import shipped_scene
-
-    from radiosity.pipeline import solve
     scene = raytrace.load_scene(scene_path or shipped_scene("cornell_box_classic.toml"))
     for m in ("dense", "clustered"):  # compile the kernels first
         solve(scene, max_patch_area=max(areas), device=device, matrix=m)
@@ -179,6 +175,5 @@ def run_bench(args) -> int:
     res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
               samples=args.samples)
     if args.json:
-        from raytrace.render.film import write_json
         write_json(args.json, res)
     return 0
