@@ -35,9 +35,8 @@ import time
 
 import numpy as np
 
-from raytrace.fits import describe_fit, fit_power, fit_power_vs_truth
-from raytrace.tools.study import (best_of, emit, finish_series, new_result,
-                                  parse_values, relative_rmse, timed_rounds)
+from raytrace.fits import describe_fit, fit_power, fit_power_vs_truth, relative_rmse
+from raytrace.tools.study import best_of, display_path, emit, finish_series, new_result, parse_values, timed_rounds
 
 KNOBS = ("patch-size", "form-factors", "solver")
 DEFAULT_SCENE = "cornell_box_classic.toml"
@@ -185,7 +184,6 @@ def study_patch_size(scene=None, values=None, reference=None, repeat=2, device=N
     import radiosity
     import raytrace
     from raytrace.scene.model import shipped_scene
-    from raytrace.tools.study import _rel
     path = scene or shipped_scene(DEFAULT_SCENE)
     sc = raytrace.load_scene(path)
     fracs = sorted({float(v) for v in (values or DEFAULT_VALUES["patch-size"])}, reverse=True)
@@ -194,7 +192,7 @@ def study_patch_size(scene=None, values=None, reference=None, repeat=2, device=N
         raise ValueError(f"--reference {ref_frac:g} must be finer (smaller) than every swept patch size")
     a0 = _default_area(sc)
     _warm_up(device)
-    res = new_result("radiosity study", "patch-size", scene=_rel(path),
+    res = new_result("radiosity study", "patch-size", scene=display_path(path),
                      settings={"default_max_patch_area": a0, "form_factors": "analytic", "samples": 4,
                                "solver": "gauss-seidel", "tol": 1e-4, "points": points},
                      metric=METRIC_POINTS.format(n=points) + "; furnace: relative RMSE of B over the patches "
@@ -374,7 +372,6 @@ def study_solver(scene=None, values=None, solvers=("jacobi", "gauss-seidel", "pr
     import radiosity
     import raytrace
     from raytrace.scene.model import shipped_scene
-    from raytrace.tools.study import _rel
 
     from radiosity import solver as solver_mod
     path = scene or shipped_scene(DEFAULT_SCENE)
@@ -386,7 +383,7 @@ def study_solver(scene=None, values=None, solvers=("jacobi", "gauss-seidel", "pr
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
     t_direct, direct = best_of(lambda: solver_mod.solve(F, rho, E, method="direct", areas=pt.area), repeat)
-    res = new_result("radiosity study", "solver", scene=_rel(path),
+    res = new_result("radiosity study", "solver", scene=display_path(path),
                      settings={"max_patch_area": fraction * a0, "fraction": fraction, "patches": pt.count,
                                "form_factors": "analytic", "samples": 4, "form_factor_s": ff_s},
                      reference={"kind": "most accurate setting (exact for this F)", "setting": {"solver": "direct"},
