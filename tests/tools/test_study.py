@@ -131,7 +131,7 @@ def test_radiosity_form_factor_and_solver_sweeps(tmp_path):
 
 
 def test_furnace_with_analytic_form_factors_is_exact_at_every_patch_size():
-    s = rstudy._furnace_series("analytic", repeat=1, device=None, progress=False)
+    s = rstudy.furnace_series("analytic", repeat=1, device=None, progress=False)
     assert all(r["error"] < 1e-6 for r in s["rows"])
 
 
