@@ -1,4 +1,4 @@
-"""Accuracy against time (issue 6): the studies sweep, fit and write; the quality chooser follows the curves."""
+"""Accuracy against time: the studies sweep, fit and write; the quality chooser follows the curves."""
 import argparse
 import csv
 import importlib.util

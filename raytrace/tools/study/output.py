@@ -101,7 +101,7 @@ def plot(path: str, result: dict, quiet: bool = False) -> bool:
     """Left: log–log error against time, one line per series, each point labelled with its
     setting and the knee ringed. Right: error against the knob's setting. Returns False (and says
     so) when matplotlib is not installed."""
-    try:   # matplotlib is optional (the ``study`` extra): imported here, so that tables need no plotting
+    try:   # matplotlib is an optional extra (``study``): imported only here, so tables need no matplotlib
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt

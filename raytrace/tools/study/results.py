@@ -10,6 +10,8 @@ from raytrace.tools.study.timing import machine
 
 
 def new_result(tool: str, knob: str, **kw) -> dict:
+    """A study's result: ``tool``, ``knob``, the fields given, this machine and today's date, and no
+    series or notes yet."""
     return {"tool": tool, "knob": knob, **kw, "machine": machine(),
             "date": datetime.date.today().isoformat(), "series": [], "notes": []}
 
