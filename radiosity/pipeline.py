@@ -89,6 +89,10 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     return pt, F, time.perf_counter() - t0
 
 
+#: :func:`form_factors` under a name that :func:`solve`'s keyword ``form_factors`` does not hide
+_patch_form_factors = form_factors
+
+
 def physical_memory() -> int:
     """Bytes of RAM (inf where the system does not say)."""
     import os
@@ -117,16 +121,17 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
     return float((trace(scene, o, d, accel=accel)["triangle"] < 0).mean())
 
 
-def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, solver="gauss-seidel",
+def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
           tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None,
-          matrix="auto") -> RadiositySolution:
+          matrix="auto", form_factor_method=None) -> RadiositySolution:
     """Solve the radiosity of ``scene``.
 
     Parameters
     ----------
     max_patch_area : float, optional
         Largest patch (scene units²); default relative to the scene size.
-    form_factor_method : "analytic" | "montecarlo"
+    form_factors : "analytic" | "montecarlo"
+        How form factors are computed (``radiosity bake --form-factors``).
     samples : int
         Sample points per patch and visibility rays per patch pair.
     solver : "direct" | "jacobi" | "gauss-seidel" | "progressive"
@@ -138,6 +143,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         How form factors are stored (:func:`form_factors`). The clustered operator is solved with
         Jacobi whatever ``solver`` says (the others need the dense matrix); ``stats["notes"]``
         says so.
+    form_factor_method : deprecated
+        The old name of ``form_factors`` (still taken: scripts and the studies use it).
 
     Returns
     -------
@@ -151,10 +158,13 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     t_start = time.perf_counter()
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}' (use {', '.join(SOLVERS)})")
+    if form_factor_method is not None:
+        form_factors = form_factor_method
+    method = form_factors
     scene = load_scene(scene)
     accel = Accel(scene, device)
-    pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
-                               seed=seed, accel=accel, objects=objects, matrix=matrix)
+    pt, F, ff_s = _patch_form_factors(scene, max_patch_area, method, samples, progress=progress,
+                                      seed=seed, accel=accel, objects=objects, matrix=matrix)
     dense = isinstance(F, np.ndarray)
     # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
     share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)
@@ -207,7 +217,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
                            "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}
     stats = {
         "patches": pt.count, "max_patch_area": pt.max_area,
-        "form_factors": form_factor_method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
+        "form_factors": method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
         "form_factor_s": ff_s, "solve_s": solve_s,
         "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),
         "reciprocity_error": solver_mod.reciprocity_error(F, area) if dense else None,

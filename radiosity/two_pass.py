@@ -27,12 +27,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from radiosity import bake
+from radiosity import vertex_bake
 from radiosity.pipeline import solve
-from raytrace.accel.accel import default_device
-from raytrace.render.host import RenderResult
-from raytrace.render.host import render as render_one_pass
-from raytrace.scene.model import DEFAULT_RENDER, Object, Scene, load_scene
+from raytrace.accel.accel import Accel, default_device
+from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
+from raytrace.scene.model import DEFAULT_RENDER, Object, Scene
 
 
 #: Form-factor sample points per patch of the radiosity pass when it bakes for a final gather.
@@ -73,7 +72,7 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
             radiance, kind = (sol.B - sol.E - first) / np.pi, "reflected"
         else:
             radiance, kind = (sol.B - first) / np.pi, "indirect"   # E + ρ·F·(B − E)
-    weights = bake.vertex_weights(sol)
+    weights = vertex_bake.vertex_weights(sol)
     first_face = np.cumsum([0] + [len(o.faces) for o in scene.objects])
     objects = []
     for oi, o in enumerate(scene.objects):
@@ -85,7 +84,7 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
         # carries its direct part beside it), then laid out on each face's patch grid: the
         # renderer traces the object's own triangles and looks the grid up
         vals = radiance[sel] if kind != "reflected" else np.hstack([radiance[sel], first[sel] / np.pi])
-        _, vid, values = bake.bake_vertices(pt.corners[sel], vals, np.zeros(sel.sum(), int), pt.normal[sel],
+        _, vid, values = vertex_bake.bake_vertices(pt.corners[sel], vals, np.zeros(sel.sum(), int), pt.normal[sel],
                                             weights[sel])
         k, grids = patch_grids(o, pt.triangle[sel] - first_face[oi], pt.corners[sel], vid,
                                [values[:, c:c + 3] for c in range(0, values.shape[1], 3)])
@@ -151,21 +150,30 @@ def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16):
     return baked_scene(scene, sol, split=split, gather=gathered), stats
 
 
-def render(scene, effects: dict | None = None, gather: int | None = None, device: str | None = None,
-           progress: bool = False, **settings) -> RenderResult:
+def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
+           max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
+           seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
+           gather: int | None = None, *, out: str | None = None, hdr: str | None = None, stats: str | None = None,
+           exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
+           target_error: float | None = None) -> RenderResult:
     """Render ``scene`` with indirect diffuse light: solve its radiosity, then render the bake.
 
-    Takes :func:`raytrace.render`'s settings (``effects`` may name ``radiosity``; it is on here
-    whatever it says). The stats carry the solve's under ``radiosity``.
+    Takes :func:`raytrace.render`'s keywords, with the same meaning (``effects`` may name
+    ``radiosity``; it is on here whatever it says; ``accel`` is the render's, the solve builds its
+    own; a quality choice is made on ``scene`` by the render curves). The stats carry the solve's
+    under ``radiosity``.
     """
     t_start = time.perf_counter()
-    scene = load_scene(scene)
+    req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
+                         hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
+                         progress=progress)
     device = device or default_device()
-    n_gather = int(scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
-    baked, solve_stats = with_radiosity(scene, device=device, progress=progress, gather=n_gather)
+    n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
+    baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather)
     forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
-    result = render_one_pass(baked, effects=forced, gather=gather, device=device, progress=progress, **settings)
+    result = render_pass(baked, width, height, req.spp, req.max_depth, device, cutoff, seed, forced, progress, accel,
+                         gather)
     result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested", "forced": True}
     result.stats["radiosity"] = solve_stats
     result.stats["time_s"] = time.perf_counter() - t_start
-    return result
+    return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)

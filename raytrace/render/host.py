@@ -7,6 +7,7 @@ with statistics.
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -15,13 +16,15 @@ import numpy as np
 import warp as wp
 
 from raytrace.render import effects as effects_mod
+from raytrace.render import quality as quality_mod
 from raytrace import numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
 from raytrace.parallel import launch_chunked, load_kernel, worker_count
 from raytrace.progress import Progress
-from raytrace.scene.model import DEFAULT_RENDER, load_scene
+from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, save_image, write_json
+from raytrace.scene.model import DEFAULT_RENDER, Scene, load_scene
 from raytrace.render.device_scene import texture_table
 from raytrace.render.shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 
@@ -97,8 +100,11 @@ def _lights(scene, center, device, occludable) -> Lights:
 def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
            max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
            seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
-           gather: int | None = None):
-    """Render ``scene`` with the Whitted integrator.
+           gather: int | None = None, *, out: str | None = None, hdr: str | None = None, stats: str | None = None,
+           exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
+           target_error: float | None = None) -> RenderResult:
+    """Render ``scene`` with the Whitted integrator; what ``raytrace render`` does (its options are
+    these keywords, by the same names).
 
     Parameters
     ----------
@@ -114,17 +120,113 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         final gather, the bake of indirect light is drawn as it is). Default: the scene's
         ``[render] gather``, else 16.
     device : "cpu" | "cuda" | None
-        Where the kernels run; None picks CUDA when available.
+        Where the kernels run; None picks CUDA when available ("cuda" without one is a ValueError).
+    seed : int
+        Random seed of the pixel jitter.
     effects : dict effect → bool, optional
         Turn an effect on or off regardless of the plan (see :mod:`raytrace.render.effects`).
     progress : bool
-        Print progress to stderr.
+        Print progress (and the quality choice) to stderr.
+    out, hdr : str, optional
+        Write the image to ``out`` (.png 8-bit sRGB; .hdr, .npy, .exr linear) and also the linear
+        radiance to ``hdr``, each atomically (:func:`raytrace.render.film.save_image`).
+    stats : str, optional
+        Write the statistics as JSON to this path (atomically).
+    exposure : float, optional
+        Stops applied before display in the written files (default: the scene's ``[render]
+        exposure``); the returned image stays linear.
+    quality, time_budget, target_error : optional
+        Choose spp, max_depth and the area lights' shadow samples from the measured curves
+        (:mod:`raytrace.render.quality`): a preset "draft", "default" or "high", the most accurate
+        settings predicted to finish in ``time_budget`` seconds, or the cheapest predicted to
+        reach ``target_error``. Explicit ``spp`` and ``max_depth`` win; ``stats["quality"]``
+        holds the choice.
 
     Returns
     -------
     RenderResult
-        ``image`` (height, width, 3) float32 linear radiance and ``stats`` (a JSON-ready dict).
+        ``image`` (height, width, 3) float32 linear radiance and ``stats`` (a JSON-ready dict;
+        with ``scene``, ``output`` and ``exposure``: what ``--stats`` writes).
     """
+    req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
+                         hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
+                         progress=progress)
+    result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects, progress,
+                         accel, gather)
+    return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
+
+
+@dataclass
+class RenderRequest:
+    """A render's scene and sample settings after the quality choice (:func:`prepare_render`)."""
+    scene: Scene                      # the scene to render (the choice's shadow samples applied)
+    source: str                       # what the stats call the scene (its path)
+    spp: int | None
+    max_depth: int | None
+    choice: dict | None               # the quality choice, None when none was asked for
+
+
+def check_device(device: str | None):
+    """A ValueError, before any work, when ``device`` is "cuda" and there is none."""
+    if device not in (None, "cpu", "cuda") and not str(device).startswith("cuda:"):
+        raise ValueError(f"device must be cpu or cuda, not {device!r}")
+    if device is not None and device.startswith("cuda"):
+        init_warp()
+        if not wp.is_cuda_available():
+            raise ValueError("--device cuda: no CUDA device is available here (use --device cpu)")
+
+
+def check_image_paths(*paths):
+    """A ValueError for an output image of a type :func:`raytrace.render.film.save_image` cannot write."""
+    for target in filter(None, paths):
+        ext = os.path.splitext(os.fspath(target))[1].lower()
+        if ext not in LDR_SUFFIXES + HDR_SUFFIXES:
+            raise ValueError(f"{target}: unsupported image type '{ext}' (use .png, .hdr, .npy or .exr)")
+
+
+def prepare_render(scene, width=None, height=None, spp=None, max_depth=None, device=None, out=None, hdr=None,
+                   quality=None, time_budget=None, target_error=None, progress=False) -> RenderRequest:
+    """Check a render's arguments and make its quality choice (before any kernel runs)."""
+    source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
+    scene = load_scene(scene)
+    check_image_paths(out, hdr)
+    check_device(device)
+    choice = None
+    if quality_mod.requested(quality, time_budget, target_error):
+        fixed = {k: v for k, v in (("spp", spp), ("max_depth", max_depth)) if v is not None}
+        choice = quality_mod.choose_render(quality, time_budget, target_error, scene=scene, width=width,
+                                           height=height, fixed=fixed)
+        scene = quality_mod.apply_scene(scene, choice)
+        spp = spp or choice["render_kwargs"].get("spp")
+        max_depth = max_depth if max_depth is not None else choice["render_kwargs"].get("max_depth")
+        if progress:
+            print(quality_mod.summary(choice), file=sys.stderr)
+    return RenderRequest(scene, source or scene.source, spp, max_depth, choice)
+
+
+def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, stats=None,
+                  exposure=None) -> RenderResult:
+    """Add the choice, scene, output and exposure to the stats, and write the files asked for."""
+    s = result.stats
+    if req.choice is not None:
+        s["quality"] = req.choice
+    exposure = req.scene.render["exposure"] if exposure is None else float(exposure)
+    s["scene"], s["output"], s["exposure"] = req.source, (os.fspath(out) if out else None), exposure
+    if out:
+        save_image(out, result.image, exposure)
+    if hdr:
+        save_image(hdr, result.image, exposure)
+    if stats:
+        write_json(stats, s)
+    return result
+
+
+def render_pass(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
+                max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
+                seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
+                gather: int | None = None) -> RenderResult:
+    """One Whitted render of ``scene`` (:func:`render` without the choice and the files): the
+    parameters are :func:`render`'s."""
     t_start = time.perf_counter()
     init_warp()
     scene = load_scene(scene)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from radiosity.bake import bake_vertices, load_baked_npz, to_display, write_baked_mesh
+from radiosity.vertex_bake import bake_vertices, load_baked_npz, to_display, write_baked_mesh
 
 # two coplanar triangles sharing the edge (1,0,0)-(0,1,0); equal areas 0.5
 QUAD = np.array(
@@ -124,7 +124,7 @@ def test_buried_patches_do_not_darken_the_vertices_they_share():
     vertices' averages, a half-open one half."""
     import types
 
-    from radiosity.bake import vertex_weights
+    from radiosity.vertex_bake import vertex_weights
     F = np.array([[0.0, 0.8, 0.0], [0.8, 0.0, 0.0], [0.0, 0.0, 0.0], ])
     F[2, 0] = 0.4
     sol = types.SimpleNamespace(F=F, patches=types.SimpleNamespace(area=np.array([1.0, 2.0, 1.0])))

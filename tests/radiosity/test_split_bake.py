@@ -77,7 +77,7 @@ def test_classic_box_against_the_shipped_path_traced_reference():
 def test_grid_bake_on_the_scenes_triangles_draws_what_the_patch_mesh_does():
     # the in-memory bake is looked up on each face's patch grid (raytrace.render.bake_lookup); drawing the
     # patch mesh itself with per-vertex radiance (a baked mesh file's way) must give the same image
-    from radiosity import bake
+    from radiosity import vertex_bake as bake
     from raytrace.scene.model import Object, shipped_scene
     scene = load_scene(shipped_scene("cornell_box_classic.toml"))
     sol = radiosity.solve(scene, max_patch_area=3000.0)

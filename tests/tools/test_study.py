@@ -262,7 +262,7 @@ def test_bake_budget_is_most_accurate_within_it_and_follows_the_patch_curve():
     assert all(x["predicted_error"] >= c["predicted_error"] for x in cands if x["predicted_time_s"] <= budget)
     f = next(s for s in MODELS["radiosity/patch-size"]["series"] if s["name"] == "cornell")["fits"]["error_true"]
     assert c["error_parts"]["patch_size"] == pytest.approx(f["a"] * c["max_patch_area_fraction"] ** (f["b"] / 2))
-    assert set(c["solve_kwargs"]) >= {"max_patch_area", "samples", "solver", "form_factor_method"}
+    assert set(c["solve_kwargs"]) >= {"max_patch_area", "samples", "solver", "form_factors"}
 
 
 def test_unreachable_requests_say_so():

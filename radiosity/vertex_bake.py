@@ -22,6 +22,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from raytrace.render.film import atomic_write
+
+from radiosity.solver import row_sums
+
 _QUANT = 1e-9  # position quantum, relative to the bounding-box diagonal
 MESH_EXTS = (".glb", ".gltf", ".ply")
 
@@ -101,7 +105,6 @@ def vertex_weights(sol) -> np.ndarray:
     path tracer this took the classic box's split render from 3.6 % to 3.1 % relative RMSE at the
     default patch size (docs/performance.md).
     """
-    from radiosity.solver import row_sums
     rs = getattr(sol, "row_sums", None)
     rs = np.clip(row_sums(sol.F) if rs is None else rs, 0.0, None)
     med = float(np.median(rs)) or 1.0
@@ -136,8 +139,6 @@ def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
 
 def _atomic_write(path: Path, data: bytes) -> None:
     """Write bytes through the project's one atomic writer (temporary file, then rename)."""
-    from raytrace.render.film import atomic_write
-
     def write(tmp):
         with open(tmp, "wb") as fh:
             fh.write(data)

@@ -1,0 +1,131 @@
+"""``radiosity.bake``: solve a scene's radiosity and write it as a vertex-coloured mesh.
+
+:func:`bake` is what ``radiosity bake`` runs (its options are the keywords, by the same names):
+the quality choice (:mod:`radiosity.quality`), the solve (:func:`radiosity.pipeline.solve`), the
+vertex bake and the mesh files (:mod:`radiosity.vertex_bake`), the optional preview render and the
+stats JSON. Every file is written atomically.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+from raytrace.render.film import write_json
+from raytrace.render.host import check_device, check_image_paths
+from raytrace.render.host import render as render_image
+from raytrace.scene.model import Scene, load_scene
+
+from radiosity import quality as quality_mod
+from radiosity import vertex_bake
+from radiosity.pipeline import solve
+
+#: the bake's settings when neither the caller nor a quality choice gives them
+DEFAULTS = {"samples": 4, "solver": "gauss-seidel", "tol": 1e-4}
+MESH_SUFFIXES = (".glb", ".ply")
+
+
+def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "analytic",
+         samples: int | None = None, solver: str | None = None, tol: float | None = None, max_iters: int = 10000,
+         matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
+         preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
+         target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
+         progress: bool = False) -> dict:
+    """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
+
+    Parameters
+    ----------
+    scene : Scene | str | dict
+        Anything :func:`raytrace.load_scene` takes.
+    out : str
+        The baked mesh, ``.glb`` or ``.ply``; an ``.npz`` with the linear radiance goes beside it
+        (:func:`radiosity.vertex_bake.write_baked_mesh`).
+    max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, seed
+        :func:`radiosity.solve`'s settings; ``samples``, ``solver`` and ``tol`` default to 4,
+        "gauss-seidel" and 1e-4 unless a quality choice sets them.
+    exposure : float, optional
+        Stops applied to the vertex colours and the preview; default: the scene's ``[render]
+        exposure``, as :func:`raytrace.render` does.
+    tonemap : "clamp" | "reinhard"
+        Display mapping of the vertex colours (:func:`radiosity.vertex_bake.to_display`).
+    preview : str, optional
+        Also render the baked mesh from the scene's camera to this image (``preview_size`` square,
+        4 spp).
+    quality, time_budget, target_error : optional
+        Choose the patch size, samples, solver and tolerance from the measured curves
+        (:mod:`radiosity.quality`); explicit ``max_patch_area``, ``samples``, ``solver`` and
+        ``tol`` win. ``stats["quality"]`` holds the choice.
+    stats : str, optional
+        Also write the returned statistics as JSON to this path.
+    device : "cpu" | "cuda" | None
+        Where kernels run; None picks CUDA when available.
+    progress : bool
+        Print progress, the quality choice and the solve's notes to stderr.
+
+    Returns
+    -------
+    dict
+        The solve's statistics (``converged``, ``residual``, ``iterations``, timings, energy
+        figures: see :func:`radiosity.solve`) with ``output`` (the files written), ``baked_vertices``,
+        ``exposure``, ``scene``, and ``preview`` and ``preview_s`` with a preview. An unconverged
+        solve is still written (``converged`` False; ``radiosity bake`` exits 3).
+    """
+    source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
+    scene = load_scene(scene)
+    out = os.fspath(out)
+    if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
+        raise ValueError(f"{out}: the baked mesh must be .glb or .ply")
+    check_image_paths(preview)
+    check_device(device)
+    fixed = {k: v for k, v in (("max_patch_area", max_patch_area), ("samples", samples), ("solver", solver),
+                               ("tol", tol)) if v is not None}
+    settings = {"max_patch_area": max_patch_area, **DEFAULTS}
+    choice = None
+    if quality_mod.requested(quality, time_budget, target_error):
+        choice = quality_mod.choose_bake(quality, time_budget, target_error, scene=scene, fixed=fixed)
+        settings.update({k: choice["solve_kwargs"][k] for k in settings if k in choice["solve_kwargs"]})
+        if progress:
+            print(quality_mod.summary(choice), file=sys.stderr)
+    settings.update(fixed)
+    if settings["samples"] < 1 or max_iters < 1 or settings["tol"] <= 0:
+        raise ValueError("--samples and --max-iters must be ≥ 1 and --tol > 0")
+    exposure = scene.render["exposure"] if exposure is None else float(exposure)
+    sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
+                matrix=matrix, seed=seed, **settings)
+    pt, st = sol.patches, sol.stats
+    if progress:
+        for note in st["notes"]:
+            print(f"radiosity: {note}", file=sys.stderr)
+    if choice is not None:
+        st["quality"] = choice
+    groups = pt.object * (len(scene.materials) + 1) + pt.material
+    verts, faces, values = vertex_bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal,
+                                                     vertex_bake.vertex_weights(sol))
+    colors = vertex_bake.to_display(values, exposure=exposure, tonemap=tonemap)
+    written = vertex_bake.write_baked_mesh(out, verts, faces, values, colors)
+    st["output"] = [str(w) for w in written]
+    st["baked_vertices"] = int(len(verts))
+    st["exposure"], st["scene"] = exposure, source or scene.source
+    if preview:
+        res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,
+                           seed=seed, progress=progress, out=preview, exposure=exposure)
+        st["preview"] = preview
+        st["preview_s"] = res.stats["time_s"]
+    if stats:
+        write_json(stats, st)
+    return st
+
+
+def preview_scene(scene: Scene, mesh_path: str) -> Scene:
+    """A scene showing the baked mesh at ``mesh_path`` (radiance per vertex, Gouraud) from
+    ``scene``'s camera."""
+    c = scene.camera
+    cam = {"type": c.kind, "position": c.position.tolist(), "look_at": c.look_at.tolist(), "up": c.up.tolist()}
+    if c.kind == "perspective":
+        cam["fov"] = c.fov_deg
+    else:
+        cam["view_height"] = c.view_height
+    return load_scene({
+        "camera": cam, "materials": {"baked": {"kd": 0.0}},
+        "objects": [{"name": "bake", "type": "mesh", "file": os.path.abspath(mesh_path), "material": "baked",
+                     "baked": True}],
+    })
