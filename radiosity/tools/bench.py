@@ -20,8 +20,13 @@ import time
 
 import numpy as np
 
+import raytrace
+from radiosity.pipeline import solve
 from radiosity.tools.reference import emitter_free_pixels, path_reference
-from raytrace.scene.model import with_shadow_samples
+from radiosity.two_pass import baked_scene
+from raytrace.render.film import write_json
+from raytrace.scene.model import shipped_scene, with_shadow_samples
+from raytrace.tools import cli_args
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # issue 7: a 20,000-patch bake in under a minute
@@ -40,7 +45,7 @@ def add_bench_parser(sub):
     b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
-    b.add_argument("--device", choices=("cpu", "cuda"))
+    cli_args.add_device(b)
     return b
 
 
@@ -52,8 +57,6 @@ GATHER_RENDER = {"spp": 32, "light_samples": 8, "gather": 32}
 
 
 def _render_bake(scene, sol, size, device):
-    import raytrace
-    from radiosity.two_pass import baked_scene
     res = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=1, device=device)
     return res.image
 
@@ -62,8 +65,6 @@ def _against_path(scene, sol, ref, mask, device):
     """Relative RMSE (emitter pixels left out) against the path-traced reference of the bake alone,
     the split render (bake of emission + indirect light, direct light from the area lights per
     pixel) and the final-gather render (``GATHER_RENDER``), with the two renders' seconds."""
-    import raytrace
-    from radiosity.two_pass import baked_scene
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
     ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
@@ -85,10 +86,6 @@ def _against_path(scene, sol, ref, mask, device):
 
 def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
         matrix="auto", samples=4):
-    import raytrace
-    from raytrace.scene.model import shipped_scene
-
-    from radiosity.pipeline import solve
     scene = raytrace.load_scene(scene_path or shipped_scene("cornell_box_classic.toml"))
     for m in ("dense", "clustered"):  # compile the kernels first
         solve(scene, max_patch_area=max(areas), device=device, matrix=m)
@@ -179,6 +176,5 @@ def run_bench(args) -> int:
     res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
               samples=args.samples)
     if args.json:
-        from raytrace.render.film import write_json
         write_json(args.json, res)
     return 0

@@ -16,6 +16,15 @@ import platform
 import time
 
 import numpy as np
+import trimesh
+
+from raytrace.accel.accel import Accel, occluded, trace
+from raytrace.parallel import worker_count
+from raytrace.render.camera import camera_params
+from raytrace.render.film import write_json
+from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.tools import cli_args
+from raytrace.tools.embree_ref import EmbreeReference
 
 BENCH_RAYS = 500_000
 
@@ -26,15 +35,12 @@ def add_bench_parser(sub):
     b.add_argument("--rays", type=int, default=BENCH_RAYS, help=f"rays per set (default {BENCH_RAYS})")
     b.add_argument("--repeat", type=int, default=3, help="best of this many timed runs (default 3)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
-    b.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
+    cli_args.add_device(b, "where our kernels run")
     return b
 
 
 def meshes():
     """name → scene (a ~100k-triangle mesh and the Cornell box)."""
-    import trimesh
-
-    from raytrace.scene.model import load_scene, shipped_scene
     ico = trimesh.creation.icosphere(subdivisions=6)          # 81,920 triangles
     tor = trimesh.creation.torus(1.6, 0.3, 160, 64)           # 20,480 triangles
     v = np.concatenate([ico.vertices, tor.vertices])
@@ -46,7 +52,6 @@ def meshes():
 
 
 def ray_sets(scene, accel, n, seed=0):
-    from raytrace.render.camera import camera_params
     rng = np.random.default_rng(seed)
     side = int(np.sqrt(n))
     cam = camera_params(scene.camera, side, side, np.zeros(3))
@@ -72,9 +77,6 @@ def _best(fn, repeat):
 
 
 def run(rays=BENCH_RAYS, repeat=3, device=None, out=print):
-    from raytrace.accel.accel import Accel, occluded, trace
-    from raytrace.tools.embree_ref import EmbreeReference
-    from raytrace.parallel import worker_count
 
     rows = []
     for name, scene in meshes().items():
@@ -112,6 +114,5 @@ def run_bench(args) -> int:
         raise ValueError("--rays and --repeat must be at least 1")
     res = run(args.rays, args.repeat, args.device)
     if args.json:
-        from raytrace.render.film import write_json
         write_json(args.json, res)
     return 0
