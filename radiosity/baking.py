@@ -108,7 +108,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     if preview:
         res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,
                            seed=seed, progress=progress, out=preview, exposure=exposure)
-        st["preview"] = preview
+        st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]
     if stats:
         write_json(stats, st)
