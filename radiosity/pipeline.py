@@ -6,12 +6,14 @@ Lambertian patch is B/π. Reflectance ρ is the material's diffuse colour ``kd``
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from raytrace.accel.accel import Accel
+from raytrace.accel.accel import Accel, trace
 from raytrace.scene.model import load_scene
 
 from radiosity import solver as solver_mod
@@ -95,7 +97,6 @@ _patch_form_factors = form_factors
 
 def physical_memory() -> int:
     """Bytes of RAM (inf where the system does not say)."""
-    import os
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
@@ -110,7 +111,6 @@ def reciprocity_total(F, areas) -> float:
 
 def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
     """Fraction of cosine-distributed rays from patch centroids that leave the scene (0: closed)."""
-    from raytrace.accel.accel import trace
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, pt.count, rays)
     n = pt.normal[idx]
@@ -194,7 +194,6 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
     t0 = time.perf_counter()
     def cb(it, res):  # progress of the iterations
-        import sys
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
     sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=area,
                            progress=cb if progress else None)
