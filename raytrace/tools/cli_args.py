@@ -26,7 +26,7 @@ def add_scene(parser, default: str):
 
 
 def add_output(parser, help: str):
-    parser.add_argument("-o", "--output", dest="out", help=help)
+    parser.add_argument("-o", "--output", dest="out", metavar="OUTPUT", help=help)
 
 
 def add_device(parser, help: str = "where kernels run (default: cuda if present, else cpu)"):
