@@ -142,3 +142,10 @@ def test_render_effect_radiosity_on_is_the_two_pass_render(tmp_path):
                               "--stats", str(tmp_path / "s.json"), "-q"]) == 0
     s = json.loads((tmp_path / "s.json").read_text())
     assert s["effects"]["radiosity"]["on"] and "radiosity" in s and s["output"] == str(out) and out.exists()
+
+
+def test_bake_quality_is_chosen_around_explicit_settings(tmp_path):
+    st = radiosity.bake(shipped_scene("cornell_box_classic.toml"), tmp_path / "q.glb", quality="draft", samples=2)
+    q = st["quality"]
+    assert q["quality"] == "draft" and q["samples"] == st["samples"] == 2 and st["solver"] == q["solver"]
+    assert q["solve_kwargs"]["form_factors"] == "analytic"
