@@ -6,12 +6,14 @@ Lambertian patch is B/π. Reflectance ρ is the material's diffuse colour ``kd``
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from raytrace.accel.accel import Accel
+from raytrace.accel.accel import Accel, trace
 from raytrace.scene.model import load_scene
 
 from radiosity import solver as solver_mod
@@ -89,9 +91,12 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     return pt, F, time.perf_counter() - t0
 
 
+#: :func:`form_factors` under a name that :func:`solve`'s keyword ``form_factors`` does not hide
+_patch_form_factors = form_factors
+
+
 def physical_memory() -> int:
     """Bytes of RAM (inf where the system does not say)."""
-    import os
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
@@ -106,7 +111,6 @@ def reciprocity_total(F, areas) -> float:
 
 def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
     """Fraction of cosine-distributed rays from patch centroids that leave the scene (0: closed)."""
-    from raytrace.accel.accel import trace
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, pt.count, rays)
     n = pt.normal[idx]
@@ -117,7 +121,7 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
     return float((trace(scene, o, d, accel=accel)["triangle"] < 0).mean())
 
 
-def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, solver="gauss-seidel",
+def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
           tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None,
           matrix="auto") -> RadiositySolution:
     """Solve the radiosity of ``scene``.
@@ -126,7 +130,8 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     ----------
     max_patch_area : float, optional
         Largest patch (scene units²); default relative to the scene size.
-    form_factor_method : "analytic" | "montecarlo"
+    form_factors : "analytic" | "montecarlo"
+        How form factors are computed (``radiosity bake --form-factors``).
     samples : int
         Sample points per patch and visibility rays per patch pair.
     solver : "direct" | "jacobi" | "gauss-seidel" | "progressive"
@@ -151,10 +156,11 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
     t_start = time.perf_counter()
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}' (use {', '.join(SOLVERS)})")
+    method = form_factors
     scene = load_scene(scene)
     accel = Accel(scene, device)
-    pt, F, ff_s = form_factors(scene, max_patch_area, form_factor_method, samples, progress=progress,
-                               seed=seed, accel=accel, objects=objects, matrix=matrix)
+    pt, F, ff_s = _patch_form_factors(scene, max_patch_area, method, samples, progress=progress,
+                                      seed=seed, accel=accel, objects=objects, matrix=matrix)
     dense = isinstance(F, np.ndarray)
     # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
     share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)
@@ -184,7 +190,6 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
         raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
     t0 = time.perf_counter()
     def cb(it, res):  # progress of the iterations
-        import sys
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
     sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=area,
                            progress=cb if progress else None)
@@ -207,7 +212,7 @@ def solve(scene, max_patch_area=None, form_factor_method="analytic", samples=4, 
                            "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}
     stats = {
         "patches": pt.count, "max_patch_area": pt.max_area,
-        "form_factors": form_factor_method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
+        "form_factors": method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
         "form_factor_s": ff_s, "solve_s": solve_s,
         "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),
         "reciprocity_error": solver_mod.reciprocity_error(F, area) if dense else None,

@@ -26,6 +26,7 @@ from radiosity.tools.reference import emitter_free_pixels, path_reference
 from radiosity.two_pass import baked_scene
 from raytrace.render.film import write_json
 from raytrace.scene.model import shipped_scene, with_shadow_samples
+from raytrace.tools import cli_args
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # the target: a 20,000-patch bake in under a minute
@@ -44,7 +45,7 @@ def add_bench_parser(sub):
     b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
-    b.add_argument("--device", choices=("cpu", "cuda"))
+    cli_args.add_device(b)
     return b
 
 

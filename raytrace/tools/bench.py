@@ -23,6 +23,7 @@ from raytrace.parallel import worker_count
 from raytrace.render.camera import camera_params
 from raytrace.render.film import write_json
 from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.tools import cli_args
 from raytrace.tools.embree_ref import EmbreeReference
 
 BENCH_RAYS = 500_000
@@ -34,7 +35,7 @@ def add_bench_parser(sub):
     b.add_argument("--rays", type=int, default=BENCH_RAYS, help=f"rays per set (default {BENCH_RAYS})")
     b.add_argument("--repeat", type=int, default=3, help="best of this many timed runs (default 3)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
-    b.add_argument("--device", choices=("cpu", "cuda"), help="where our kernels run")
+    cli_args.add_device(b, "where our kernels run")
     return b
 
 

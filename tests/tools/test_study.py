@@ -10,7 +10,9 @@ import pytest
 
 from radiosity.tools import study as rstudy
 from raytrace import fits
-from raytrace.tools import quality
+from radiosity import quality as bake_quality
+from raytrace.render import quality
+from raytrace.tools import cli_args
 from raytrace.tools import study
 from raytrace.scene.model import shipped_scene
 
@@ -187,7 +189,7 @@ def test_quality_presets_trade_time_for_error():
         assert d["predicted_error"] > m["predicted_error"] > h["predicted_error"]
         assert d["target_met"] and m["target_met"] and h["target_met"]
         assert h["predicted_error"] <= quality.PRESETS["render"]["high"]
-    d, h = quality.choose_bake(quality="draft"), quality.choose_bake(quality="high")
+    d, h = bake_quality.choose_bake(quality="draft"), bake_quality.choose_bake(quality="high")
     assert d["predicted_time_s"] < h["predicted_time_s"] and d["predicted_error"] > h["predicted_error"]
     assert d["patches"] < h["patches"]
 
@@ -256,13 +258,13 @@ def test_area_light_scene_chooses_shadow_samples():
 
 def test_bake_budget_is_most_accurate_within_it_and_follows_the_patch_curve():
     budget = 1.0
-    c = quality.choose_bake(time_budget=budget)
-    cands, _ = quality.bake_candidates()
+    c = bake_quality.choose_bake(time_budget=budget)
+    cands, _ = bake_quality.bake_candidates()
     assert c["predicted_time_s"] <= budget
     assert all(x["predicted_error"] >= c["predicted_error"] for x in cands if x["predicted_time_s"] <= budget)
     f = next(s for s in MODELS["radiosity/patch-size"]["series"] if s["name"] == "cornell")["fits"]["error_true"]
     assert c["error_parts"]["patch_size"] == pytest.approx(f["a"] * c["max_patch_area_fraction"] ** (f["b"] / 2))
-    assert set(c["solve_kwargs"]) >= {"max_patch_area", "samples", "solver", "form_factor_method"}
+    assert set(c["solve_kwargs"]) >= {"max_patch_area", "samples", "solver", "form_factors"}
 
 
 def test_unreachable_requests_say_so():
@@ -278,12 +280,14 @@ def test_unreachable_requests_say_so():
 
 def test_quality_arguments():
     p = argparse.ArgumentParser()
-    quality.add_quality_args(p)
-    assert quality.from_args(p.parse_args([])) is None
+    cli_args.add_quality_args(p)
+    none = p.parse_args([])
+    assert not quality.requested(none.quality, none.time_budget, none.target_error)
     a = p.parse_args(["--quality", "draft", "--time-budget", "0.5"])
-    c = quality.from_args(a, "render", scene=shipped_scene("spheres.toml"))
+    c = quality.choose_render(quality=a.quality, time_budget=a.time_budget, target_error=a.target_error,
+                              scene=shipped_scene("spheres.toml"))
     assert c["quality"] == "draft" and c["predicted_time_s"] <= 0.5 and "spp" in c["render_kwargs"]
-    b = quality.from_args(p.parse_args(["--target-error", "0.2"]), "bake")
+    b = bake_quality.choose_bake(target_error=p.parse_args(["--target-error", "0.2"]).target_error)
     assert b["predicted_error"] <= 0.2 and b["solve_kwargs"]["max_patch_area"] > 0
     json.dumps({"quality": c}), json.dumps({"quality": b})     # --stats can carry them
 

@@ -43,7 +43,7 @@ def _warm_up(device=None):
     sc = furnace_scene()
     for m in ("analytic", "montecarlo"):
         with np.errstate(all="ignore"):
-            radiosity.solve(sc, max_patch_area=10.0, form_factor_method=m, samples=1, solver="direct", device=device)
+            radiosity.solve(sc, max_patch_area=10.0, form_factors=m, samples=1, solver="direct", device=device)
 
 
 #: Patch-area fractions of the extra clustered bakes the patch-size study times (besides its
@@ -136,7 +136,7 @@ def furnace_series(method, repeat, device, progress, rho=0.8, L=1.0) -> dict:
     exact = math.pi * L / (1.0 - rho)
     rows = []
     with np.errstate(all="ignore"):
-        timed = timed_rounds([lambda f=f: radiosity.solve(sc, max_patch_area=f * a0, form_factor_method=method,
+        timed = timed_rounds([lambda f=f: radiosity.solve(sc, max_patch_area=f * a0, form_factors=method,
                                                           samples=4, solver="direct", device=device)
                               for f in FURNACE_VALUES], repeat)
     for f, (dt, sol) in zip(FURNACE_VALUES, timed):

@@ -6,6 +6,7 @@ import os
 import sys
 
 from raytrace.scene.schema import SceneError
+from raytrace.tools import cli_args
 from raytrace.tools.study.output import plot, report, save_model, write_table
 from raytrace.tools.study.render_knobs import KNOBS, run_sweep
 
@@ -28,13 +29,13 @@ def parse_values(text: str | None, cast=float) -> list | None:
 
 def add_output_args(p):
     """The options every study shares: device, table and plot output, cost-model file, quiet."""
-    p.add_argument("--device", choices=("cpu", "cuda"), help="where kernels run")
+    cli_args.add_device(p)
     p.add_argument("-o", "--output", metavar="OUT.csv|OUT.json", help="write the table here")
     p.add_argument("--plot", metavar="OUT.png", help="write the log-log plot of error against time here (matplotlib)")
     p.add_argument("--save-model", metavar="MODELS.json",
                    help="merge the measured curve and fits into this cost-model file (raytrace/data/cost_models.json "
                         "is the one --quality and --time-budget read)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print no table")
+    cli_args.add_quiet(p, "print no table")
 
 
 def add_study_parser(subparsers):

@@ -159,7 +159,7 @@ def _short(x) -> str:
 
 def save_model(path: str, result: dict) -> None:
     """Merge this study's series (rows, fits, knee, reference) into a cost-model JSON file under
-    ``<tool>/<knob>``: the file :mod:`raytrace.tools.quality` reads."""
+    ``<tool>/<knob>``: the file :mod:`raytrace.render.quality` and :mod:`radiosity.quality` read."""
     data = {}
     if os.path.exists(path):
         with open(path) as fh:
@@ -172,7 +172,7 @@ def save_model(path: str, result: dict) -> None:
                       for s in result["series"]]
     data.setdefault("models", {})[key] = keep
     data["about"] = ("Measured accuracy/time curves: `raytrace study` and `radiosity study` with --save-model; "
-                     "read by raytrace.tools.quality. See docs/accuracy.md.")
+                     "read by raytrace.render.quality and radiosity.quality. See docs/accuracy.md.")
     text = json.dumps(data, indent=1, default=_jsonable) + "\n"
 
     def write(p):
