@@ -92,3 +92,22 @@ def test_readme_doc_links_exist():
 
 def test_readme_keeps_the_test_command():
     assert 'pip install ".[test]" && python -m pytest -q' in (ROOT / "README.md").read_text()
+
+
+def test_relative_links_in_the_docs_resolve():
+    pages = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
+    broken = [f"{page.relative_to(ROOT)}: {link}" for page in pages
+              for link in re.findall(r"\]\(([^)\s]+)\)", page.read_text())
+              if not link.startswith(("http://", "https://", "#", "mailto:"))
+              and not (page.parent / link.split("#")[0]).exists()]
+    assert not broken, "broken links: " + ", ".join(broken)
+
+
+def test_paths_named_in_the_docs_exist():
+    """Every `raytrace/...`, `radiosity/...`, `tests/...`, `benchmarks/...` or `scenes/...` path in
+    backticks on a current page (``docs/notes/`` keep the paths of their time)."""
+    pages = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+    pattern = r"`((?:raytrace|radiosity|tests|benchmarks|scenes)/[\w/.-]+)(?:::[\w\[\],. =-]*)?`"
+    missing = [f"{page.relative_to(ROOT)}: {path}" for page in pages
+               for path in re.findall(pattern, page.read_text()) if not (ROOT / path.rstrip("/")).exists()]
+    assert not missing, "paths in the docs that do not exist: " + ", ".join(missing)
