@@ -100,7 +100,8 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
 def test_layers_point_one_way_and_nothing_imports_in_a_cycle():
     graph = import_graph()
     assert len(graph) > 40 and "raytrace.render.host" in graph
-    assert violations(graph) == []
+    found = violations(graph)
+    assert not found, "\n".join(found)
 
 
 def test_the_check_sees_a_cycle_and_an_upward_import():
