@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from raytrace.numerics import srgb_encode
+
 _QUANT = 1e-9  # position quantum, relative to the bounding-box diagonal
 MESH_EXTS = (".glb", ".gltf", ".ply")
 
@@ -130,7 +132,7 @@ def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
         y = np.minimum(x, 1.0)
     else:
         raise ValueError(f"unknown tonemap {tonemap!r}; use 'reinhard' or 'clamp'")
-    s = np.where(y <= 0.0031308, 12.92 * y, 1.055 * np.power(y, 1.0 / 2.4) - 0.055)
+    s = srgb_encode(y)
     return np.round(np.clip(s, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 

@@ -21,7 +21,7 @@ import warp as wp
 
 from raytrace import numerics
 from raytrace.accel.accel import Accel
-from raytrace.parallel import launch_chunked
+from raytrace.parallel import chunk_size, launch_chunked
 from raytrace.progress import Progress
 
 from radiosity import shafts
@@ -207,12 +207,12 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     launch_chunked(far_field_kernel, n * m,
                    lambda off, cnt: [accel.geometry, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
                                      accel.extent, m, off, far_F],
-                   dev, chunk=max(4096, min(n * m // 64 + 1, 1 << 20)), on_done=bar.update)
+                   dev, chunk=chunk_size(n * m, 64, 4096, 1 << 20), on_done=bar.update)
     if len(src):
         launch_chunked(pair_list_kernel, len(src),
                        lambda off, cnt: [accel.geometry, corners, normals, pts, src_w, dst_w, cluster_of, rays_w,
                                          accel.extent, off, near_F],
-                       dev, chunk=max(4096, min(len(src) // 64 + 1, 1 << 20)), on_done=lambda d: bar.update(n * m + d))
+                       dev, chunk=chunk_size(len(src), 64, 4096, 1 << 20), on_done=lambda d: bar.update(n * m + d))
     bar.close()
     op = ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,
                               near_blocks(blocks, near_F.numpy(), n))

@@ -23,9 +23,6 @@ FF_EPS = wp.constant(numerics.FF_EPS)
 # Squared distances below this [length unit^2] count as coincident points.
 FF_R2_MIN = wp.constant(numerics.FF_R2_MIN)
 
-_INV_PI = wp.constant(0.3183098861837907)
-_INV_2PI = wp.constant(0.15915494309189535)
-
 
 @wp.func
 def _lambert_edge(n: wp.vec3d, ra: wp.vec3d, rb: wp.vec3d) -> wp.float64:

@@ -15,7 +15,7 @@ import warp as wp
 
 from raytrace import numerics
 from raytrace.accel.accel import Accel
-from raytrace.parallel import launch_chunked
+from raytrace.parallel import chunk_size, launch_chunked
 from raytrace.progress import Progress
 
 from radiosity import patches as patches_mod
@@ -127,7 +127,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         def inputs(off, cnt):
             return [accel.geometry, normals, areas, points, accel.extent, n, off, vis, F]
         kernel = montecarlo_kernel
-    launch_chunked(kernel, n * n, inputs, dev, chunk=max(4096, min(n * n // 64 + 1, 1 << 20)), on_done=bar.update)
+    launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()
     return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area)
 

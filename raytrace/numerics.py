@@ -6,7 +6,21 @@ the same scene at scale 1e-4, 1 or 1e4 renders the same image.
 
 Before anything reaches a kernel the scene is re-centred on its bounding-box centre (in float64,
 see :mod:`raytrace.accel.accel`), so a scene translated far from the origin loses no precision either.
+
+Beside them: the few mathematical constants and colour conversions more than one layer needs,
+so that each has one definition.
 """
+import numpy as np
+
+#: The "unbounded" ray distance, and the entry distance that means "the ray misses the box": the
+#: largest finite float32. Finite, so a ray's tmax can be compared, scaled (``BOX_TFAR_SCALE``) and
+#: passed to the kernels like any other distance; as large as float32 allows, so no hit within the
+#: re-centred scene is ever beyond it.
+INF_DISTANCE = 3.4028234663852886e38
+
+#: 1/π, to double precision (the kernels round it to float32): a Lambertian reflector's BRDF is
+#: k_d/π, and a point-to-polygon form factor carries a 1/π as well.
+INV_PI = 0.3183098861837907
 
 #: Relative padding of every triangle's bounding box before the BVH is built. The BVH's ray/box
 #: slab test is not conservative in float32; padding by this fraction of the triangle's extent (plus
@@ -40,9 +54,9 @@ RAY_OFFSET_REL = 2e-5
 def offset_points(p, n, scale: float):
     """Host-side twin of ``surfaces.offset_origin`` (numpy, float64): points p (k, 3) in the
     kernels' re-centred frame, moved along n (k, 3) by RAY_OFFSET_REL × max(|p|_inf, scale)."""
-    import numpy as np
     m = np.maximum(np.abs(p).max(axis=1), scale)
     return p + (RAY_OFFSET_REL * m)[:, None] * n
+
 
 #: Shadow rays toward a point or spot light stop this fraction short of the light, so geometry
 #: the light sits on (a lamp against a ceiling) does not shadow it.
@@ -104,3 +118,22 @@ CLUSTER_FAR_RATIO = 2.0
 #: A cluster counts as behind another's plane (so the two cannot exchange light) when none of its
 #: corners lies farther than this fraction of the scene's diagonal in front of that plane.
 CLUSTER_PLANE_REL = 1e-6
+
+
+# -- colour -----------------------------------------------------------------------------------------
+
+#: The sRGB transfer function (IEC 61966-2-1): linear below the knee, a 2.4 power above it. The
+#: encode knee is in linear values, the decode knee the same point in encoded values.
+SRGB_KNEE_LINEAR = 0.0031308
+SRGB_KNEE_ENCODED = 0.04045
+
+
+def srgb_encode(x):
+    """The sRGB OETF, element-wise in float64, on values clipped to [0, 1]."""
+    x = np.clip(x, 0.0, 1.0)
+    return np.where(x <= SRGB_KNEE_LINEAR, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def srgb_decode(c):
+    """The inverse, sRGB-encoded values in [0, 1] → linear (textures, images, '#rrggbb' colours)."""
+    return np.where(c <= SRGB_KNEE_ENCODED, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)

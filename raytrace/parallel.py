@@ -54,6 +54,15 @@ def load_kernel(kernel, device: str) -> float:
     return time.perf_counter() - t0
 
 
+def chunk_size(n: int, parts: int, minimum: int, maximum: int | None = None) -> int:
+    """Items per launch when ``n`` items are cut into about ``parts`` chunks: ceil(n / parts), but
+    at least ``minimum`` (below that a launch costs more than its items) and at most ``maximum``
+    (the per-chunk scratch a caller allocates). Results never depend on it: every item is
+    independent of the others and of where the chunks start."""
+    c = max(minimum, -(-n // parts))
+    return c if maximum is None else min(c, maximum)
+
+
 def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = None, on_done=None):
     """Launch ``kernel`` over ``n`` items in chunks; ``inputs_for(offset, count)`` gives the inputs.
 
@@ -70,7 +79,7 @@ def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = 
         return
     workers = worker_count()
     if chunk is None:
-        chunk = max(256, -(-n // (8 * workers)))
+        chunk = chunk_size(n, 8 * workers, 256)
     offsets = list(range(0, n, chunk))
 
     def run(off):

@@ -42,8 +42,8 @@ WIDE_STACK = 192
 vec_wide_stack_i = wp.types.vector(length=WIDE_STACK, dtype=wp.int32)
 vec_wide_stack_f = wp.types.vector(length=WIDE_STACK, dtype=wp.float32)
 
-#: Entry distance meaning "the ray misses the box".
-MISS = 3.4e38
+#: Entry distance meaning "the ray misses the box" (``numerics.INF_DISTANCE``).
+MISS = numerics.INF_DISTANCE
 
 
 @wp.struct

@@ -11,9 +11,8 @@ component or a zero direction sets ``bad[0]`` and is reported as a miss. ``origi
 import warp as wp
 
 from raytrace.accel.intersect import Geometry, any_hit, closest_hit
+from raytrace import numerics
 from raytrace.accel.work_queue import first_item
-
-FLT_MAX = 3.4028234663852886e38
 
 
 @wp.struct
@@ -41,7 +40,7 @@ def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.v
     r.ok = wp.isfinite(o) and wp.isfinite(d) and norm > wp.float64(0.0)
     r.o = wp.vec3(float(o[0] - center[0]), float(o[1] - center[1]), float(o[2] - center[2]))
     r.d = wp.vec3(float(d[0] / norm), float(d[1] / norm), float(d[2] / norm))
-    r.tmax = float(wp.where(tm > wp.float64(FLT_MAX), wp.float64(FLT_MAX), tm))  # as np.minimum: NaN stays NaN
+    r.tmax = float(wp.where(tm > wp.float64(wp.static(numerics.INF_DISTANCE)), wp.float64(wp.static(numerics.INF_DISTANCE)), tm))  # as np.minimum: NaN stays NaN
     return r
 
 

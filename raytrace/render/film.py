@@ -14,14 +14,10 @@ import tempfile
 import numpy as np
 from PIL import Image
 
+from raytrace.numerics import srgb_encode
+
 HDR_SUFFIXES = (".npy", ".hdr", ".exr")
 LDR_SUFFIXES = (".png",)
-
-
-def srgb_encode(x: np.ndarray) -> np.ndarray:
-    """The sRGB OETF on values in [0, 1]."""
-    x = np.clip(x, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
 
 
 def to_8bit(image: np.ndarray, exposure: float = 0.0) -> np.ndarray:

@@ -19,7 +19,7 @@ from raytrace import numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
-from raytrace.parallel import launch_chunked, load_kernel, worker_count
+from raytrace.parallel import chunk_size, launch_chunked, load_kernel, worker_count
 from raytrace.progress import Progress
 from raytrace.scene.model import DEFAULT_RENDER, load_scene
 from raytrace.render.device_scene import texture_table
@@ -173,7 +173,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
     depth_slots = plan.depth + 2
     on_cpu = not device.startswith("cuda")
-    chunk = max(64, -(-npix // (16 * worker_count()))) if on_cpu else npix
+    chunk = chunk_size(npix, 16 * worker_count(), 64) if on_cpu else npix
     stacks = _StackPool(chunk, depth_slots, device)
 
     bar = Progress("render", npix, enabled=progress)

@@ -16,6 +16,7 @@ from dataclasses import astuple, dataclass
 
 import warp as wp
 
+from raytrace import numerics
 from raytrace.render.bake_lookup import baked_direct, baked_radiance
 from raytrace.render.camera import CameraParams, camera_ray
 from raytrace.scene.model import BAKE_REFLECTED
@@ -172,7 +173,7 @@ def make_render_kernel(effects: Effects):
                     n_reflect += 1
                 else:
                     n_refract += 1
-                h = closest_hit(g, o, d, 1.0e30)
+                h = closest_hit(g, o, d, wp.static(numerics.INF_DISTANCE))
                 if h.tri < 0:
                     if wp.static(ENV):
                         radiance += wp.cw_mul(w, environment_lookup(st.environment, d))
@@ -264,7 +265,7 @@ def make_render_kernel(effects: Effects):
                         frame = tangent_frame(ng)
                         for k in range(st.gather):
                             g_d = cosine_in_frame(lattice_point(k, st.gather, ps, gather_step, gather_shift), frame)
-                            gh = closest_hit(g, g_o, g_d, 1.0e30)
+                            gh = closest_hit(g, g_o, g_d, wp.static(numerics.INF_DISTANCE))
                             if gh.tri >= 0:
                                 if g.tri_baked[gh.tri] == BAKE_REFLECTED:
                                     g_sum += baked_radiance(g, gh.tri, gh.u, gh.v)

@@ -8,9 +8,6 @@ from raytrace.render.sampling import PixelSample, lattice_point, lattice_step, s
 from raytrace.render.shading import LIGHT_AREA, Lights, light_sample, phong
 from raytrace.render.surfaces import max3, offset_origin
 
-#: 1/π: a Lambertian reflector's BRDF is k_d/π
-INV_PI = 0.3183098861837907
-
 
 @wp.func
 def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
@@ -129,7 +126,7 @@ def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng:
                 acc, n_rays = area_light(g, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
                                          wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
                 rays += n_rays
-                out += acc * wp.where(lambertian, wp.static(INV_PI), 1.0)
+                out += acc * wp.where(lambertian, wp.static(numerics.INV_PI), 1.0)
             continue
         l, dist, lscale = light_sample(lights, li, p)
         if max3(lscale) <= 0.0:
@@ -158,6 +155,6 @@ def gathered_light(g: Geometry, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
             acc, n_rays = area_light(g, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
-            out += acc * wp.static(INV_PI)
+            out += acc * wp.static(numerics.INV_PI)
             rays += n_rays
     return out, rays

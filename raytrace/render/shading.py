@@ -15,6 +15,8 @@ index ``ior`` in air (F = 1 under total internal reflection).
 """
 import warp as wp
 
+from raytrace import numerics
+
 
 @wp.struct
 class Materials:
@@ -92,10 +94,10 @@ def refract(d: wp.vec3, n: wp.vec3, eta: float) -> wp.vec3:
 
 @wp.func
 def light_sample(lights: Lights, i: int, p: wp.vec3):
-    """(unit direction to the light, distance to it (1e30 for directional), radiance scale RGB)."""
+    """(unit direction to the light, distance to it (``numerics.INF_DISTANCE`` for directional), radiance scale RGB)."""
     kind = lights.kind[i]
     if kind == LIGHT_DIRECTIONAL:
-        return -lights.direction[i], float(1.0e30), lights.intensity[i]
+        return -lights.direction[i], float(wp.static(numerics.INF_DISTANCE)), lights.intensity[i]
     to = lights.position[i] - p
     dist = wp.length(to)
     l = to / wp.max(dist, 1.0e-30)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from raytrace.numerics import srgb_decode
 from raytrace.scene import shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_rgbe
@@ -311,7 +312,7 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
         else:
             from PIL import Image
             c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
-            img = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+            img = srgb_decode(c)
     except Exception as e:  # a broken file is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], "environment")
     if img.ndim != 3 or img.shape[2] != 3 or min(img.shape[:2]) < 1:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from raytrace.numerics import srgb_decode
 
 class SceneError(ValueError):
     """A scene that cannot be loaded; the message is one line naming the source and the key."""
@@ -120,7 +121,7 @@ class Table:
             if not v.startswith("#") or len(s) != 6 or any(c not in "0123456789abcdefABCDEF" for c in s):
                 self.fail(f"'{v}' is not a #rrggbb colour", k)
             c = np.array([int(s[i:i + 2], 16) / 255.0 for i in (0, 2, 4)])
-            rgb = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+            rgb = srgb_decode(c)
         elif _is_number(v):
             rgb = np.full(3, float(v))
         else:

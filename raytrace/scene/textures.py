@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from raytrace.numerics import srgb_decode
 WRAP_REPEAT = 0
 WRAP_CLAMP = 1
 
@@ -61,5 +62,5 @@ def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Textur
         c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
     except Exception as e:  # a broken image is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
-    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) if srgb else c
+    lin = srgb_decode(c) if srgb else c
     return Texture(lin[::-1].copy(), wrap, False, scale, os.path.basename(path))  # row 0 = v = 0
