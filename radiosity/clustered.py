@@ -205,12 +205,12 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     dst_w = wp.array(dst, dtype=wp.int32, device=dev)
     bar = Progress("form factors (clustered)", n * m + len(src), enabled=progress)
     launch_chunked(far_field_kernel, n * m,
-                   lambda off, cnt: [accel.geometry, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
+                   lambda off, cnt: [accel.bvh, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
                                      accel.extent, m, off, far_F],
                    dev, chunk=chunk_size(n * m, 64, 4096, 1 << 20), on_done=bar.update)
     if len(src):
         launch_chunked(pair_list_kernel, len(src),
-                       lambda off, cnt: [accel.geometry, corners, normals, pts, src_w, dst_w, cluster_of, rays_w,
+                       lambda off, cnt: [accel.bvh, corners, normals, pts, src_w, dst_w, cluster_of, rays_w,
                                          accel.extent, off, near_F],
                        dev, chunk=chunk_size(len(src), 64, 4096, 1 << 20), on_done=lambda d: bar.update(n * m + d))
     bar.close()

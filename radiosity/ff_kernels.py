@@ -15,7 +15,7 @@ import warp as wp
 
 from raytrace import numerics
 from raytrace.render.surfaces import offset_origin
-from raytrace.accel.intersect import Geometry, any_hit
+from raytrace.accel.intersect import Bvh, any_hit
 
 from radiosity.ff_funcs import lambert_point_triangle, point_to_point_kernel
 
@@ -77,7 +77,7 @@ def lambert_clipped(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) 
 
 
 @wp.func
-def visible(g: Geometry, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, scale: float) -> float:
+def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, scale: float) -> float:
     """1 when the segment between the two surface points is unobstructed, else 0."""
     po = offset_origin(p, n_p, scale)
     qo = offset_origin(q, n_q, scale)
@@ -105,7 +105,7 @@ def pair_indices(pair: int, n: int, F: wp.array(dtype=float)) -> wp.vec2i:
 
 
 @wp.func
-def point_polygon_ff(g: Geometry, src_points: wp.array2d(dtype=wp.vec3), src_normals: wp.array(dtype=wp.vec3),
+def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals: wp.array(dtype=wp.vec3),
                      i: int, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                      points: wp.array2d(dtype=wp.vec3), j: int, scale: float, use_visibility: int) -> float:
     """F from source patch i to receiver triangle j: the mean over i's sample points p_k of the clipped
@@ -132,7 +132,7 @@ def point_polygon_ff(g: Geometry, src_points: wp.array2d(dtype=wp.vec3), src_nor
 
 
 @wp.func
-def point_polygon_ff_both(g: Geometry, points: wp.array2d(dtype=wp.vec3), corners: wp.array2d(dtype=wp.vec3),
+def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp.array2d(dtype=wp.vec3),
                           normals: wp.array(dtype=wp.vec3), i: int, j: int, scale: float,
                           use_visibility: int) -> wp.vec2:
     """(F_ij, F_ji) as ``point_polygon_ff`` gives each: the k-th visibility ray of one direction
@@ -162,7 +162,7 @@ def point_polygon_ff_both(g: Geometry, points: wp.array2d(dtype=wp.vec3), corner
 
 
 @wp.kernel
-def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
     """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
@@ -179,7 +179,7 @@ def analytic_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp
 
 
 @wp.kernel
-def far_field_kernel(g: Geometry, points: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+def far_field_kernel(g: Bvh, points: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                      cluster_of: wp.array(dtype=wp.int32), far: wp.array2d(dtype=wp.int8),
                      c_corners: wp.array2d(dtype=wp.vec3), c_normals: wp.array(dtype=wp.vec3),
                      c_points: wp.array2d(dtype=wp.vec3), scale: float, m: int, first_pair: int,
@@ -199,7 +199,7 @@ def far_field_kernel(g: Geometry, points: wp.array2d(dtype=wp.vec3), normals: wp
 
 
 @wp.kernel
-def pair_list_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+def pair_list_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                      points: wp.array2d(dtype=wp.vec3), src: wp.array(dtype=wp.int32),
                      dst: wp.array(dtype=wp.int32), cluster_of: wp.array(dtype=wp.int32),
                      rays: wp.array2d(dtype=wp.int8), scale: float, first_pair: int, F: wp.array(dtype=float)):
@@ -215,7 +215,7 @@ def pair_list_kernel(g: Geometry, corners: wp.array2d(dtype=wp.vec3), normals: w
 
 
 @wp.kernel
-def montecarlo_kernel(g: Geometry, normals: wp.array(dtype=wp.vec3), areas: wp.array(dtype=float),
+def montecarlo_kernel(g: Bvh, normals: wp.array(dtype=wp.vec3), areas: wp.array(dtype=float),
                       points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
                       use_visibility: int, F: wp.array(dtype=float)):
     pair = first_pair + wp.tid()

@@ -121,11 +121,11 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     bar = Progress("form factors", n * n, enabled=progress)
     if method == "analytic":
         def inputs(off, cnt):
-            return [accel.geometry, corners, normals, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, corners, normals, points, accel.extent, n, off, vis, F]
         kernel = analytic_kernel
     else:
         def inputs(off, cnt):
-            return [accel.geometry, normals, areas, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, normals, areas, points, accel.extent, n, off, vis, F]
         kernel = montecarlo_kernel
     launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()

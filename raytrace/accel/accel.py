@@ -13,7 +13,8 @@ from raytrace.accel import bvh_build
 from raytrace import numerics
 from raytrace.accel.bvh_traverse import BvhNode, LeafTri, vec_wide, vec_wide_i
 from raytrace.scene.model import BAKE_CODES, BAKE_NONE
-from raytrace.accel.intersect import Geometry
+from raytrace.accel.intersect import Bvh
+from raytrace.accel.mesh import Mesh
 from raytrace.parallel import launch_claimed
 from raytrace.accel.query_kernels import any_hit_kernel, closest_hit_kernel
 from raytrace.scene.model import Scene, load_scene
@@ -41,8 +42,10 @@ class Accel:
         The world-space point that kernels see as the origin (the scene's bounding-box centre).
     extent : float
         The scene's bounding-box diagonal (world units); every relative offset scales with it.
-    geometry : Geometry
-        The struct kernels take.
+    bvh : Bvh
+        The struct the ray queries take (the tree and its leaf triangles).
+    mesh : Mesh
+        The struct shading takes (vertices, normals, UVs, materials, bakes of every triangle).
     """
 
     def __init__(self, scene: Scene, device: str | None = None):
@@ -97,11 +100,13 @@ class Accel:
             grid_direct=wp.array(pad(grid_direct).astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
         )
-        g = Geometry()
-        for k in ("nodes", "wide_planes", "wide_child", "wide_order", "leaf_tris", "vertices", "faces", "normals", "tri_material",
-                  "tri_shading", "tri_baked", "vertex_emission", "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs"):
-            setattr(g, k, self._arrays[k])
-        self.geometry = g
+        self.bvh = Bvh()
+        for k in ("nodes", "wide_planes", "wide_child", "wide_order", "leaf_tris"):
+            setattr(self.bvh, k, self._arrays[k])
+        self.mesh = Mesh()
+        for k in ("vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission", "tri_grid",
+                  "tri_grid_start", "grid_values", "grid_direct", "uvs"):
+            setattr(self.mesh, k, self._arrays[k])
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)
 
     def to_local(self, points: np.ndarray) -> np.ndarray:
@@ -192,7 +197,7 @@ def trace(scene, origins, directions, tmax=np.inf, device: str | None = None, ac
         _out((n, 2), np.float32, wp.vec2, dev), _out((n,), np.int32, wp.int32, dev))
     bad = wp.zeros(1, dtype=wp.int32, device=dev)
     launch_claimed(closest_hit_kernel, n, lambda q, claimed, block: [
-        accel.geometry, accel.tri_object_dev, o, d, tm, c, q, claimed, block, t, tri, uv, ob, bad], dev)
+        accel.bvh, accel.tri_object_dev, o, d, tm, c, q, claimed, block, t, tri, uv, ob, bad], dev)
     _check(bad)
     if dev != "cpu":
         t_np, tri_np, uv_np, obj = t.numpy(), tri.numpy(), uv.numpy(), ob.numpy()
@@ -207,7 +212,7 @@ def occluded(scene, origins, directions, tmax=np.inf, device: str | None = None,
     c = _center(accel)
     host, out = _out((n,), np.uint8, wp.uint8, dev)
     bad = wp.zeros(1, dtype=wp.int32, device=dev)
-    launch_claimed(any_hit_kernel, n, lambda q, claimed, block: [accel.geometry, o, d, tm, c, q, claimed, block, out, bad],
+    launch_claimed(any_hit_kernel, n, lambda q, claimed, block: [accel.bvh, o, d, tm, c, q, claimed, block, out, bad],
                    dev)
     _check(bad)
     return (host if dev == "cpu" else out.numpy()).view(bool)

@@ -3,7 +3,7 @@
 The tree is built by :mod:`raytrace.accel.bvh_build` as a binary tree, in which each inner node holds
 the boxes of both its children (``BvhNode``, 56 bytes). Ray queries run on the same tree
 collapsed to ``BVH_WIDTH``-wide nodes (8; ``bvh_build.WideBvh`` on the host), which the kernels
-read as separate arrays, ``Geometry.wide_planes``, ``wide_child`` and ``wide_order``. One node
+read as separate arrays, ``intersect.Bvh.wide_planes``, ``wide_child`` and ``wide_order``. One node
 visit tests all its children's boxes at once (the compiler turns the lane loop into vector
 instructions), so a ray visits fewer nodes than in the binary tree or a 4-wide one. Measured on
 the bench's rays (one thread, same process): closest hit 1.2–1.3× faster than the binary tree,
@@ -32,7 +32,7 @@ vec_stack_i = wp.types.vector(length=TRAVERSAL_STACK, dtype=wp.int32)
 
 #: Children per node of the tree the ray queries traverse.
 BVH_WIDTH = 8
-#: Bits of one slot index in a ``Geometry.wide_order`` word (BVH_WIDTH slots fit one int32).
+#: Bits of one slot index in a ``Bvh.wide_order`` word (BVH_WIDTH slots fit one int32).
 ORDER_BITS = 3
 
 #: Slots of the wide traversal stack. A visit leaves at most (its children − 1) entries pending
@@ -63,7 +63,7 @@ vec_wide_i = wp.types.vector(length=BVH_WIDTH, dtype=wp.int32)
 
 @wp.struct
 class LeafTri:
-    """One triangle slot of a leaf: its vertices (float32, as in ``Geometry.vertices``) and id."""
+    """One triangle slot of a leaf: its vertices (float32, as in ``Mesh.vertices``) and id."""
     p0: wp.vec3
     p1: wp.vec3
     p2: wp.vec3
@@ -109,7 +109,7 @@ def box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tcur: float) -
 
 @wp.struct
 class NearFar:
-    """Per-ray plane offsets into a node's box planes (``Geometry.wide_planes``, ``bvh_build.wide_planes``):
+    """Per-ray plane offsets into a node's box planes (``Bvh.wide_planes``, ``bvh_build.wide_planes``):
     for each axis, the plane the ray enters a box through (lower when the direction component is
     positive, upper otherwise) and the one it leaves through."""
     nx: int
@@ -145,7 +145,7 @@ def slab_entry(tnx: float, tny: float, tnz: float, tfx: float, tfy: float, tfz: 
 
 @wp.func
 def order_slot(word: int, q: int) -> int:
-    """The q-th slot (0 first) listed in an order word of ``Geometry.wide_order``."""
+    """The q-th slot (0 first) listed in an order word of ``Bvh.wide_order``."""
     return (word >> (ORDER_BITS * q)) & (BVH_WIDTH - 1)
 
 

@@ -32,25 +32,14 @@ from raytrace.accel.bvh_traverse import (BVH_WIDTH, MISS, BvhNode, LeafTri, Near
 
 
 @wp.struct
-class Geometry:
-    """Kernel view of the scene's triangles (re-centred world space, float32)."""
+class Bvh:
+    """Kernel view of the BVH: what the ray queries read (re-centred world space, float32). The
+    triangles' shading data (normals, UVs, materials, bakes) is apart, in ``mesh.Mesh``."""
     nodes: wp.array(dtype=BvhNode)          # the binary BVH's inner nodes, the root first
     wide_planes: wp.array(dtype=vec_wide)   # the same tree 8 wide (ray queries), per node: its
     wide_child: wp.array(dtype=vec_wide_i)  # children's box planes lox, loy, loz, hix, hiy, hiz, their
     wide_order: wp.array(dtype=wp.int32)    # references, and their order per ray octant (bvh_build)
     leaf_tris: wp.array(dtype=LeafTri)    # leaf slots: vertices and triangle id, in leaf order
-    vertices: wp.array(dtype=wp.vec3)
-    faces: wp.array(dtype=wp.vec3i)
-    normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
-    tri_material: wp.array(dtype=wp.int32)
-    tri_shading: wp.array(dtype=wp.int32)  # the object's shading mode: 0 flat, 1 phong, 2 gouraud
-    tri_baked: wp.array(dtype=wp.int32)   # integrator.BAKE_*: 1 all light, 2 emission + indirect, 3 reflected
-    vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
-    tri_grid: wp.array(dtype=wp.int32)        # in-memory bakes: the face's patch grid k (0: none), and
-    tri_grid_start: wp.array(dtype=wp.int32)  # its first grid point in grid_values / grid_direct
-    grid_values: wp.array(dtype=wp.vec3)      # (Scene.bake_grids, raytrace.render.bake_lookup)
-    grid_direct: wp.array(dtype=wp.vec3)
-    uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)
 
 
 @wp.struct
@@ -178,7 +167,7 @@ def octant_of(inv: wp.vec3) -> int:
 
 
 @wp.func
-def wide_entries(g: Geometry, ref: int, nf: NearFar, o: wp.vec3, inv: wp.vec3, tcur: float) -> vec_wide:
+def wide_entries(g: Bvh, ref: int, nf: NearFar, o: wp.vec3, inv: wp.vec3, tcur: float) -> vec_wide:
     """Entry distances of the ray into node ref's child boxes (``MISS``: missed, or beyond tcur)."""
     b = 6 * ref
     lx = g.wide_planes[b + nf.nx]
@@ -195,7 +184,7 @@ def wide_entries(g: Geometry, ref: int, nf: NearFar, o: wp.vec3, inv: wp.vec3, t
 
 
 @wp.func
-def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
+def closest_hit(g: Bvh, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     """Nearest triangle along the unit-direction ray o + t·d, 0 < t ≤ tmax."""
     h = Hit()
     h.t = tmax
@@ -259,7 +248,7 @@ def closest_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
 
 
 @wp.func
-def any_hit(g: Geometry, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
+def any_hit(g: Bvh, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
     r = shear_ray(o, d)
     inv = safe_inv(d)

@@ -10,7 +10,7 @@ component or a zero direction sets ``bad[0]`` and is reported as a miss. ``origi
 """
 import warp as wp
 
-from raytrace.accel.intersect import Geometry, any_hit, closest_hit
+from raytrace.accel.intersect import Bvh, any_hit, closest_hit
 from raytrace import numerics
 from raytrace.accel.work_queue import first_item
 
@@ -45,7 +45,7 @@ def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.v
 
 
 @wp.kernel
-def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
+def closest_hit_kernel(g: Bvh, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
                        directions: wp.array(dtype=wp.vec3d), tmax: wp.array(dtype=wp.float64), center: wp.vec3d,
                        queue: wp.array(dtype=wp.int32), claimed: int, block: int, t_out: wp.array(dtype=float),
                        tri_out: wp.array(dtype=wp.int32), uv_out: wp.array(dtype=wp.vec2),
@@ -74,7 +74,7 @@ def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origin
 
 
 @wp.kernel
-def any_hit_kernel(g: Geometry, origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d),
+def any_hit_kernel(g: Bvh, origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d),
                    tmax: wp.array(dtype=wp.float64), center: wp.vec3d, queue: wp.array(dtype=wp.int32), claimed: int,
                    block: int, hit_out: wp.array(dtype=wp.uint8), bad: wp.array(dtype=wp.int32)):
     n = hit_out.shape[0]

@@ -1,6 +1,6 @@
 """The radiosity bake where a ray lands, as Warp functions (no host code).
 
-Two kinds of bake reach the kernels (``Geometry``):
+Two kinds of bake reach the kernels (``accel.mesh.Mesh``):
 
 * a baked mesh file (``baked = true``): radiance per vertex, ``vertex_emission``, interpolated
   over each triangle (Gouraud);
@@ -12,7 +12,7 @@ Two kinds of bake reach the kernels (``Geometry``):
 """
 import warp as wp
 
-from raytrace.accel.intersect import Geometry
+from raytrace.accel.mesh import Mesh
 
 
 @wp.func
@@ -22,7 +22,7 @@ def grid_point(k: int, i: int, j: int) -> int:
 
 
 @wp.func
-def grid_lookup(g: Geometry, values: wp.array(dtype=wp.vec3), tri: int, u: float, v: float) -> wp.vec3:
+def grid_lookup(g: Mesh, values: wp.array(dtype=wp.vec3), tri: int, u: float, v: float) -> wp.vec3:
     """The grid bake ``values`` of face ``tri`` at barycentrics (u, v) (weights of its second and
     third vertex), linear over the sub-triangle of the k × k grid that holds the point."""
     k = g.tri_grid[tri]
@@ -43,7 +43,7 @@ def grid_lookup(g: Geometry, values: wp.array(dtype=wp.vec3), tri: int, u: float
 
 
 @wp.func
-def baked_radiance(g: Geometry, tri: int, u: float, v: float) -> wp.vec3:
+def baked_radiance(g: Mesh, tri: int, u: float, v: float) -> wp.vec3:
     """What the bake holds at the hit (u, v) on face ``tri`` (see ``Object.bake``)."""
     if g.tri_grid[tri] > 0:
         return grid_lookup(g, g.grid_values, tri, u, v)
@@ -52,7 +52,7 @@ def baked_radiance(g: Geometry, tri: int, u: float, v: float) -> wp.vec3:
 
 
 @wp.func
-def baked_direct(g: Geometry, tri: int, u: float, v: float) -> wp.vec3:
+def baked_direct(g: Mesh, tri: int, u: float, v: float) -> wp.vec3:
     """The direct part ρ·F·E/π a "reflected" bake keeps beside it (0 where there is none)."""
     if g.tri_grid[tri] > 0:
         return grid_lookup(g, g.grid_direct, tri, u, v)

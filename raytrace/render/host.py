@@ -179,7 +179,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     bar = Progress("render", npix, enabled=progress)
 
     def inputs(off, cnt):
-        return [accel.geometry, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
+        return [accel.bvh, accel.mesh, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
 
     t0 = time.perf_counter()
     launch_chunked(kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)

@@ -21,7 +21,8 @@ from raytrace.render.bake_lookup import baked_direct, baked_radiance
 from raytrace.render.camera import CameraParams, camera_ray
 from raytrace.scene.model import BAKE_REFLECTED
 from raytrace.render.texture_sampling import TextureTable, sample_texture
-from raytrace.accel.intersect import Geometry, closest_hit
+from raytrace.accel.intersect import Bvh, closest_hit
+from raytrace.accel.mesh import Mesh
 from raytrace.render.lighting import direct_light, environment_lookup, gathered_light
 from raytrace.render.sampling import STREAM_GATHER, PixelSample, cosine_in_frame, lattice_point, lattice_step, stream_shift, tangent_frame
 from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
@@ -113,7 +114,7 @@ def make_render_kernel(effects: Effects):
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
     GATHER = effects.final_gather
 
-    def render_kernel(g: Geometry, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
+    def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams, st: RenderSettings,
                       offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
                       counts: wp.array2d(dtype=wp.int32)):
         tid = wp.tid()
@@ -173,17 +174,17 @@ def make_render_kernel(effects: Effects):
                     n_reflect += 1
                 else:
                     n_refract += 1
-                h = closest_hit(g, o, d, wp.static(numerics.INF_DISTANCE))
+                h = closest_hit(bvh, o, d, wp.static(numerics.INF_DISTANCE))
                 if h.tri < 0:
                     if wp.static(ENV):
                         radiance += wp.cw_mul(w, environment_lookup(st.environment, d))
                     else:
                         radiance += wp.cw_mul(w, st.background)
                     continue
-                f = g.faces[h.tri]
-                v0 = g.vertices[f[0]]
-                v1 = g.vertices[f[1]]
-                v2 = g.vertices[f[2]]
+                f = mesh.faces[h.tri]
+                v0 = mesh.vertices[f[0]]
+                v1 = mesh.vertices[f[1]]
+                v2 = mesh.vertices[f[2]]
                 p = o + h.t * d
                 ng = wp.cross(v1 - v0, v2 - v0)
                 ng = ng / wp.max(wp.length(ng), 1.0e-30)
@@ -193,24 +194,24 @@ def make_render_kernel(effects: Effects):
                 ns = ng
                 p_light = p  # where shadow rays start
                 if wp.static(SMOOTH):
-                    if g.tri_shading[h.tri] == SHADE_PHONG:
+                    if mesh.tri_shading[h.tri] == SHADE_PHONG:
                         b0 = 1.0 - h.u - h.v
-                        nn = b0 * g.normals[f[0]] + h.u * g.normals[f[1]] + h.v * g.normals[f[2]]
+                        nn = b0 * mesh.normals[f[0]] + h.u * mesh.normals[f[1]] + h.v * mesh.normals[f[2]]
                         if wp.dot(nn, ng) < 0.0:
                             nn = -nn
                         if wp.length(nn) > 0.0 and wp.dot(nn, d) < 0.0:
                             ns = wp.normalize(nn)
-                            p_light = terminator_point(p, v0, v1, v2, g.normals[f[0]], g.normals[f[1]],
-                                                       g.normals[f[2]], b0, h.u, h.v, ng)
-                m = g.tri_material[h.tri]
+                            p_light = terminator_point(p, v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
+                                                       mesh.normals[f[2]], b0, h.u, h.v, ng)
+                m = mesh.tri_material[h.tri]
                 if wp.static(BUMP):
                     if mats.bump_tex[m] >= 0 or mats.normal_tex[m] >= 0:
-                        ns = bumped_normal(g, mats, tex, m, f, h.u, h.v, ns, ng)
+                        ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng)
                 view = -d
                 baked = False
                 bake_mode = int(0)
                 if wp.static(BAKED):
-                    bake_mode = g.tri_baked[h.tri]
+                    bake_mode = mesh.tri_baked[h.tri]
                     baked = bake_mode != 0
                 local = wp.vec3(0.0)
                 if bake_mode == BAKE_REFLECTED:
@@ -218,7 +219,7 @@ def make_render_kernel(effects: Effects):
                 elif baked:
                     # a radiosity bake: its interpolated radiance replaces emission and ambient (it
                     # holds both); direct light from point/spot/directional lights adds
-                    local = baked_radiance(g, h.tri, h.u, h.v)
+                    local = baked_radiance(mesh, h.tri, h.u, h.v)
                 else:
                     local = mats.emission[m] + wp.cw_mul(mats.ka[m], st.ambient)
                 kd = mats.kd[m]
@@ -226,7 +227,7 @@ def make_render_kernel(effects: Effects):
                 if wp.static(TEX):
                     if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0:
                         b0 = 1.0 - h.u - h.v
-                        uv = b0 * g.uvs[f[0]] + h.u * g.uvs[f[1]] + h.v * g.uvs[f[2]]
+                        uv = b0 * mesh.uvs[f[0]] + h.u * mesh.uvs[f[1]] + h.v * mesh.uvs[f[2]]
                         if mats.kd_tex[m] >= 0:
                             kd = wp.cw_mul(kd, sample_texture(tex, mats.kd_tex[m], uv))
                         if mats.ks_tex[m] >= 0:
@@ -234,22 +235,22 @@ def make_render_kernel(effects: Effects):
                 if max3(kd) + max3(ks) > 0.0:
                     gouraud = False
                     if wp.static(GOURAUD):
-                        gouraud = g.tri_shading[h.tri] == SHADE_GOURAUD
+                        gouraud = mesh.tri_shading[h.tri] == SHADE_GOURAUD
                     if gouraud:
                         # Gouraud: light each vertex with its own normal, interpolate the result
                         bary = wp.vec3(1.0 - h.u - h.v, h.u, h.v)
                         for k in range(3):
-                            vk = g.vertices[f[k]]
-                            nk = g.normals[f[k]]
+                            vk = mesh.vertices[f[k]]
+                            nk = mesh.normals[f[k]]
                             if wp.dot(nk, ng) < 0.0:
                                 nk = -nk
-                            lit, rays = direct_light(g, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
+                            lit, rays = direct_light(bvh, mesh, lights, vk, vk, ng, nk, view, kd, ks, mats.shininess[m],
                                                             bake_mode, ps, st.offset_scale,
                                                             wp.static(SHADOWS), wp.static(AREA))
                             local += bary[k] * lit
                             n_shadow += rays
                     else:
-                        lit, rays = direct_light(g, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], bake_mode,
+                        lit, rays = direct_light(bvh, mesh, lights, p, p_light, ng, ns, view, kd, ks, mats.shininess[m], bake_mode,
                                                  ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
                         local += lit
                         n_shadow += rays
@@ -265,23 +266,23 @@ def make_render_kernel(effects: Effects):
                         frame = tangent_frame(ng)
                         for k in range(st.gather):
                             g_d = cosine_in_frame(lattice_point(k, st.gather, ps, gather_step, gather_shift), frame)
-                            gh = closest_hit(g, g_o, g_d, wp.static(numerics.INF_DISTANCE))
+                            gh = closest_hit(bvh, g_o, g_d, wp.static(numerics.INF_DISTANCE))
                             if gh.tri >= 0:
-                                if g.tri_baked[gh.tri] == BAKE_REFLECTED:
-                                    g_sum += baked_radiance(g, gh.tri, gh.u, gh.v)
+                                if mesh.tri_baked[gh.tri] == BAKE_REFLECTED:
+                                    g_sum += baked_radiance(mesh, gh.tri, gh.u, gh.v)
                                     if gh.t >= st.gather_near:
-                                        g_sum += baked_direct(g, gh.tri, gh.u, gh.v)
+                                        g_sum += baked_direct(mesh, gh.tri, gh.u, gh.v)
                                     else:
-                                        gf = g.faces[gh.tri]
-                                        q0 = g.vertices[gf[0]]
-                                        n_q = wp.normalize(wp.cross(g.vertices[gf[1]] - q0, g.vertices[gf[2]] - q0))
+                                        gf = mesh.faces[gh.tri]
+                                        q0 = mesh.vertices[gf[0]]
+                                        n_q = wp.normalize(wp.cross(mesh.vertices[gf[1]] - q0, mesh.vertices[gf[2]] - q0))
                                         if wp.dot(n_q, g_d) > 0.0:
                                             n_q = -n_q
                                         i_g = k * st.spp + s
                                         ps_g.index = int((wp.int64(i_g) * wp.int64(GATHER_LIGHT_SCRAMBLE))
                                                          % wp.int64(ps_g.count))
-                                        lit_q, rays_q = gathered_light(g, lights, g_o + gh.t * g_d, n_q,
-                                                                       mats.kd[g.tri_material[gh.tri]], ps_g,
+                                        lit_q, rays_q = gathered_light(bvh, mesh, lights, g_o + gh.t * g_d, n_q,
+                                                                       mats.kd[mesh.tri_material[gh.tri]], ps_g,
                                                                        st.offset_scale, wp.static(SHADOWS))
                                         n_shadow += rays_q
                                         g_sum += lit_q
@@ -303,7 +304,7 @@ def make_render_kernel(effects: Effects):
                                 # dielectric's face coincides with this one, that glass (else air)
                                 n_other = float(1.0)
                                 if wp.static(CONTACT):
-                                    other = coincident_dielectric(g, mats, p, d, h.tri, st.offset_scale, entering)
+                                    other = coincident_dielectric(bvh, mesh, mats, p, d, h.tri, st.offset_scale, entering)
                                     n_other = wp.where(other[1] != 0.0, other[0], 1.0)
                                 eta = n_other / mats.ior[m]
                                 if not entering:

@@ -3,7 +3,8 @@ with their shadow rays, and the environment seen by escaping rays."""
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel.intersect import Geometry, any_hit
+from raytrace.accel.intersect import Bvh, any_hit
+from raytrace.accel.mesh import Mesh
 from raytrace.render.sampling import PixelSample, lattice_point, lattice_step, stream_shift
 from raytrace.render.shading import LIGHT_AREA, Lights, light_sample, phong
 from raytrace.render.surfaces import max3, offset_origin
@@ -33,7 +34,7 @@ def environment_lookup(env: wp.array2d(dtype=wp.vec3), d: wp.vec3) -> wp.vec3:
 
 
 @wp.func
-def area_light(g: Geometry, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+def area_light(bvh: Bvh, mesh: Mesh, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out: wp.vec3, ng: wp.vec3, ns: wp.vec3,
                view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, ps: PixelSample, shadows: bool,
                scale: float):
     """Phong light from an area light: N = ``n_s`` samples by area over its triangles.
@@ -69,10 +70,10 @@ def area_light(g: Geometry, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out
         share = lights.area_cdf[start + lo] - c0
         a_t = wp.clamp((u - c0) / wp.max(share, 1.0e-30), 0.0, 1.0)
         tri = lights.area_tris[start + lo]
-        f = g.faces[tri]
-        a = g.vertices[f[0]]
-        b = g.vertices[f[1]]
-        c = g.vertices[f[2]]
+        f = mesh.faces[tri]
+        a = mesh.vertices[f[0]]
+        b = mesh.vertices[f[1]]
+        c = mesh.vertices[f[2]]
         r1 = wp.sqrt(a_t)
         r2 = uv[1]
         q = (1.0 - r1) * a + r1 * (1.0 - r2) * b + r1 * r2 * c
@@ -97,20 +98,20 @@ def area_light(g: Geometry, lights: Lights, li: int, n_s: int, p: wp.vec3, p_out
             seg = q_off - p_out
             seg_len = wp.length(seg)
             if seg_len > 0.0:
-                if any_hit(g, p_out, seg / seg_len, seg_len):
+                if any_hit(bvh, p_out, seg / seg_len, seg_len):
                     continue
         acc += contrib * (cos_q / (dist * dist))
     return wp.cw_mul(lights.intensity[li], acc) * (lights.area_total[li] / float(n_s)), rays
 
 
 @wp.func
-def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
+def direct_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
                  view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, bake_mode: int, ps: PixelSample,
                  scale: float, shadows: bool, area: bool):
     """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
     shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
 
-    ``bake_mode`` (``Geometry.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
+    ``bake_mode`` (``Mesh.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
     the light of emitters (area lights add nothing); 2 a bake of emission + indirect light only,
     or 3 one of reflected light gathered per pixel: area lights add their direct light as a
     Lambertian reflector does, k_d/π · ∫ L cos cos / d² dA, the same light the radiosity solve's
@@ -123,7 +124,7 @@ def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng:
             if area and bake_mode != 1:
                 # a plain surface: Phong; an indirect-only or gathered bake: Lambertian, no highlight, k_d/π
                 lambertian = bake_mode >= 2
-                acc, n_rays = area_light(g, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
+                acc, n_rays = area_light(bvh, mesh, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
                                          wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
                 rays += n_rays
                 out += acc * wp.where(lambertian, wp.static(numerics.INV_PI), 1.0)
@@ -137,14 +138,14 @@ def direct_light(g: Geometry, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng:
         if shadows:
             if lights.occludable[li] != 0:
                 rays += 1
-                if any_hit(g, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+                if any_hit(bvh, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
                     continue
         out += wp.cw_mul(lscale, contrib)
     return out, rays
 
 
 @wp.func
-def gathered_light(g: Geometry, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.vec3, ps: PixelSample, scale: float,
+def gathered_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.vec3, ps: PixelSample, scale: float,
                    shadows: bool):
     """Direct light a final-gather ray finds reflected where it lands (p, geometric normal ng
     facing the ray): one sample of each area light, Lambertian, k_d/π · ∫ L cos cos / d² dA (the
@@ -154,7 +155,7 @@ def gathered_light(g: Geometry, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.
     p_out = offset_origin(p, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
-            acc, n_rays = area_light(g, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
+            acc, n_rays = area_light(bvh, mesh, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
             out += acc * wp.static(numerics.INV_PI)
             rays += n_rays
     return out, rays

@@ -4,7 +4,8 @@ import warp as wp
 
 from raytrace import numerics
 from raytrace.accel.bvh_traverse import MISS, box_entry, leaf_count, leaf_start, safe_inv, vec_stack_i
-from raytrace.accel.intersect import Geometry, intersect_triangle, shear_ray
+from raytrace.accel.intersect import Bvh, intersect_triangle, shear_ray
+from raytrace.accel.mesh import Mesh
 from raytrace.render.shading import Materials
 from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_texture
 
@@ -22,7 +23,7 @@ def max3(v: wp.vec3) -> float:
 
 
 @wp.func
-def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
+def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
                           entering: bool) -> wp.vec2:
     """(ior, 1) of another transparent surface that the ray crosses the other way (leaving it where
     it enters this one, or entering it where it leaves this one) within the offset distance of p:
@@ -38,7 +39,7 @@ def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, 
     ref = int(0)
     while True:
         if ref >= 0:
-            nd = g.nodes[ref]
+            nd = bvh.nodes[ref]
             hit0 = box_entry(nd.lo0, nd.hi0, o, inv, reach) < MISS
             hit1 = box_entry(nd.lo1, nd.hi1, o, inv, reach) < MISS
             if hit0 and hit1:
@@ -53,11 +54,11 @@ def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, 
         else:
             s0 = leaf_start(ref)
             for k in range(s0, s0 + leaf_count(ref)):
-                lt = g.leaf_tris[k]
+                lt = bvh.leaf_tris[k]
                 idx = lt.tri
                 if idx == skip:
                     continue
-                m = g.tri_material[idx]
+                m = mesh.tri_material[idx]
                 if max3(mats.kt[m]) <= 0.0:
                     continue
                 n = wp.cross(lt.p1 - lt.p0, lt.p2 - lt.p0)
@@ -74,17 +75,17 @@ def coincident_dielectric(g: Geometry, mats: Materials, p: wp.vec3, d: wp.vec3, 
 
 
 @wp.func
-def bumped_normal(g: Geometry, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
+def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
                   n: wp.vec3, ng: wp.vec3) -> wp.vec3:
     """The shading normal perturbed by a height map (Blinn: n − s·(h_u·T + h_v·B)) or set from a
     tangent-space normal map (T·x + B·y + n·z with (x, y, z) = 2·texel − 1). T and B are the
     triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n."""
-    p0 = g.vertices[f[0]]
-    p1 = g.vertices[f[1]]
-    p2 = g.vertices[f[2]]
-    t0 = g.uvs[f[0]]
-    t1 = g.uvs[f[1]]
-    t2 = g.uvs[f[2]]
+    p0 = mesh.vertices[f[0]]
+    p1 = mesh.vertices[f[1]]
+    p2 = mesh.vertices[f[2]]
+    t0 = mesh.uvs[f[0]]
+    t1 = mesh.uvs[f[1]]
+    t2 = mesh.uvs[f[2]]
     e1 = p1 - p0
     e2 = p2 - p0
     d1 = t1 - t0
