@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from raytrace.accel.accel import trace
+from raytrace.numerics import offset_points
+
 #: Test-ray directions per sample point: the normal, then (polar angle, count) rings about it.
 RINGS = ((45.0, 6), (80.0, 6))
 BURIED_RAYS = 1 + sum(n for _, n in RINGS)
@@ -46,8 +49,6 @@ def _directions(normals: np.ndarray) -> np.ndarray:
 def buried(scene, accel, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
     buried, i.e. does every test ray from it first meet a back face?"""
-    from raytrace.accel.accel import trace
-    from raytrace.numerics import offset_points
     P, s = points.shape[:2]
     nrm = np.repeat(normals, s, axis=0)
     d = _directions(nrm)                                   # (P·s, R, 3)

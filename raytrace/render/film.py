@@ -8,6 +8,7 @@ run never leaves a broken image.
 """
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 
@@ -48,7 +49,6 @@ def atomic_write(path: str, write):
 
 def write_json(path: str, data, default=float):
     """Write ``data`` as indented JSON, atomically (stats files, benchmark results)."""
-    import json
 
     def write(p):
         with open(p, "w") as fh:

@@ -18,6 +18,7 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 
 import numpy as np
 
@@ -26,6 +27,7 @@ from raytrace.scene import shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_rgbe
 from raytrace.scene.schema import SceneError, Table
+from raytrace.scene.textures import load_texture
 
 #: ``Object.bake`` as the kernels see it: what a radiosity bake's per-vertex radiance holds
 BAKE_NONE = 0
@@ -340,7 +342,6 @@ def _camera(t: Table) -> Camera:
 
 
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
-    from raytrace.scene.textures import load_texture
     tex = {}
     for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
         if t.has(key):
@@ -426,7 +427,6 @@ def shipped_scene(name: str) -> str:
     here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes", name)
     if os.path.isfile(here):
         return here
-    from importlib import resources
     return str(resources.files("warplight_scenes") / name)
 
 
