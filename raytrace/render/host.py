@@ -22,76 +22,13 @@ from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make
 from raytrace.parallel import chunk_size, launch_chunked, load_kernel, worker_count
 from raytrace.progress import Progress
 from raytrace.scene.model import DEFAULT_RENDER, load_scene
-from raytrace.render.device_scene import texture_table
-from raytrace.render.shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
+from raytrace.render.device_scene import lights_table, materials_table, texture_table
 
 
 @dataclass
 class RenderResult:
     image: np.ndarray                 # (height, width, 3) float32 linear radiance
     stats: dict = field(default_factory=dict)
-
-
-def _materials(scene, device) -> Materials:
-    m = Materials()
-    for k in ("ka", "kd", "ks", "kr", "kt", "emission"):
-        setattr(m, k, wp.array(np.array([getattr(x, k) for x in scene.materials], np.float32), dtype=wp.vec3, device=device))
-    m.shininess = wp.array(np.array([x.shininess for x in scene.materials], np.float32), dtype=float, device=device)
-    m.ior = wp.array(np.array([x.ior for x in scene.materials], np.float32), dtype=float, device=device)
-    m.kd_tex = wp.array(np.array([x.kd_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
-    m.ks_tex = wp.array(np.array([x.ks_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
-    m.bump_tex = wp.array(np.array([x.bump_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
-    m.normal_tex = wp.array(np.array([x.normal_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
-    m.bump_scale = wp.array(np.array([x.bump_scale for x in scene.materials], np.float32), dtype=float, device=device)
-    return m
-
-
-def _lights(scene, center, device, occludable) -> Lights:
-    kinds = {"point": LIGHT_POINT, "spot": LIGHT_SPOT, "directional": LIGHT_DIRECTIONAL, "area": LIGHT_AREA}
-    ls = scene.lights
-    n = max(len(ls), 1)  # Warp arrays may not be empty on every device; count gates the loop
-
-    def arr(vals, dtype, np_dtype, fill):
-        a = np.array(vals if vals else [fill], dtype=np_dtype)
-        return wp.array(a, dtype=dtype, device=device)
-
-    L = Lights()
-    L.count = len(ls)
-    L.kind = arr([kinds[x.kind] for x in ls], wp.int32, np.int32, 0)
-    L.position = arr([x.position - center for x in ls], wp.vec3, np.float32, [0, 0, 0])
-    L.direction = arr([x.direction for x in ls], wp.vec3, np.float32, [0, -1, 0])
-    L.intensity = arr([x.intensity for x in ls], wp.vec3, np.float32, [0, 0, 0])
-    L.inverse_square = arr([int(x.falloff == "inverse_square") for x in ls], wp.int32, np.int32, 0)
-    L.cos_inner = arr([np.cos(np.radians(x.inner_deg)) for x in ls], float, np.float32, -1)
-    L.cos_outer = arr([np.cos(np.radians(x.outer_deg)) for x in ls], float, np.float32, -1)
-    L.occludable = arr([int(o) for o in occludable], wp.int32, np.int32, 0)
-    # area lights: their emitter triangles, with a cumulative-area table for sampling by area
-    tri_ids, cdf, start, count, total = [], [], [], [], []
-    base = np.cumsum([0] + [len(o.faces) for o in scene.objects])
-    tris = scene.triangles
-    for x in ls:
-        start.append(len(tri_ids))
-        if x.kind != "area":
-            count.append(0)
-            total.append(0.0)
-            continue
-        ids = np.arange(base[x.object_index], base[x.object_index + 1])
-        t = tris[ids]
-        a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-        keep = a > 0
-        ids, a = ids[keep], a[keep]
-        tri_ids += ids.tolist()
-        cdf += (np.cumsum(a) / a.sum()).tolist()
-        count.append(len(ids))
-        total.append(float(a.sum()))
-    L.area_start = arr(start, wp.int32, np.int32, 0)
-    L.area_count = arr(count, wp.int32, np.int32, 0)
-    L.area_total = arr(total, float, np.float32, 0)
-    L.samples = arr([x.samples for x in ls], wp.int32, np.int32, 1)
-    L.area_tris = arr(tri_ids, wp.int32, np.int32, 0)
-    L.area_cdf = arr(cdf, float, np.float32, 1)
-    assert n >= 1
-    return L
 
 
 def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
@@ -163,9 +100,9 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     st.exposure_scale = 1.0
     st.gather = gather
     st.gather_near = gather_near_distance(scene)
-    mats = _materials(scene, device)
+    mats = materials_table(scene, device)
     tex = texture_table(scene.textures, device)
-    lights = _lights(scene, accel.center, device, plan.occludable)
+    lights = lights_table(scene, accel.center, device, plan.occludable)
     cam = camera_params(scene.camera, width, height, accel.center)
 
     npix = width * height
