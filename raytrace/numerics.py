@@ -52,7 +52,7 @@ RAY_OFFSET_REL = 2e-5
 
 
 def offset_points(p, n, scale: float):
-    """Host-side twin of ``surfaces.offset_origin`` (numpy, float64): points p (k, 3) in the
+    """Host-side twin of ``raytrace.render.surfaces.offset_origin`` (numpy, float64): points p (k, 3) in the
     kernels' re-centred frame, moved along n (k, 3) by RAY_OFFSET_REL × max(|p|_inf, scale)."""
     m = np.maximum(np.abs(p).max(axis=1), scale)
     return p + (RAY_OFFSET_REL * m)[:, None] * n

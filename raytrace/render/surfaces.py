@@ -11,10 +11,17 @@ from raytrace.render.texture_sampling import TextureTable, height_gradient, samp
 
 
 @wp.func
-def offset_origin(p: wp.vec3, n: wp.vec3, scale: float) -> wp.vec3:
-    """Move p off its surface along n by RAY_OFFSET_REL × max(|p|_inf, scene extent)."""
+def offset_distance(p: wp.vec3, scale: float) -> float:
+    """How far secondary rays start off a surface at p: ``numerics.RAY_OFFSET_REL`` ×
+    max(|p|_inf, scene extent) (host twin: ``numerics.offset_points``)."""
     m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
-    return p + (wp.static(numerics.RAY_OFFSET_REL) * m) * n
+    return wp.static(numerics.RAY_OFFSET_REL) * m
+
+
+@wp.func
+def offset_origin(p: wp.vec3, n: wp.vec3, scale: float) -> wp.vec3:
+    """Move p off its surface along n by ``offset_distance``."""
+    return p + offset_distance(p, scale) * n
 
 
 @wp.func
@@ -28,7 +35,7 @@ def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: 
     """(ior, 1) of another transparent surface that the ray crosses the other way (leaving it where
     it enters this one, or entering it where it leaves this one) within the offset distance of p:
     glass touching glass, where the interface is glass-to-glass. Else (1, 0): air."""
-    eps = 2.0 * wp.static(numerics.RAY_OFFSET_REL) * wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), scale))
+    eps = 2.0 * offset_distance(p, scale)
     o = p - eps * d
     r = shear_ray(o, d)
     inv = safe_inv(d)
