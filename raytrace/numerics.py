@@ -12,10 +12,11 @@ so that each has one definition.
 """
 import numpy as np
 
-#: The "unbounded" ray distance, and the entry distance that means "the ray misses the box": the
-#: largest finite float32. Finite, so a ray's tmax can be compared, scaled (``BOX_TFAR_SCALE``) and
-#: passed to the kernels like any other distance; as large as float32 allows, so no hit within the
-#: re-centred scene is ever beyond it.
+#: The "unbounded" ray distance (camera and gather rays' tmax, a directional light's distance, the
+#: clamp of a caller's tmax) and the entry distance that means "the ray misses the box": the
+#: largest finite float32. Finite, so it is passed and compared like any other distance (scaled by
+#: ``BOX_TFAR_SCALE`` it rounds to +inf, which the slab test still compares correctly); as large as
+#: float32 allows, so no hit within the re-centred scene is ever beyond it.
 INF_DISTANCE = 3.4028234663852886e38
 
 #: 1/π, to double precision (the kernels round it to float32): a Lambertian reflector's BRDF is
@@ -52,8 +53,9 @@ RAY_OFFSET_REL = 2e-5
 
 
 def offset_points(p, n, scale: float):
-    """Host-side twin of ``raytrace.render.surfaces.offset_origin`` (numpy, float64): points p (k, 3) in the
-    kernels' re-centred frame, moved along n (k, 3) by RAY_OFFSET_REL × max(|p|_inf, scale)."""
+    """Host-side twin of ``raytrace.render.surfaces.offset_origin`` (numpy, float64): points p
+    (k, 3) in the kernels' re-centred frame, moved along n (k, 3) by RAY_OFFSET_REL ×
+    max(|p|_inf, scale)."""
     m = np.maximum(np.abs(p).max(axis=1), scale)
     return p + (RAY_OFFSET_REL * m)[:, None] * n
 
