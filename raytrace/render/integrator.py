@@ -24,9 +24,8 @@ from raytrace.accel.mesh import Mesh
 from raytrace.render.camera import CameraParams, camera_ray
 from raytrace.render.sampling import STREAM_GATHER, PixelSample, lattice_step, stream_shift
 from raytrace.render.shading import Lights, Materials
-from raytrace.render.stages import (GATHER_LIGHT_SCRAMBLE, RAY_GATHER, RAY_KINDS, RAY_PRIMARY,  # noqa: F401  (the kernel's
-                                    RAY_REFLECTION, RAY_REFRACTION, RAY_SHADOW, SHADE_FLAT,  # types and codes, for its callers)
-                                    SHADE_GOURAUD, SHADE_PHONG, RayStack, RenderSettings, make_stages)
+from raytrace.render.stages import (RAY_GATHER, RAY_KINDS, RAY_PRIMARY, RAY_REFLECTION, RAY_REFRACTION, RAY_SHADOW,
+                                    RayStack, RenderSettings, make_stages)
 from raytrace.render.texture_sampling import TextureTable
 
 
