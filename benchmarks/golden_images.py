@@ -18,10 +18,13 @@ import sys
 
 import numpy as np
 
-import radiosity
-import raytrace
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # the checkout this script sits in, not whatever copy is installed
 
-SCENES = pathlib.Path(__file__).resolve().parent.parent / "scenes"
+import radiosity  # noqa: E402
+import raytrace  # noqa: E402
+
+SCENES = ROOT / "scenes"
 SIZE = dict(width=96, height=72, spp=2)
 
 
@@ -55,6 +58,7 @@ def main(argv=None) -> int:
     g.add_argument("--record", metavar="JSON", help="write the hashes of the current code")
     g.add_argument("--check", metavar="JSON", help="compare the current code's hashes with a recorded file")
     a = p.parse_args(argv)
+    print(f"checking {pathlib.Path(raytrace.__file__).parent.parent}", file=sys.stderr)
     now = results()
     if a.record:
         pathlib.Path(a.record).write_text(json.dumps(now, indent=1) + "\n")

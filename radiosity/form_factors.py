@@ -15,7 +15,7 @@ import warp as wp
 
 from raytrace import numerics
 from raytrace.accel.accel import Accel
-from raytrace.parallel import launch_chunked
+from raytrace.parallel import chunk_size, launch_chunked
 from raytrace.progress import Progress
 
 from radiosity import patches as patches_mod
@@ -121,13 +121,13 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     bar = Progress("form factors", n * n, enabled=progress)
     if method == "analytic":
         def inputs(off, cnt):
-            return [accel.geometry, corners, normals, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, corners, normals, points, accel.extent, n, off, vis, F]
         kernel = analytic_kernel
     else:
         def inputs(off, cnt):
-            return [accel.geometry, normals, areas, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, normals, areas, points, accel.extent, n, off, vis, F]
         kernel = montecarlo_kernel
-    launch_chunked(kernel, n * n, inputs, dev, chunk=max(4096, min(n * n // 64 + 1, 1 << 20)), on_done=bar.update)
+    launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()
     return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area)
 

@@ -10,10 +10,9 @@ component or a zero direction sets ``bad[0]`` and is reported as a miss. ``origi
 """
 import warp as wp
 
-from raytrace.accel.intersect import Geometry, any_hit, closest_hit
+from raytrace.accel.intersect import Bvh, any_hit, closest_hit
+from raytrace import numerics
 from raytrace.accel.work_queue import first_item
-
-FLT_MAX = 3.4028234663852886e38
 
 
 @wp.struct
@@ -41,12 +40,12 @@ def local_ray(origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.v
     r.ok = wp.isfinite(o) and wp.isfinite(d) and norm > wp.float64(0.0)
     r.o = wp.vec3(float(o[0] - center[0]), float(o[1] - center[1]), float(o[2] - center[2]))
     r.d = wp.vec3(float(d[0] / norm), float(d[1] / norm), float(d[2] / norm))
-    r.tmax = float(wp.where(tm > wp.float64(FLT_MAX), wp.float64(FLT_MAX), tm))  # as np.minimum: NaN stays NaN
+    r.tmax = float(wp.where(tm > wp.float64(wp.static(numerics.INF_DISTANCE)), wp.float64(wp.static(numerics.INF_DISTANCE)), tm))  # as np.minimum: NaN stays NaN
     return r
 
 
 @wp.kernel
-def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
+def closest_hit_kernel(g: Bvh, tri_object: wp.array(dtype=wp.int32), origins: wp.array(dtype=wp.vec3d),
                        directions: wp.array(dtype=wp.vec3d), tmax: wp.array(dtype=wp.float64), center: wp.vec3d,
                        queue: wp.array(dtype=wp.int32), claimed: int, block: int, t_out: wp.array(dtype=float),
                        tri_out: wp.array(dtype=wp.int32), uv_out: wp.array(dtype=wp.vec2),
@@ -75,7 +74,7 @@ def closest_hit_kernel(g: Geometry, tri_object: wp.array(dtype=wp.int32), origin
 
 
 @wp.kernel
-def any_hit_kernel(g: Geometry, origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d),
+def any_hit_kernel(g: Bvh, origins: wp.array(dtype=wp.vec3d), directions: wp.array(dtype=wp.vec3d),
                    tmax: wp.array(dtype=wp.float64), center: wp.vec3d, queue: wp.array(dtype=wp.int32), claimed: int,
                    block: int, hit_out: wp.array(dtype=wp.uint8), bad: wp.array(dtype=wp.int32)):
     n = hit_out.shape[0]

@@ -8,20 +8,17 @@ run never leaves a broken image.
 """
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 
 import numpy as np
 from PIL import Image
 
+from raytrace.numerics import srgb_encode
+
 HDR_SUFFIXES = (".npy", ".hdr", ".exr")
 LDR_SUFFIXES = (".png",)
-
-
-def srgb_encode(x: np.ndarray) -> np.ndarray:
-    """The sRGB OETF on values in [0, 1]."""
-    x = np.clip(x, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
 
 
 def to_8bit(image: np.ndarray, exposure: float = 0.0) -> np.ndarray:
@@ -52,7 +49,6 @@ def atomic_write(path: str, write):
 
 def write_json(path: str, data, default=float):
     """Write ``data`` as indented JSON, atomically (stats files, benchmark results)."""
-    import json
 
     def write(p):
         with open(p, "w") as fh:
