@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -23,11 +24,13 @@ from importlib import resources
 import numpy as np
 from PIL import Image
 
-from raytrace.scene import shapes
+import trimesh
+
+from raytrace.scene import formats, shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_rgbe
 from raytrace.scene.schema import SceneError, Table
-from raytrace.scene.textures import load_texture
+from raytrace.scene.textures import Texture, load_texture
 
 #: ``Object.bake`` as the kernels see it: what a radiosity bake's per-vertex radiance holds
 BAKE_NONE = 0
@@ -146,6 +149,9 @@ class Scene:
     effects: dict = field(default_factory=dict)  # effect name → forced on/off, from [effects]
     environment: np.ndarray | None = None  # (H, W, 3) lat-long radiance seen by escaping rays
     textures: list = field(default_factory=list)  # raytrace.scene.textures.Texture, indexed by materials
+    unit: str = ""        # the length unit ("m", "mm", …; "" when the scene does not say)
+    warnings: list = field(default_factory=list)  # one-line notes of the load (unmapped features, defaults)
+    cameras: list = field(default_factory=list)   # (name, Camera) of every camera in an imported file
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):
@@ -208,14 +214,21 @@ class Scene:
         return v[f]
 
 
-def load_scene(scene, base_dir: str | None = None) -> Scene:
-    """Load and validate a scene from a TOML path or a dict.
+def load_scene(scene, base_dir: str | None = None, camera: str | int | None = None) -> Scene:
+    """Load and validate a scene: a file, a dict, a trimesh mesh or scene.
 
     Parameters
     ----------
-    scene : str | os.PathLike | dict | Scene
-        A path to a ``.toml`` file, or the same data as a dict (mesh files in a dict are resolved
-        against ``base_dir``, default the current directory). A :class:`Scene` is returned as is.
+    scene : str | os.PathLike | dict | trimesh.Trimesh | trimesh.Scene | Scene
+        A path to a ``.toml``, ``.glb``, ``.gltf`` or ``.obj`` file; the TOML layout as a dict
+        (mesh files in a dict are resolved against ``base_dir``, default the current directory; an
+        object may carry ``"mesh": trimesh.Trimesh``); or a trimesh mesh or scene, read like the
+        glTF it exports. A :class:`Scene` is returned as is.
+    camera : str | int, optional
+        glTF only: the camera by name or index (default: the first).
+
+    Notes on the load (features of a file that are not mapped, a default light) are printed to
+    stderr, one line each, and kept in ``Scene.warnings``.
 
     Raises
     ------
@@ -226,19 +239,43 @@ def load_scene(scene, base_dir: str | None = None) -> Scene:
         return scene
     if isinstance(scene, dict):
         return _parse(scene, "<dict>", base_dir)
+    if isinstance(scene, (trimesh.Trimesh, trimesh.Scene)):
+        return _imported(formats.read_trimesh(scene, camera), f"<trimesh.{type(scene).__name__}>", None)
     path = os.fspath(scene)
     if not os.path.isfile(path):
         raise SceneError(f"{path}: no such scene file")
+    if os.path.splitext(path)[1].lower() in formats.READERS:
+        return _imported(formats.read_file(path, camera), path, os.path.dirname(os.path.abspath(path)))
+    if camera is not None:
+        raise SceneError(f"{path}: camera: only a glTF file's cameras can be chosen")
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"{path}: not valid TOML: {e}") from None
-    return _parse(data, path, os.path.dirname(os.path.abspath(path)))
+    sc = _parse(data, path, os.path.dirname(os.path.abspath(path)))
+    _print_warnings(sc)
+    return sc
+
+
+def _imported(imp, source: str, base_dir: str | None) -> Scene:
+    sc = _parse(imp.data, source, base_dir)
+    sc.warnings = list(imp.warnings) + sc.warnings
+    sc.cameras = [(name, _camera(Table(source, f"cameras[{i}]", d))) for i, (name, d) in enumerate(imp.cameras)]
+    _print_warnings(sc)
+    return sc
+
+
+def _print_warnings(sc: Scene):
+    for w in sc.warnings:
+        print(f"{sc.source}: {w}", file=sys.stderr)
 
 
 def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
+    warnings = []
+    data = formats.expand_includes(data, source, base_dir, warnings)
     top = Table(source, "", data)
+    unit = top.string("unit", choices=tuple(formats.UNITS)) if top.has("unit") else ""
     render = dict(DEFAULT_RENDER)
     r = top.table("render")
     if r is not None:
@@ -259,7 +296,8 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     mats.finish()
     light_tables = top.tables("lights")
     lights = [_light(t) for t in light_tables]
-    objects = [_object(i, t, names, base_dir) for i, t in enumerate(top.tables("objects"))]
+    object_tables = top.tables("objects")
+    objects = [_object(i, t, names, base_dir) for i, t in enumerate(object_tables)]
     by_name = {o.name: i for i, o in enumerate(objects)}
     for t, light in zip(light_tables, lights):
         if light.kind == "area":
@@ -290,12 +328,12 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     if top.has("environment"):
         environment = _environment(top, base_dir)
     top.finish()
-    for t, o in zip(top.tables("objects"), objects):
+    for t, o in zip(object_tables, objects):
         m = materials[o.material]
         if max(m.kd_tex, m.ks_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
             t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
     return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
-                 textures)
+                 textures, unit, warnings)
 
 
 def _environment(t: Table, base_dir: str | None) -> np.ndarray:
@@ -343,7 +381,10 @@ def _camera(t: Table) -> Camera:
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
     tex = {}
     for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
-        if t.has(key):
+        if t.has(key) and isinstance(t.data[key], Texture):  # read by an importer (raytrace.scene.imported)
+            textures.append(t.raw(key))
+            tex[key] = len(textures) - 1
+        elif t.has(key):
             textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture")))
             tex[key] = len(textures) - 1
     if "bump_texture" in tex and "normal_texture" in tex:

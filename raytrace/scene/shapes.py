@@ -59,7 +59,9 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         v, f, n = bezier.tessellate(patches, t.number("resolution", 8, lo=1, hi=256, integer=True))
         return v, f, n, None
     if kind == "mesh":
-        if t.has("file"):
+        if t.has("mesh"):
+            mesh = _in_memory_mesh(t)
+        elif t.has("file"):
             mesh = _load_mesh_file(t, base_dir)
         else:
             v = np.asarray(t.raw("vertices", required=True), dtype=object)
@@ -119,6 +121,17 @@ def _uvs(mesh, kind: str, vertices: np.ndarray):
     if uv is not None and len(uv) == len(vertices):
         return np.asarray(uv, np.float64)
     return None
+
+
+def _in_memory_mesh(t: Table) -> trimesh.Trimesh:
+    """An object dict's ``"mesh"``: a trimesh.Trimesh (its vertex normals and UVs are used) or a
+    trimesh.Scene (its geometry concatenated in world space)."""
+    mesh = t.raw("mesh")
+    if isinstance(mesh, trimesh.Scene):
+        mesh = mesh.to_geometry() if hasattr(mesh, "to_geometry") else mesh.dump(concatenate=True)
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        t.fail(f"expected a trimesh.Trimesh with triangles, got {type(mesh).__name__}", "mesh")
+    return mesh
 
 
 def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
