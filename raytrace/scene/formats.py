@@ -71,7 +71,8 @@ def expand_includes(data: dict, source: str, base_dir: str | None, warnings: lis
     unit = data.get("unit")
     for i, o in enumerate(objs):
         if not (isinstance(o, dict) and o.get("type") == "scene"):
-            out["objects"].append(o)
+            # the default name follows the object's place in the file, not in the expanded list
+            out["objects"].append(o if "name" in o or not isinstance(o, dict) else {**o, "name": f"object{i}"})
             continue
         t = Table(source, f"objects[{i}]", o)
         t.string("type")

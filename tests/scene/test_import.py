@@ -1,0 +1,165 @@
+"""Imported scenes in TOML (type = "scene"), units, Python objects, and glTF ≡ TOML renders."""
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import raytrace
+from raytrace import SceneError
+from raytrace.scene.model import shipped_scene
+from gltf_files import QUAD_F, QUAD_V, Gltf
+
+TOML_HEAD = """
+[camera]
+position = [0, 0, 5]
+look_at = [0, 0, 0]
+
+[materials.mine]
+kd = [0.1, 0.2, 0.3]
+"""
+
+
+def room(tmp_path, emissive=False):
+    g = Gltf()
+    red = g.add("materials", {"name": "Red", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0, 0, 1],
+                                                                      "metallicFactor": 0}})
+    glow = g.add("materials", {"name": "Glow", "emissiveFactor": [1, 1, 1]})
+    g.node(mesh=g.mesh(QUAD_V, QUAD_F, material=red), name="wall")
+    g.node(mesh=g.mesh(QUAD_V, QUAD_F, material=glow), name="lamp", translation=[0, 0, 1])
+    g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=math.pi)}},
+           translation=[0, 0, 2])
+    return g.write(tmp_path / "room.glb")
+
+
+def test_toml_includes_a_gltf_with_transforms_and_overrides(tmp_path):
+    room(tmp_path)
+    (tmp_path / "s.toml").write_text(TOML_HEAD + """
+[[objects]]
+name = "room"
+type = "scene"
+file = "room.glb"
+transforms = [{ translate = [10, 0, 0] }]
+materials = { "Red" = "mine" }
+
+[[objects]]
+type = "box"
+material = "mine"
+""")
+    sc = raytrace.load_scene(tmp_path / "s.toml")
+    names = [o.name for o in sc.objects]
+    assert names == ["room/wall", "room/lamp", "object1"]
+    wall = sc.objects[0]
+    assert sc.materials[wall.material].name == "mine"
+    np.testing.assert_allclose(wall.vertices, np.asarray(QUAD_V) + [10, 0, 0])
+    lamp = sc.objects[1]
+    assert sc.materials[lamp.material].name == "room/Glow"
+    kinds = sorted((x.kind, x.object) for x in sc.lights)
+    assert kinds == [("area", "room/lamp"), ("point", None)]
+    point = next(x for x in sc.lights if x.kind == "point")
+    np.testing.assert_allclose(point.position, [10, 0, 2])
+    np.testing.assert_allclose(point.intensity, 1)
+    assert sc.unit == ""
+
+
+def test_units_convert_included_files(tmp_path):
+    room(tmp_path)
+    (tmp_path / "s.toml").write_text('unit = "mm"\n' + TOML_HEAD + """
+[[objects]]
+type = "scene"
+file = "room.glb"
+""")
+    sc = raytrace.load_scene(tmp_path / "s.toml")
+    assert sc.unit == "mm"
+    np.testing.assert_allclose(np.abs(sc.objects[0].vertices).max(), 1000)
+    point = next(x for x in sc.lights if x.kind == "point")
+    np.testing.assert_allclose(point.position, [0, 0, 2000])
+    np.testing.assert_allclose(point.intensity, 1e6)   # lit as in the file: I/d² unchanged
+
+
+@pytest.mark.parametrize("extra,match", [
+    ('unit = "furlong"\n', r"unit: 'furlong' is not one of m, cm, mm"),
+])
+def test_unit_is_checked(tmp_path, extra, match):
+    (tmp_path / "s.toml").write_text(extra + TOML_HEAD + '[[objects]]\ntype = "box"\nmaterial = "mine"\n')
+    with pytest.raises(SceneError, match=match):
+        raytrace.load_scene(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize("obj,match", [
+    ('file = "room.glb"\ncolour = 1', r"objects\[0\].colour: unknown key 'colour'"),
+    ('file = "nope.glb"', r"objects\[0\].file: no such file"),
+    ('file = "room.glb"\nmaterials = { "Blue" = "mine" }', r"objects\[0\].materials.Blue: '.*room.glb' has no material 'Blue' \(it has: Red, Glow\)|has no material 'Blue'"),
+    ('file = "room.glb"\nmaterials = { "Red" = "nope" }', r"objects\[0\].materials.Red: unknown material 'nope'"),
+])
+def test_include_errors(tmp_path, obj, match):
+    room(tmp_path)
+    (tmp_path / "s.toml").write_text(TOML_HEAD + '[[objects]]\ntype = "scene"\n' + obj + "\n")
+    with pytest.raises(SceneError, match=match):
+        raytrace.load_scene(tmp_path / "s.toml")
+
+
+def test_trimesh_objects_in_python(tmp_path):
+    box = trimesh.creation.box()
+    sc = raytrace.load_scene(box)
+    assert sc.triangle_count == 12 and sc.source == "<trimesh.Trimesh>"
+    two = trimesh.Scene()
+    two.add_geometry(box, node_name="a")
+    two.add_geometry(trimesh.creation.icosphere(1), node_name="b", transform=trimesh.transformations.translation_matrix([3, 0, 0]))
+    sc = raytrace.load_scene(two)
+    assert sc.triangle_count == 12 + 80 and sc.bounds[1][0] == pytest.approx(4)
+    d = {"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]}, "materials": {"m": {"kd": 0.5}},
+         "objects": [{"type": "mesh", "mesh": box, "material": "m"}]}
+    assert raytrace.load_scene(d).triangle_count == 12
+    d["objects"][0]["mesh"] = "box"
+    with pytest.raises(SceneError, match=r"objects\[0\].mesh: expected a trimesh.Trimesh"):
+        raytrace.load_scene(d)
+
+
+def test_shipped_scene_names():
+    from raytrace import scenes
+    assert scenes.path("spheres") == shipped_scene("spheres.toml")
+    assert "cornell_box" in scenes.names()
+    with pytest.raises(SceneError, match="no shipped scene 'nope'"):
+        scenes.path("nope")
+
+
+def test_gltf_and_toml_render_the_same(tmp_path):
+    """The same quad, material, camera and light written both ways give the same image."""
+    g = Gltf()
+    mat = g.add("materials", {"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.5, 0.25, 1],
+                                                       "metallicFactor": 0, "roughnessFactor": 0.5}})
+    v = np.asarray(QUAD_V, float) * 2
+    g.node(mesh=g.mesh(v, QUAD_F, material=mat), name="quad")
+    g.add("cameras", {"type": "perspective", "perspective": {"yfov": math.radians(40), "aspectRatio": 4 / 3, "znear": 0.1}})
+    g.node(camera=0, translation=[0, 0, 6])
+    g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=20 * math.pi)}},
+           translation=[1, 2, 3])
+    sg = raytrace.load_scene(g.write(tmp_path / "quad.glb"))
+    m = sg.materials[0]
+    toml = f"""
+[camera]
+position = [0, 0, 6]
+look_at = [0, 0, 5]
+fov = 40
+[materials.m]
+kd = [0.8, 0.5, 0.25]
+ks = {float(m.ks[0])!r}
+shininess = {float(m.shininess)!r}
+kr = {float(m.kr[0])!r}
+[[lights]]
+type = "point"
+position = [1, 2, 3]
+intensity = 20
+[[objects]]
+type = "polygons"
+material = "m"
+polygons = [[[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]]]
+"""
+    (tmp_path / "quad.toml").write_text(toml)
+    st = raytrace.load_scene(tmp_path / "quad.toml")
+    np.testing.assert_allclose(m.ks, 0.04 * 0.75) and np.testing.assert_allclose(m.kr, 0.04 * 0.25)
+    a = raytrace.render(sg, width=32, height=24, spp=1, device="cpu").image
+    b = raytrace.render(st, width=32, height=24, spp=1, device="cpu").image
+    assert a.max() > 0.05
+    np.testing.assert_allclose(a, b, atol=1e-6)
