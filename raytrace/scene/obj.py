@@ -75,6 +75,8 @@ def read(path: str, standalone: bool = True) -> Imported:
                     note("free-form curves and surfaces")
                 elif key not in ("o", "g", "s", "mg", "vp", "deg", "parm", "end", "trim", "hole", "bmat", "step"):
                     note(f"statement '{key}'")
+            except SceneError:
+                raise
             except (ValueError, IndexError):
                 fail(line_no, f"cannot read '{line.strip()[:60]}'")
     verts = np.asarray(v, np.float64).reshape(-1, 3)
@@ -113,7 +115,7 @@ def read(path: str, standalone: bool = True) -> Imported:
 
 def _corner(token: str, nv: int, nt: int, nn: int, line_no: int, fail):
     out = []
-    for k, (s, count, what) in enumerate(zip((token.split("/") + ["", ""])[:3], (nv, nt, nn), ("vertex", "texture", "normal"))):
+    for k, (s, count, what) in enumerate(zip((token.split("/") + ["", ""])[:3], (nv, nt, nn), ("vertex", "texture coordinate", "normal"))):
         if s == "":
             if k == 0:
                 fail(line_no, f"face corner '{token}' has no vertex index")
@@ -122,7 +124,7 @@ def _corner(token: str, nv: int, nt: int, nn: int, line_no: int, fail):
         i = int(s)
         j = i - 1 if i > 0 else count + i
         if i == 0 or not 0 <= j < count:
-            fail(line_no, f"{what} index {i} out of range for {count} {what}s")
+            fail(line_no, f"{what} index {i} out of range for {count} {'vertices' if k == 0 else what + 's'}")
         out.append(j)
     return tuple(out)
 
@@ -167,6 +169,8 @@ def _read_mtl(path: str, line_no: int, obj_path: str, note) -> dict:
                     note(parts[0])
                 else:
                     note(f"MTL statement '{parts[0]}'")
+            except SceneError:
+                raise
             except (ValueError, IndexError):
                 raise SceneError(f"{path}: line {n}: cannot read '{line.strip()[:60]}'") from None
     return {name: _material(name, m, path, os.path.dirname(os.path.abspath(path)), note) for name, m in raw.items()}
