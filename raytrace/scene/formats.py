@@ -52,11 +52,30 @@ def read_trimesh(mesh, camera=None) -> Imported:
     """A trimesh.Trimesh or trimesh.Scene, through its GLB export."""
     scene = mesh if isinstance(mesh, trimesh.Scene) else trimesh.Scene(mesh)
     label = f"<trimesh.{type(mesh).__name__}>"
+    notes = []
     try:
         data = scene.export(file_type="glb")
-    except Exception as e:  # trimesh raises many kinds; the user needs one line
-        raise SceneError(f"{label}: cannot export to glTF: {e}".splitlines()[0]) from None
-    return gltf.read("", camera=camera, data=data, label=label)
+    except Exception:  # colour visuals need optional trimesh dependencies to export: drop them
+        plain = trimesh.Scene()
+        for node in scene.graph.nodes_geometry:
+            transform, key = scene.graph[node]
+            g = scene.geometry[key]
+            if isinstance(getattr(g, "visual", None), trimesh.visual.ColorVisuals):
+                g = trimesh.Trimesh(g.vertices, g.faces, process=False)
+                notes.append("trimesh face/vertex colours")
+            plain.add_geometry(g, node_name=node, transform=transform)
+        scene = plain
+        try:
+            data = scene.export(file_type="glb")
+        except Exception as e:  # trimesh raises many kinds; the user needs one line
+            raise SceneError(f"{label}: cannot export to glTF: {e}".splitlines()[0]) from None
+    imp = gltf.read("", camera=camera, data=data, label=label)
+    if notes:
+        if imp.warnings and imp.warnings[0].startswith("not mapped: "):
+            imp.warnings[0] = f"not mapped: {notes[0]}, " + imp.warnings[0][len("not mapped: "):]
+        else:
+            imp.warnings.insert(0, f"not mapped: {notes[0]}")
+    return imp
 
 
 def expand_includes(data: dict, source: str, base_dir: str | None, warnings: list) -> dict:

@@ -238,7 +238,9 @@ def load_scene(scene, base_dir: str | None = None, camera: str | int | None = No
     if isinstance(scene, Scene):
         return scene
     if isinstance(scene, dict):
-        return _parse(scene, "<dict>", base_dir)
+        sc = _parse(scene, "<dict>", base_dir)
+        _print_warnings(sc)
+        return sc
     if isinstance(scene, (trimesh.Trimesh, trimesh.Scene)):
         return _imported(formats.read_trimesh(scene, camera), f"<trimesh.{type(scene).__name__}>", None)
     path = os.fspath(scene)

@@ -9,7 +9,7 @@ Primitive parameters (all lengths in scene units):
 type            parameters (default)                                              smooth by default
 ==============  ================================================================  ==================
 ``mesh``        ``file`` (OBJ, PLY, STL, GLB/glTF, … anything trimesh reads), or  no
-                inline ``vertices`` + ``faces``
+                inline ``vertices`` + ``faces``, or (Python) ``mesh``: a Trimesh
 ``polygons``    ``polygons``: list of planar convex polygons, each a list of       no
                 vertices, counter-clockwise seen from the front (fan-triangulated)
 ``quad``        ``size`` [w, h] ([1, 1]); in the z = 0 plane, centred, facing +z    no

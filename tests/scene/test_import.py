@@ -116,6 +116,13 @@ def test_trimesh_objects_in_python(tmp_path):
         raytrace.load_scene(d)
 
 
+def test_trimesh_colours_are_warned_not_fatal():
+    b = trimesh.creation.box()
+    b.visual.face_colors = [200, 50, 50, 255]
+    sc = raytrace.load_scene(b)
+    assert sc.triangle_count == 12 and "colours" in sc.warnings[0]
+
+
 def test_shipped_scene_names():
     from raytrace import scenes
     assert scenes.path("spheres") == shipped_scene("spheres.toml")
