@@ -170,3 +170,21 @@ polygons = [[[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]]]
     b = raytrace.render(st, width=32, height=24, spp=1, device="cpu").image
     assert a.max() > 0.05
     np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def test_command_lines_take_gltf_and_obj(tmp_path, capsys):
+    """raytrace render/info and radiosity bake load a .glb (and an .obj) as the whole scene."""
+    from radiosity.tools.cli import main as radiosity_main
+    from raytrace.tools.cli import main as raytrace_main
+    path = room(tmp_path)
+    assert raytrace_main(["info", path]) == 0
+    assert "room" not in capsys.readouterr().err   # the scene has a light: no default-light note
+    assert raytrace_main(["render", path, "-o", str(tmp_path / "r.png"), "--width", "16", "--height", "12",
+                          "--spp", "1", "--device", "cpu", "-q"]) == 0
+    assert (tmp_path / "r.png").is_file()
+    assert radiosity_main(["bake", path, "-o", str(tmp_path / "b.glb"), "--max-patch-area", "4",
+                           "--device", "cpu", "-q"]) == 0
+    assert (tmp_path / "b.npz").is_file()
+    trimesh.creation.box().export(tmp_path / "box.obj")
+    assert raytrace_main(["info", str(tmp_path / "box.obj")]) == 0
+    assert raytrace_main(["info", str(tmp_path / "missing.glb")]) == 2
