@@ -8,7 +8,7 @@ import trimesh
 
 import raytrace
 from raytrace import SceneError
-from gltf_files import QUAD_F, QUAD_UV, QUAD_V, Gltf
+from gltf_files import QUAD_F, QUAD_UV, QUAD_V, USHORT, Gltf
 
 
 def quad_file(tmp_path, name="q.glb", material=None, **mesh_kw):
@@ -265,3 +265,38 @@ def test_not_gltf(tmp_path):
     (tmp_path / "x.gltf").write_text("{nope")
     with pytest.raises(SceneError, match=r"x.gltf: \(top level\): neither a GLB nor glTF JSON"):
         raytrace.load_scene(tmp_path / "x.gltf")
+
+
+def test_sparse_and_normalized_accessors(tmp_path):
+    g = Gltf()
+    pos = g.accessor(np.asarray(QUAD_V, float))
+    # sparse: vertex 2 moved to (2, 2, 0) by a sparse substitution
+    idx_view = g.accessor(np.array([2]), 5125)
+    val_view = g.accessor(np.array([[2.0, 2.0, 0.0]]))
+    g.doc["accessors"][pos]["sparse"] = {
+        "count": 1, "indices": {"bufferView": g.doc["accessors"][idx_view]["bufferView"], "componentType": 5125},
+        "values": {"bufferView": g.doc["accessors"][val_view]["bufferView"]}}
+    uv = g.accessor(np.array([[0, 65535], [65535, 65535], [65535, 0], [0, 0]]), USHORT, normalized=True)
+    ind = g.accessor(np.asarray(QUAD_F).ravel(), 5125)
+    g.doc["meshes"].append({"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": ind}]})
+    g.doc["extensionsUsed"] = g.doc["extensionsRequired"] = ["KHR_mesh_quantization"]
+    g.node(mesh=0)
+    sc = load(g, tmp_path)
+    np.testing.assert_allclose(sc.objects[0].vertices[2], [2, 2, 0])
+    np.testing.assert_allclose(sc.objects[0].uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert not any(w.startswith("not mapped") for w in sc.warnings)   # the quantized file maps fully
+
+
+def test_sampler_wrap_and_znear(tmp_path):
+    g = Gltf()
+    tex = g.image(np.full((2, 2, 3), 128))
+    g.doc["samplers"] = [{"wrapS": 33071, "wrapT": 33071, "magFilter": 9728}]
+    g.doc["textures"][tex]["sampler"] = 0
+    mat = g.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": tex}}})
+    g.node(mesh=g.mesh(QUAD_V, QUAD_F, uvs=QUAD_UV, material=mat))
+    g.add("cameras", {"type": "perspective", "perspective": {"yfov": 1.0, "znear": 10.0}})
+    g.node(camera=0, translation=[0, 0, 3])
+    sc = load(g, tmp_path)
+    t = sc.textures[sc.materials[0].kd_tex]
+    assert t.wrap == 1 and t.nearest
+    assert "znear" in sc.warnings[0]
