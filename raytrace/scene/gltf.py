@@ -15,9 +15,11 @@ import io
 import math
 
 import numpy as np
+from PIL import Image
 
 from raytrace.scene.gltf_data import Container
 from raytrace.scene.imported import DEFAULT_MATERIAL, DEFAULT_WIDTH, Imported, finish_standalone, make_mesh
+from raytrace.scene.schema import SceneError
 from raytrace.scene.textures import WRAP_CLAMP, WRAP_REPEAT, Texture
 
 #: extensions this reader maps (a file may require these)
@@ -34,10 +36,17 @@ def read(path: str, camera=None, standalone: bool = True, data: bytes | None = N
     ``camera`` picks a camera by name or index (default: the first in node order); ``standalone``
     adds what a scene on its own needs (a camera, a light: :func:`~raytrace.scene.imported.finish_standalone`).
     """
-    return _Reader(path, data, label or path).scene(camera, standalone)
+    try:
+        return _Reader(path, data, label or path).scene(camera, standalone)
+    except SceneError:
+        raise
+    except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:  # JSON of the wrong shape
+        raise SceneError(f"{label or path}: malformed glTF ({type(e).__name__}: {e})".splitlines()[0]) from None
 
 
 class _Reader(Container):
+    """The mapping of one glTF document onto a scene dict (docs/scene-format.md)."""
+
     # -- textures and materials --------------------------------------------------------------------
     def texture(self, info: dict, where: str, srgb: bool) -> Texture:
         if not isinstance(info, dict) or "index" not in info:
@@ -55,7 +64,6 @@ class _Reader(Container):
             data, img = self.image_bytes(src, f"textures[{info['index']}].source")
             iw = f"images[{src}]"
             try:
-                from PIL import Image
                 c = np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), np.float64) / 255.0
             except Exception as e:  # a broken image is one line for the user
                 self.fail(iw, f"cannot decode the image: {e}".splitlines()[0])
@@ -101,9 +109,8 @@ class _Reader(Container):
             out["normal_texture"] = self.texture(m["normalTexture"], f"{w}.normalTexture", False)
             if m["normalTexture"].get("scale", 1.0) != 1.0:
                 self.note("normalTexture.scale")
-        for key, what in (("metallicRoughnessTexture", "metallicRoughnessTexture"),):
-            if key in pbr:
-                self.note(what)
+        if "metallicRoughnessTexture" in pbr:
+            self.note("metallicRoughnessTexture")
         for key in ("occlusionTexture", "emissiveTexture"):
             if key in m:
                 self.note(key)

@@ -300,3 +300,9 @@ def test_sampler_wrap_and_znear(tmp_path):
     t = sc.textures[sc.materials[0].kd_tex]
     assert t.wrap == 1 and t.nearest
     assert "znear" in sc.warnings[0]
+
+
+def test_json_of_the_wrong_shape_is_one_line(tmp_path):
+    def edit(g):
+        g.doc["nodes"][0]["children"] = 3
+    assert "model.glb: malformed glTF" in broken(tmp_path, edit)
