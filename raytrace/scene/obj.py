@@ -41,7 +41,7 @@ def read(path: str, standalone: bool = True) -> Imported:
     base = os.path.dirname(os.path.abspath(path))
     v, vt, vn = [], [], []
     groups: dict[str, list] = {}          # material name → [(vi, ti, ni) corner triples]
-    current, libraries = None, {}
+    current, libraries, smooth, smoothed = None, {}, False, set()
     with open(path, encoding="utf-8", errors="replace") as fh:
         for line_no, line in enumerate(fh, 1):
             parts = line.split("#", 1)[0].split()
@@ -62,8 +62,12 @@ def read(path: str, standalone: bool = True) -> Imported:
                         fail(line_no, "a face needs at least 3 corners")
                     corners = [_corner(c, len(v), len(vt), len(vn), line_no, fail) for c in args]
                     tris = groups.setdefault(current, [])
+                    if smooth:
+                        smoothed.add(current)
                     for k in range(1, len(corners) - 1):
                         tris.append((corners[0], corners[k], corners[k + 1]))
+                elif key == "s":
+                    smooth = bool(args) and args[0].lower() not in ("off", "0")
                 elif key == "usemtl":
                     current = " ".join(args)
                 elif key == "mtllib":
@@ -73,7 +77,7 @@ def read(path: str, standalone: bool = True) -> Imported:
                     note("lines and points")
                 elif key in ("curv", "curv2", "surf", "cstype"):
                     note("free-form curves and surfaces")
-                elif key not in ("o", "g", "s", "mg", "vp", "deg", "parm", "end", "trim", "hole", "bmat", "step"):
+                elif key not in ("o", "g", "mg", "vp", "deg", "parm", "end", "trim", "hole", "bmat", "step"):
                     note(f"statement '{key}'")
             except SceneError:
                 raise
@@ -101,7 +105,8 @@ def read(path: str, standalone: bool = True) -> Imported:
             normals = None
         obj_name = name if name not in {o["name"] for o in data["objects"]} else f"{name}#{len(data['objects'])}"
         data["objects"].append({"name": obj_name, "type": "mesh", "material": name,
-                                "mesh": make_mesh(verts[uniq[:, 0]], faces, normals, uvs), "smooth": normals is not None})
+                                "mesh": make_mesh(verts[uniq[:, 0]], faces, normals, uvs),
+                                "smooth": normals is not None or mat in smoothed})
         if np.any(np.asarray(data["materials"][name].get("emission", 0)) > 0):
             data["lights"].append({"type": "area", "object": obj_name})
     if not data["objects"]:

@@ -107,3 +107,10 @@ def test_bad_files(tmp_path, obj, mtl, match):
     with pytest.raises(SceneError, match=match) as e:
         load(tmp_path, mtl, obj=obj)
     assert "\n" not in str(e.value)
+
+
+def test_smoothing_groups_without_normals(tmp_path):
+    (tmp_path / "s.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 1\ns 1\nf 1 2 3\nf 2 4 3\n")
+    (tmp_path / "f.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\ns off\nf 1 2 3\n")
+    assert raytrace.load_scene(tmp_path / "s.obj").objects[0].smooth
+    assert not raytrace.load_scene(tmp_path / "f.obj").objects[0].smooth
