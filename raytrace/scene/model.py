@@ -2,12 +2,17 @@
 
 A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-format.md``)::
 
+    unit = "mm"                         # optional: the length unit (m, cm, mm, km, in, ft)
     ambient = [0.05, 0.05, 0.05]        # I_a, the ambient light
     [render]   width/height/spp/max_depth/cutoff/exposure/gather defaults for this scene
     [camera]   type, position, look_at, up, fov (perspective) or view_height (orthographic)
     [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission
     [[lights]] type = point | spot | directional, intensity, position/direction, ...
     [[objects]] name, type, material, smooth, transforms, + the type's parameters
+    [[objects]] type = "scene", file = "room.glb": a glTF/OBJ file's objects (raytrace.scene.formats)
+
+A ``.glb``, ``.gltf`` or ``.obj`` file, or a trimesh mesh or scene, is read into the same layout
+(:mod:`raytrace.scene.gltf`, :mod:`raytrace.scene.obj`) and parsed like a dict.
 
 :func:`load_scene` returns a :class:`Scene`; every problem is a one-line :class:`SceneError`.
 """
@@ -22,9 +27,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
-from PIL import Image
-
 import trimesh
+from PIL import Image
 
 from raytrace.scene import formats, shapes
 from raytrace.scene.effect_names import EFFECTS
