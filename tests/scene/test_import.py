@@ -142,6 +142,11 @@ def test_gltf_and_toml_render_the_same(tmp_path):
     g.node(camera=0, translation=[0, 0, 6])
     g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=20 * math.pi)}},
            translation=[1, 2, 3])
+    metal = g.add("materials", {"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1], "roughnessFactor": 0}})
+    g.node(mesh=g.mesh(np.asarray(QUAD_V, float) * 0.5, QUAD_F, material=metal), name="mirror", translation=[0, 0, 1])
+    g.node(extensions={"KHR_lights_punctual": {"light": g.light(
+        type="spot", intensity=30 * math.pi, spot={"innerConeAngle": math.radians(10), "outerConeAngle": math.radians(20)})}},
+        translation=[-1, 0, 4])
     sg = raytrace.load_scene(g.write(tmp_path / "quad.glb"))
     m = sg.materials[0]
     toml = f"""
@@ -158,10 +163,24 @@ kr = {float(m.kr[0])!r}
 type = "point"
 position = [1, 2, 3]
 intensity = 20
+[materials.metal]
+kd = 0
+kr = [0.9, 0.8, 0.7]
+[[lights]]
+type = "spot"
+position = [-1, 0, 4]
+direction = [0, 0, -1]
+inner_angle = 10
+outer_angle = 20
+intensity = 30
 [[objects]]
 type = "polygons"
 material = "m"
 polygons = [[[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]]]
+[[objects]]
+type = "polygons"
+material = "metal"
+polygons = [[[-0.5, -0.5, 1], [0.5, -0.5, 1], [0.5, 0.5, 1], [-0.5, 0.5, 1]]]
 """
     (tmp_path / "quad.toml").write_text(toml)
     st = raytrace.load_scene(tmp_path / "quad.toml")
@@ -188,3 +207,20 @@ def test_command_lines_take_gltf_and_obj(tmp_path, capsys):
     trimesh.creation.box().export(tmp_path / "box.obj")
     assert raytrace_main(["info", str(tmp_path / "box.obj")]) == 0
     assert raytrace_main(["info", str(tmp_path / "missing.glb")]) == 2
+
+
+def test_toml_includes_an_obj(tmp_path):
+    (tmp_path / "t.mtl").write_text("newmtl Glass\nKd 1 1 1\nNi 1.5\nillum 4\nnewmtl Clay\nKd 0.5 0.5 0.5\n")
+    (tmp_path / "t.obj").write_text("mtllib t.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"
+                                    "usemtl Glass\nf 1 2 3\nusemtl Clay\nf 2 4 3\n")
+    (tmp_path / "s.toml").write_text('unit = "mm"\n' + TOML_HEAD + """
+[[objects]]
+name = "t"
+type = "scene"
+file = "t.obj"
+transforms = [{ scale = 2 }]
+materials = { "Glass" = "mine" }
+""")
+    sc = raytrace.load_scene(tmp_path / "s.toml")
+    assert [(o.name, sc.materials[o.material].name) for o in sc.objects] == [("t/Glass", "mine"), ("t/Clay", "t/Clay")]
+    np.testing.assert_allclose(sc.bounds, [[0, 0, 0], [2, 2, 0]])   # OBJ has no unit: not converted
