@@ -13,7 +13,8 @@ import sys
 from raytrace.render.film import write_json
 from raytrace.render.host import check_device, check_image_paths
 from raytrace.render.host import render as render_image
-from raytrace.scene.model import Scene, load_scene
+from raytrace.scene.model import Scene
+from raytrace.scene.loading import load_scene
 
 from radiosity import quality as quality_mod
 from radiosity import vertex_bake

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from raytrace.accel.accel import Accel, trace
-from raytrace.scene.model import load_scene
+from raytrace.scene.loading import load_scene
 
 from radiosity import solver as solver_mod
 from radiosity import clustered

@@ -31,7 +31,8 @@ import math
 from raytrace.fits import evaluate
 from raytrace.render.quality import (PRESETS, QUALITIES, check_request, flags, in_range, load_models,  # noqa: F401
                                      machine, models_name, need, requested, rule, select, series)
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import shipped_scene
+from raytrace.scene.loading import load_scene
 
 from radiosity import clustered, pipeline
 from radiosity.form_factors import scene_patches

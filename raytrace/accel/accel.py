@@ -17,7 +17,8 @@ from raytrace.accel.intersect import Bvh
 from raytrace.accel.mesh import Mesh
 from raytrace.parallel import launch_claimed
 from raytrace.accel.query_kernels import any_hit_kernel, closest_hit_kernel
-from raytrace.scene.model import Scene, load_scene
+from raytrace.scene.model import Scene
+from raytrace.scene.loading import load_scene
 
 
 def default_device() -> str:

@@ -25,7 +25,8 @@ from raytrace.parallel import chunk_size, launch_chunked, load_kernel, worker_co
 from raytrace.progress import Progress
 from raytrace.render.device_scene import lights_table, materials_table, texture_table
 from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, save_image, write_json
-from raytrace.scene.model import DEFAULT_RENDER, Scene, load_scene
+from raytrace.scene.model import DEFAULT_RENDER, Scene
+from raytrace.scene.loading import load_scene
 
 
 @dataclass

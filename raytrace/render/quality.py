@@ -37,7 +37,8 @@ import os
 
 from raytrace.fits import evaluate
 from raytrace.render.sampling import is_square
-from raytrace.scene.model import load_scene, with_shadow_samples
+from raytrace.scene.model import with_shadow_samples
+from raytrace.scene.loading import load_scene
 
 MODELS_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "cost_models.json")
 QUALITIES = ("draft", "default", "high")

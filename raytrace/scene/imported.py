@@ -4,7 +4,7 @@ A reader (:mod:`raytrace.scene.gltf`, :mod:`raytrace.scene.obj`) turns a file in
 :class:`Imported`: ``data`` is the same dict a TOML file would give, except that an object's
 geometry is an in-memory ``"mesh": trimesh.Trimesh`` (world space, vertex normals in its cache,
 UVs in ``visual.uv``) and a material's textures are :class:`~raytrace.scene.textures.Texture`
-objects. :func:`raytrace.scene.model.load_scene` parses it like any other scene dict, so every
+objects. :func:`raytrace.scene.loading.load_scene` parses it like any other scene dict, so every
 check of the TOML loader applies to imported scenes too.
 
 A file with no camera gets one that frames its bounds (:func:`framing_camera`); one with no light

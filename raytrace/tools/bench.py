@@ -22,7 +22,8 @@ from raytrace.accel.accel import Accel, occluded, trace
 from raytrace.parallel import worker_count
 from raytrace.render.camera import camera_params
 from raytrace.render.film import write_json
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import shipped_scene
+from raytrace.scene.loading import load_scene
 from raytrace.tools import cli_args
 from raytrace.tools.embree_ref import EmbreeReference
 

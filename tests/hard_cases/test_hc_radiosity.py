@@ -14,7 +14,8 @@ import radiosity
 from radiosity import analytic
 from radiosity.form_factors import sample_points
 from radiosity.pipeline import reciprocity_total
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import shipped_scene
+from raytrace.scene.loading import load_scene
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 

@@ -10,7 +10,8 @@ from radiosity import solver
 from radiosity.form_factors import compute_form_factors, sample_points, scene_patches
 from radiosity.patches import subdivide, subdivide_nested
 from raytrace.accel.accel import Accel
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import shipped_scene
+from raytrace.scene.loading import load_scene
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 FACING = [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1]}]   # faces −z, 1 above

@@ -7,7 +7,7 @@ import radiosity
 import raytrace
 from radiosity import analytic
 from radiosity.two_pass import baked_scene
-from raytrace.scene.model import load_scene
+from raytrace.scene.loading import load_scene
 
 RHO, L = 0.6, 5.0
 

@@ -14,7 +14,7 @@ from raytrace.render.sampling import PixelSample
 from raytrace.render.shading import Lights, Materials
 from raytrace.render.stages import RAY_REFLECTION, RayStack, RenderSettings, make_stages
 from raytrace.render.texture_sampling import TextureTable
-from raytrace.scene.model import load_scene
+from raytrace.scene.loading import load_scene
 
 KA, KD, KS, KR, N, IA, I, E = 0.2, np.array([0.6, 0.5, 0.4]), 0.3, 0.5, 8.0, 0.25, 7.0, 0.05
 LIGHT = np.array([0.7, -0.4, 2.5])

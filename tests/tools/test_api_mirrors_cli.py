@@ -12,7 +12,8 @@ from PIL import Image
 import radiosity
 import raytrace
 from radiosity.tools import cli as radiosity_cli
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import shipped_scene
+from raytrace.scene.loading import load_scene
 from raytrace.tools import cli as raytrace_cli
 from raytrace.tools import cli_args
 
