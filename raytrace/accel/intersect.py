@@ -24,6 +24,8 @@ Zero-area triangles are left out of the BVH (they cannot be hit); each leaf slot
 triangle's id and float32 vertices. Ties in t go to the lower triangle id, whatever order the BVH
 visits them in.
 """
+from typing import Any
+
 import warp as wp
 
 from raytrace import numerics
@@ -247,35 +249,58 @@ def closest_hit(g: Bvh, o: wp.vec3, d: wp.vec3, tmax: float) -> Hit:
     return h
 
 
+def any_hit_where(accept):
+    """The any-hit query restricted to the triangles ``accept`` admits: a Warp function
+    ``(g, o, d, tmax, ctx) -> int``, the id of a triangle on the ray o + t·d with 0 < t < tmax for
+    which the Warp function ``accept(ctx, tri, p0, p1, p2) -> bool`` holds (its id and float32
+    vertices; ``ctx`` is the caller's, of any type), or -1 when there is none. The traversal is
+    :func:`any_hit`'s (which is this query admitting every triangle); among several admitted
+    hits it returns the first it meets."""
+
+    def query(g: Bvh, o: wp.vec3, d: wp.vec3, tmax: float, ctx: Any) -> int:
+        r = shear_ray(o, d)
+        inv = safe_inv(d)
+        nf = near_far(inv)
+        octant = octant_of(inv)
+        st_ref = vec_wide_stack_i()
+        sp = int(0)
+        ref = int(0)
+        while True:
+            if ref >= 0:
+                tq = wide_entries(g, ref, nf, o, inv, tmax)
+                ch = g.wide_child[ref]
+                pm = g.wide_order[8 * ref + octant]
+                for q in range(BVH_WIDTH):
+                    j = order_slot(pm, q)
+                    if tq[j] < MISS and ch[j] != 0:
+                        st_ref[sp] = ch[j]
+                        sp += 1
+            else:
+                s0 = leaf_start(ref)
+                for k in range(s0, s0 + leaf_count(ref)):
+                    lt = g.leaf_tris[k]
+                    if accept(ctx, lt.tri, lt.p0, lt.p1, lt.p2):
+                        res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, tmax)
+                        if res[0] > 0.0 and res[0] < tmax:
+                            return lt.tri
+            if sp == 0:
+                break
+            sp -= 1
+            ref = st_ref[sp]
+        return -1
+
+    return wp.func(query, name=f"any_hit_where_{accept.key.replace('.', '_')}", module="unique")
+
+
+@wp.func
+def admit_all(ctx: int, tri: int, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3) -> bool:
+    return True
+
+
+_any_hit_all = any_hit_where(admit_all)
+
+
 @wp.func
 def any_hit(g: Bvh, o: wp.vec3, d: wp.vec3, tmax: float) -> bool:
     """True when some triangle lies on the ray o + t·d with 0 < t < tmax (shadow rays)."""
-    r = shear_ray(o, d)
-    inv = safe_inv(d)
-    nf = near_far(inv)
-    octant = octant_of(inv)
-    st_ref = vec_wide_stack_i()
-    sp = int(0)
-    ref = int(0)
-    while True:
-        if ref >= 0:
-            tq = wide_entries(g, ref, nf, o, inv, tmax)
-            ch = g.wide_child[ref]
-            pm = g.wide_order[8 * ref + octant]
-            for q in range(BVH_WIDTH):
-                j = order_slot(pm, q)
-                if tq[j] < MISS and ch[j] != 0:
-                    st_ref[sp] = ch[j]
-                    sp += 1
-        else:
-            s0 = leaf_start(ref)
-            for k in range(s0, s0 + leaf_count(ref)):
-                lt = g.leaf_tris[k]
-                res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, tmax)
-                if res[0] > 0.0 and res[0] < tmax:
-                    return True
-        if sp == 0:
-            break
-        sp -= 1
-        ref = st_ref[sp]
-    return False
+    return _any_hit_all(g, o, d, tmax, 0) >= 0

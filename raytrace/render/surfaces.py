@@ -3,8 +3,7 @@ both sides of a glass surface, perturbed shading normals, and the shadow-termina
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel.bvh_traverse import MISS, box_entry, leaf_count, leaf_start, safe_inv, vec_stack_i
-from raytrace.accel.intersect import Bvh, intersect_triangle, shear_ray
+from raytrace.accel.intersect import Bvh, any_hit_where
 from raytrace.accel.mesh import Mesh
 from raytrace.render.shading import Materials
 from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_texture
@@ -29,6 +28,32 @@ def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
 
 
+@wp.struct
+class InterfaceQuery:
+    """What :func:`other_dielectric` admits a triangle by: transparent, not the face the ray hit,
+    and crossed the other way than that face (the ray leaves it where it enters this one)."""
+    tri_material: wp.array(dtype=wp.int32)
+    kt: wp.array(dtype=wp.vec3)
+    skip: int          # the face the ray hit
+    d: wp.vec3         # the ray's direction
+    entering: bool     # the ray enters the face it hit
+
+
+@wp.func
+def other_dielectric(q: InterfaceQuery, tri: int, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3) -> bool:
+    if tri == q.skip:
+        return False
+    if max3(q.kt[q.tri_material[tri]]) <= 0.0:
+        return False
+    n = wp.cross(p1 - p0, p2 - p0)
+    if (wp.dot(q.d, n) < 0.0) == q.entering:
+        return False  # same sense as the face hit (e.g. its neighbour across an edge): not an interface pair
+    return True
+
+
+interface_hit = any_hit_where(other_dielectric)
+
+
 @wp.func
 def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: wp.vec3, skip: int, scale: float,
                           entering: bool) -> wp.vec2:
@@ -36,49 +61,16 @@ def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: 
     it enters this one, or entering it where it leaves this one) within the offset distance of p:
     glass touching glass, where the interface is glass-to-glass. Else (1, 0): air."""
     eps = 2.0 * offset_distance(p, scale)
-    o = p - eps * d
-    r = shear_ray(o, d)
-    inv = safe_inv(d)
-    reach = 2.0 * eps
-    out = wp.vec2(1.0, 0.0)
-    st_ref = vec_stack_i()
-    sp = int(0)
-    ref = int(0)
-    while True:
-        if ref >= 0:
-            nd = bvh.nodes[ref]
-            hit0 = box_entry(nd.lo0, nd.hi0, o, inv, reach) < MISS
-            hit1 = box_entry(nd.lo1, nd.hi1, o, inv, reach) < MISS
-            if hit0 and hit1:
-                st_ref[sp] = nd.c1
-                sp += 1
-            if hit0:
-                ref = nd.c0
-                continue
-            if hit1:
-                ref = nd.c1
-                continue
-        else:
-            s0 = leaf_start(ref)
-            for k in range(s0, s0 + leaf_count(ref)):
-                lt = bvh.leaf_tris[k]
-                idx = lt.tri
-                if idx == skip:
-                    continue
-                m = mesh.tri_material[idx]
-                if max3(mats.kt[m]) <= 0.0:
-                    continue
-                n = wp.cross(lt.p1 - lt.p0, lt.p2 - lt.p0)
-                if (wp.dot(d, n) < 0.0) == entering:
-                    continue  # same sense as this face (e.g. its neighbour across an edge): not an interface pair
-                res = intersect_triangle(r, lt.p0, lt.p1, lt.p2, reach)
-                if res[0] > 0.0:
-                    out = wp.vec2(mats.ior[m], 1.0)
-        if sp == 0:
-            break
-        sp -= 1
-        ref = st_ref[sp]
-    return out
+    q = InterfaceQuery()
+    q.tri_material = mesh.tri_material
+    q.kt = mats.kt
+    q.skip = skip
+    q.d = d
+    q.entering = entering
+    tri = interface_hit(bvh, p - eps * d, d, 2.0 * eps, q)
+    if tri >= 0:
+        return wp.vec2(mats.ior[mesh.tri_material[tri]], 1.0)
+    return wp.vec2(1.0, 0.0)
 
 
 @wp.func
