@@ -6,6 +6,10 @@ and launches the query kernels of :mod:`raytrace.accel.query_kernels`.
 """
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+
 import numpy as np
 import warp as wp
 
@@ -25,11 +29,37 @@ def default_device() -> str:
     return "cuda" if wp.is_cuda_available() else "cpu"
 
 
-def init_warp():
-    if not getattr(init_warp, "done", False):
-        wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+def init_warp(device: str | None = None):
+    """Initialise Warp once. Its native start-up prints a warning on stderr when there is no CUDA
+    driver; that is noise unless CUDA was asked for (``device`` "cuda..."), so it is silenced
+    otherwise (:func:`raytrace.render.host.check_device` then reports a missing GPU clearly)."""
+    if getattr(init_warp, "done", False):
+        return
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+    if device is not None and str(device).startswith("cuda"):
         wp.init()
-        init_warp.done = True
+    else:
+        with _stderr_silenced():
+            wp.init()
+    init_warp.done = True
+
+
+@contextlib.contextmanager
+def _stderr_silenced():
+    """File descriptor 2 to /dev/null for the block (output from native code included)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2 (embedded interpreters): nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 class Accel:

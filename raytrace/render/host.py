@@ -171,9 +171,10 @@ def check_device(device: str | None):
     if device not in (None, "cpu", "cuda") and not str(device).startswith("cuda:"):
         raise ValueError(f"device must be cpu or cuda, not {device!r}")
     if device is not None and device.startswith("cuda"):
-        init_warp()
+        init_warp(device)
         if not wp.is_cuda_available():
-            raise ValueError("--device cuda: no CUDA device is available here (use --device cpu)")
+            raise ValueError(f"--device {device}: no CUDA device is available here (no NVIDIA driver or GPU found; "
+                             "use --device cpu)")
 
 
 def check_image_paths(*paths):
