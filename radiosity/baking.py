@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import sys
 
+from raytrace.parallel import using_threads
 from raytrace.render.film import write_json
 from raytrace.render.host import check_device, check_image_paths
 from raytrace.render.host import render as render_image
@@ -29,7 +30,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
          matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
          preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
          target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
-         progress: bool = False) -> dict:
+         progress: bool = False, threads: int | None = None) -> dict:
     """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
 
     Parameters
@@ -60,6 +61,9 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         Where kernels run; None picks CUDA when available.
     progress : bool
         Print progress, the quality choice and the solve's notes to stderr.
+    threads : int, optional
+        CPU threads for this call (default: WARPLIGHT_THREADS, else every core;
+        :func:`raytrace.parallel.worker_count`).
 
     Returns
     -------
@@ -69,6 +73,13 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         ``exposure``, ``scene``, and ``preview`` and ``preview_s`` with a preview. An unconverged
         solve is still written (``converged`` False; ``radiosity bake`` exits 3).
     """
+    with using_threads(threads):
+        return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
+                     tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress)
+
+
+def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure, tonemap,
+          preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress) -> dict:
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene)
     out = os.fspath(out)
@@ -86,8 +97,8 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         if progress:
             print(quality_mod.summary(choice), file=sys.stderr)
     settings.update(fixed)
-    if settings["samples"] < 1 or max_iters < 1 or settings["tol"] <= 0:
-        raise ValueError("--samples and --max-iters must be ≥ 1 and --tol > 0")
+    if settings["samples"] < 1 or max_iters < 1 or settings["tol"] <= 0 or preview_size < 1:
+        raise ValueError("--samples, --max-iters and --preview-size must be ≥ 1 and --tol > 0")
     exposure = scene.render["exposure"] if exposure is None else float(exposure)
     sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
                 matrix=matrix, seed=seed, **settings)

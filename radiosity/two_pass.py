@@ -30,6 +30,7 @@ import numpy as np
 from radiosity import vertex_bake
 from radiosity.pipeline import solve
 from raytrace.accel.accel import Accel, default_device
+from raytrace.parallel import using_threads
 from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
 from raytrace.scene.model import DEFAULT_RENDER, Object, Scene
 
@@ -122,11 +123,14 @@ def patch_grids(o: Object, face, corners, vid, fields):
     return k, out
 
 
-def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16):
+def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16, max_patch_area: float | None = None,
+                   form_factors: str | None = None, samples: int | None = None):
     """(a copy of ``scene`` with diffuse objects replaced by their bakes, the solve's stats).
 
     When every emitter is an area light the bake leaves the direct light to the renderer, and with
-    ``gather`` > 0 it holds the reflected light for the final gather (``baked_scene``)."""
+    ``gather`` > 0 it holds the reflected light for the final gather (``baked_scene``).
+    ``max_patch_area``, ``form_factors`` and ``samples`` go to the solve (None: its defaults, and
+    ``GATHER_FF_SAMPLES`` sample points when the bake is gathered)."""
 
     diffuse = [i for i, o in enumerate(scene.objects)
                if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
@@ -136,10 +140,13 @@ def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16):
     # the final gather takes the bake's errors two bounces away: 2 form-factor samples serve as
     # well as the default 4 there (classic box against a path tracer: 1.22 against 1.23 % at 2,188
     # patches, 1.34 against 1.35 % at 1,244), for 40 % less bake time
-    sol = solve(scene, device=device, progress=progress, objects=diffuse,
-                          **({"samples": GATHER_FF_SAMPLES} if gathered else {}))
-    stats = {k: sol.stats[k] for k in ("patches", "samples", "form_factor_s", "solve_s", "total_s", "iterations",
-                                       "residual", "converged")}
+    if samples is None and gathered:
+        samples = GATHER_FF_SAMPLES
+    given = {k: v for k, v in (("max_patch_area", max_patch_area), ("form_factors", form_factors),
+                               ("samples", samples)) if v is not None}
+    sol = solve(scene, device=device, progress=progress, objects=diffuse, **given)
+    stats = {k: sol.stats[k] for k in ("patches", "max_patch_area", "form_factors", "samples", "form_factor_s",
+                                       "solve_s", "total_s", "iterations", "residual", "converged")}
     if gathered:
         stats["bake"] = (f"indirect reflected light, gathered per pixel ({gather} rays per camera sample); "
                          "emission, direct light and the gather's first bounce per pixel")
@@ -155,25 +162,41 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
            gather: int | None = None, *, out: str | None = None, hdr: str | None = None, stats: str | None = None,
            exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
-           target_error: float | None = None) -> RenderResult:
+           target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
+           max_patch_area: float | None = None, form_factors: str | None = None,
+           samples: int | None = None) -> RenderResult:
     """Render ``scene`` with indirect diffuse light: solve its radiosity, then render the bake.
 
     Takes :func:`raytrace.render`'s keywords, with the same meaning (``effects`` may name
     ``radiosity``; it is on here whatever it says; ``accel`` is the render's, the solve builds its
     own; a quality choice is made on ``scene`` by the render curves). The stats carry the solve's
     under ``radiosity``.
+
+    ``max_patch_area``, ``form_factors`` and ``samples`` are the solve's (:func:`radiosity.solve`;
+    ``radiosity bake``'s options of the same names; default: its default patch size, "analytic",
+    and 4 sample points per patch, 2 when the render gathers the bake). ``light_samples`` (shadow
+    rays per area light) is the render's, as in :func:`raytrace.render`.
     """
     t_start = time.perf_counter()
-    req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
-                         hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                         progress=progress)
-    device = device or default_device()
-    n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
-    baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather)
-    forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
-    result = render_pass(baked, width, height, req.spp, req.max_depth, device, cutoff, seed, forced, progress, accel,
-                         gather)
-    result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested", "forced": True}
-    result.stats["radiosity"] = solve_stats
-    result.stats["time_s"] = time.perf_counter() - t_start
-    return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
+    if samples is not None and (isinstance(samples, bool) or int(samples) != samples or samples < 1):
+        raise ValueError(f"--samples {samples!r}: must be a whole number ≥ 1")
+    if max_patch_area is not None and not max_patch_area > 0:
+        raise ValueError(f"--max-patch-area {max_patch_area!r}: must be > 0")
+    if form_factors not in (None, "analytic", "montecarlo"):
+        raise ValueError(f"--form-factors {form_factors!r}: expected analytic or montecarlo")
+    with using_threads(threads):
+        req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
+                             hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
+                             progress=progress, light_samples=light_samples)
+        device = device or default_device()
+        n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
+        baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather,
+                                            max_patch_area=max_patch_area, form_factors=form_factors, samples=samples)
+        forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
+        result = render_pass(baked, width, height, req.spp, req.max_depth, device, cutoff, seed, forced, progress,
+                             accel, gather)
+        result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested",
+                                                "forced": True}
+        result.stats["radiosity"] = solve_stats
+        result.stats["time_s"] = time.perf_counter() - t_start
+        return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)

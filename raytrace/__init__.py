@@ -10,5 +10,8 @@ from raytrace.accel.accel import Accel, occluded, trace  # noqa: E402
 from raytrace.scene.model import Scene, load_scene  # noqa: E402
 from raytrace.scene.schema import SceneError  # noqa: E402
 from raytrace import render  # noqa: E402  (the render layer, callable as the render function)
+from raytrace.version import package_version as _package_version  # noqa: E402
+
+__version__ = _package_version()
 
 __all__ = ["Accel", "Scene", "SceneError", "load_scene", "trace", "occluded", "render"]

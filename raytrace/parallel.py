@@ -7,6 +7,8 @@ kernels written with :mod:`raytrace.accel.work_queue`). On CUDA one launch alrea
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import threading
 import time
@@ -15,15 +17,49 @@ from concurrent.futures import ThreadPoolExecutor
 import warp as wp
 
 
+#: the ``threads=`` of the API call in progress (:func:`using_threads`), None outside one
+_threads: contextvars.ContextVar[int | None] = contextvars.ContextVar("warplight_threads", default=None)
+
+
 def worker_count() -> int:
-    """Threads to use on the CPU: every core this process may run on (override: WARPLIGHT_THREADS)."""
+    """Threads to use on the CPU: the ``threads=`` of the call in progress (``--threads``), else the
+    environment variable WARPLIGHT_THREADS, else every core this process may run on."""
+    n = _threads.get()
+    if n is not None:
+        return n
     env = os.environ.get("WARPLIGHT_THREADS")
     if env:
-        return max(1, int(env))
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise ValueError(f"WARPLIGHT_THREADS={env!r}: expected a whole number of threads") from None
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def check_threads(threads) -> int | None:
+    """``threads`` as an int ≥ 1 (None stays None: the default); a ValueError otherwise."""
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or int(threads) != threads or threads < 1:
+        raise ValueError(f"threads={threads!r} (--threads): must be a whole number ≥ 1")
+    return int(threads)
+
+
+@contextlib.contextmanager
+def using_threads(threads: int | None):
+    """Within the block, :func:`worker_count` is ``threads`` (None: leave it as it is)."""
+    threads = check_threads(threads)
+    if threads is None:
+        yield
+        return
+    token = _threads.set(threads)
+    try:
+        yield
+    finally:
+        _threads.reset(token)
 
 
 _POOL_PREFIX = "warplight-launch"

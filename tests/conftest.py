@@ -20,7 +20,8 @@ def report():
 def _cuda_available():
     import raytrace  # noqa: F401  (quiet Warp)
     import warp as wp
-    wp.init()
+    from raytrace.accel.accel import init_warp
+    init_warp()  # without Warp's no-CUDA-driver warning
     return wp.is_cuda_available()
 
 

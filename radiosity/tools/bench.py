@@ -46,6 +46,8 @@ def add_bench_parser(sub):
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
     cli_args.add_device(b)
+    cli_args.add_threads(b)
+    cli_args.add_quiet(b, "print no table (write it with --json)")
     return b
 
 
@@ -174,7 +176,7 @@ def run_bench(args) -> int:
     if args.samples < 1:
         raise ValueError("--samples must be at least 1")
     res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
-              samples=args.samples)
+              samples=args.samples, out=cli_args.printer(args.quiet))
     if args.json:
         write_json(args.json, res)
     return 0

@@ -1,7 +1,8 @@
 """The ``radiosity`` command: ``bake`` a scene's diffuse global illumination to per-vertex colours.
 
 ``main(argv)`` returns the exit status: 0 converged, 3 the solver stopped before reaching the
-tolerance (the result is still written, and says so), 2 a bad scene or bad arguments.
+tolerance (the result is still written, and says so), 2 a bad scene or bad arguments, 130
+interrupted (Ctrl-C).
 """
 from __future__ import annotations
 
@@ -47,12 +48,14 @@ def _parser():
     b.add_argument("--preview-size", type=int, default=512, help="preview width and height (default 512)")
     cli_args.add_seed(b, "random seed of the form-factor sample points (default 0)")
     cli_args.add_device(b)
+    cli_args.add_threads(b)
     cli_args.add_stats(b, "write timings, residuals and energy figures as JSON")
     cli_args.add_quiet(b)
     cli_args.add_quality_args(b)
     bench.add_bench_parser(sub)
     study.add_study_parser(sub)
-    return p
+    return cli_args.finish(p, {"bake": {EXIT_NOT_CONVERGED: "the solver stopped at --max-iters before reaching "
+                                                            "--tol; the unconverged result is still written"}})
 
 
 def main(argv=None) -> int:

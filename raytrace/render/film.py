@@ -91,11 +91,21 @@ def write_rgbe(path: str, image: np.ndarray):
         fh.write(rgbe.tobytes())
 
 
+def missing_writer(ext: str) -> str | None:
+    """Why an image of type ``ext`` cannot be written here (its optional package is missing), or None."""
+    if ext.lower() == ".exr":
+        try:
+            import OpenEXR  # noqa: F401  (optional)
+        except ImportError:
+            return ".exr output needs the optional 'OpenEXR' package (pip install OpenEXR); use .hdr or .npy"
+    return None
+
+
 def _write_exr(path: str, image: np.ndarray):
-    try:
-        import OpenEXR  # optional
-    except ImportError:
-        raise ValueError(".exr output needs the optional 'OpenEXR' package; use .hdr or .npy") from None
+    why = missing_writer(".exr")
+    if why:
+        raise ValueError(why)
+    import OpenEXR
     img = np.ascontiguousarray(image, np.float32)
     channels = {"RGB": img}
     with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, channels) as f:

@@ -21,10 +21,10 @@ from raytrace import numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
-from raytrace.parallel import launch_chunked, load_kernel, worker_count
+from raytrace.parallel import launch_chunked, load_kernel, using_threads, worker_count
 from raytrace.progress import Progress
-from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, save_image, write_json
-from raytrace.scene.model import DEFAULT_RENDER, Scene, load_scene
+from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, write_json
+from raytrace.scene.model import DEFAULT_RENDER, Scene, load_scene, with_shadow_samples
 from raytrace.render.device_scene import texture_table
 from raytrace.render.shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 
@@ -102,7 +102,9 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
            gather: int | None = None, *, out: str | None = None, hdr: str | None = None, stats: str | None = None,
            exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
-           target_error: float | None = None) -> RenderResult:
+           target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
+           max_patch_area: float | None = None, form_factors: str | None = None,
+           samples: int | None = None) -> RenderResult:
     """Render ``scene`` with the Whitted integrator; what ``raytrace render`` does (its options are
     these keywords, by the same names).
 
@@ -141,6 +143,15 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         settings predicted to finish in ``time_budget`` seconds, or the cheapest predicted to
         reach ``target_error``. Explicit ``spp`` and ``max_depth`` win; ``stats["quality"]``
         holds the choice.
+    threads : int, optional
+        CPU threads for this call (default: WARPLIGHT_THREADS, else every core;
+        :func:`raytrace.parallel.worker_count`).
+    light_samples : int, optional
+        Shadow rays per area light at each shading point, for every area light (default: each
+        light's ``samples``; wins over a quality choice).
+    max_patch_area, form_factors, samples : optional
+        The radiosity pass's settings (:func:`radiosity.render`, which takes the same keywords);
+        here, where there is no radiosity pass, giving one is a ValueError.
 
     Returns
     -------
@@ -148,12 +159,19 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         ``image`` (height, width, 3) float32 linear radiance and ``stats`` (a JSON-ready dict;
         with ``scene``, ``output`` and ``exposure``: what ``--stats`` writes).
     """
-    req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
-                         hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                         progress=progress)
-    result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects, progress,
-                         accel, gather)
-    return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
+    given = [k for k, v in (("max_patch_area", max_patch_area), ("form_factors", form_factors), ("samples", samples))
+             if v is not None]
+    if given:
+        raise ValueError(f"{', '.join('--' + k.replace('_', '-') for k in given)}: a setting of the radiosity pass, "
+                         "which this render does not run (turn it on with --effect radiosity=on, or call "
+                         "radiosity.render)")
+    with using_threads(threads):
+        req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
+                             hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
+                             progress=progress, light_samples=light_samples)
+        result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
+                             progress, accel, gather)
+        return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
 
 
 @dataclass
@@ -178,30 +196,47 @@ def check_device(device: str | None):
 
 
 def check_image_paths(*paths):
-    """A ValueError for an output image of a type :func:`raytrace.render.film.save_image` cannot write."""
+    """A ValueError, before any work, for an output image of a type
+    :func:`raytrace.render.film.save_image` cannot write, or whose optional writer is missing."""
     for target in filter(None, paths):
         ext = os.path.splitext(os.fspath(target))[1].lower()
         if ext not in LDR_SUFFIXES + HDR_SUFFIXES:
             raise ValueError(f"{target}: unsupported image type '{ext}' (use .png, .hdr, .npy or .exr)")
+        missing = missing_writer(ext)
+        if missing:
+            raise ValueError(f"{target}: {missing}")
+
+
+def check_sizes(**values):
+    """A ValueError naming each of ``values`` (width, height, spp, ...) that is given but not ≥ 1."""
+    bad = [k for k, v in values.items() if v is not None and (isinstance(v, bool) or int(v) != v or v < 1)]
+    if bad:
+        shown = ", ".join(f"{k}={values[k]!r} (--{k.replace('_', '-')})" for k in bad)
+        raise ValueError(f"{shown}: must be a whole number ≥ 1")
 
 
 def prepare_render(scene, width=None, height=None, spp=None, max_depth=None, device=None, out=None, hdr=None,
-                   quality=None, time_budget=None, target_error=None, progress=False) -> RenderRequest:
+                   quality=None, time_budget=None, target_error=None, progress=False,
+                   light_samples=None) -> RenderRequest:
     """Check a render's arguments and make its quality choice (before any kernel runs)."""
+    check_sizes(width=width, height=height, spp=spp, light_samples=light_samples)
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene)
     check_image_paths(out, hdr)
     check_device(device)
     choice = None
     if quality_mod.requested(quality, time_budget, target_error):
-        fixed = {k: v for k, v in (("spp", spp), ("max_depth", max_depth)) if v is not None}
+        fixed = {k: v for k, v in (("spp", spp), ("max_depth", max_depth), ("shadow_samples", light_samples))
+                 if v is not None}
         choice = quality_mod.choose_render(quality, time_budget, target_error, scene=scene, width=width,
                                            height=height, fixed=fixed)
         scene = quality_mod.apply_scene(scene, choice)
-        spp = spp or choice["render_kwargs"].get("spp")
+        spp = spp if spp is not None else choice["render_kwargs"].get("spp")
         max_depth = max_depth if max_depth is not None else choice["render_kwargs"].get("max_depth")
         if progress:
             print(quality_mod.summary(choice), file=sys.stderr)
+    if light_samples is not None:
+        scene = with_shadow_samples(scene, light_samples)
     return RenderRequest(scene, source or scene.source, spp, max_depth, choice)
 
 
@@ -232,9 +267,10 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     init_warp()
     scene = load_scene(scene)
     r = scene.render
-    width = int(width or r["width"])
-    height = int(height or r["height"])
-    spp = int(spp or r["spp"])
+    check_sizes(width=width, height=height, spp=spp)
+    width = int(r["width"] if width is None else width)
+    height = int(r["height"] if height is None else height)
+    spp = int(r["spp"] if spp is None else spp)
     max_depth = int(r["max_depth"] if max_depth is None else max_depth)
     cutoff = float(r.get("cutoff", numerics.DEFAULT_CUTOFF) if cutoff is None else cutoff)
     gather = int(r.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)

@@ -36,6 +36,8 @@ def add_bench_parser(sub):
     b.add_argument("--repeat", type=int, default=3, help="best of this many timed runs (default 3)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
     cli_args.add_device(b, "where our kernels run")
+    cli_args.add_threads(b)
+    cli_args.add_quiet(b, "print no table (write it with --json)")
     return b
 
 
@@ -111,7 +113,7 @@ def run(rays=BENCH_RAYS, repeat=3, device=None, out=print):
 def run_bench(args) -> int:
     if args.rays < 1 or args.repeat < 1:
         raise ValueError("--rays and --repeat must be at least 1")
-    res = run(args.rays, args.repeat, args.device)
+    res = run(args.rays, args.repeat, args.device, out=cli_args.printer(args.quiet))
     if args.json:
         write_json(args.json, res)
     return 0

@@ -1,7 +1,7 @@
 """The ``raytrace`` command: ``render``, ``info``, ``verify``, ``bench`` and ``study`` (a thin layer over the API).
 
 ``main(argv)`` can be called in-process; it returns the exit status instead of exiting:
-0 success, 1 verification disagreement, 2 a bad scene or bad arguments.
+0 success, 1 verification disagreement, 2 a bad scene or bad arguments, 130 interrupted (Ctrl-C).
 """
 from __future__ import annotations
 
@@ -46,11 +46,21 @@ def _parser() -> argparse.ArgumentParser:
                    help="with --effect radiosity on a scene lit by area lights: final-gather rays per sample "
                         "(the indirect light gathered per pixel from the bake; 0: the bake drawn as it is; "
                         "default: the scene's [render] gather, else 16)")
+    r.add_argument("--light-samples", type=int, metavar="N",
+                   help="shadow rays per area light at each shading point (default: each light's own samples)")
     cli_args.add_device(r)
+    cli_args.add_threads(r)
     cli_args.add_stats(r, "write timings, ray counts and effects as JSON")
     cli_args.add_effect(r)
     cli_args.add_quiet(r)
     cli_args.add_quality_args(r)
+    g = r.add_argument_group("radiosity pass", "the bake's own settings, with --effect radiosity=on (or a scene "
+                                               "whose [effects] turn radiosity on): radiosity bake's options")
+    g.add_argument("--max-patch-area", type=float, metavar="AREA", help="largest patch, scene units² (default: (diagonal/16)²/2)")
+    g.add_argument("--form-factors", choices=("analytic", "montecarlo"),
+                   help="point-to-polygon (Lambert) or area-to-area Monte Carlo form factors (default analytic)")
+    g.add_argument("--samples", type=int, metavar="N", help="form-factor sample points per patch (default 4; 2 when the render "
+                                               "gathers the bake)")
 
     i = sub.add_parser("info", help="describe a scene: objects, triangles, materials, lights, bounds")
     cli_args.add_scene(i, DEFAULT_SCENE)
@@ -58,6 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("--spp", type=int, help="samples per pixel to plan for (default: the scene's)")
     i.add_argument("--max-depth", type=int, help="bounce depth to plan for (default: the scene's)")
     cli_args.add_effect(i)
+    cli_args.add_quiet(i, "print the summary lines only: no object, material or light listing and no warnings")
 
     v = sub.add_parser("verify", help="cross-check our BVH against Embree on camera and random rays",
                        description="Cast N rays (half through the camera, half random) through our BVH and "
@@ -66,10 +77,12 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--rays", type=int, default=100000, help="number of rays (default 100000)")
     cli_args.add_seed(v)
     cli_args.add_device(v, "where our kernels run")
+    cli_args.add_threads(v)
+    cli_args.add_quiet(v, "print nothing: the exit status says whether they agree")
 
     bench.add_bench_parser(sub)
     study.add_study_parser(sub)
-    return p
+    return cli_args.finish(p, {"verify": {1: "our BVH and Embree disagree on some ray"}})
 
 
 def main(argv=None) -> int:
@@ -110,16 +123,16 @@ def _info(args) -> int:
     view = f"fov {c.fov_deg:g}°" if c.kind == "perspective" else f"view height {c.view_height:g}"
     print(f"camera: {c.kind}, position {_fmt(c.position)}, look_at {_fmt(c.look_at)}, up {_fmt(c.up)}, {view}")
     print(f"objects: {len(sc.objects)}, triangles: {sc.triangle_count}")
-    for o in sc.objects:
+    for o in ([] if args.quiet else sc.objects):
         print(f"  {o.name:<16} {o.kind:<10} {len(o.faces):>8} triangles  material {sc.materials[o.material].name:<10}"
               f" {o.shading}")
     print(f"materials: {len(sc.materials)}")
-    for m in sc.materials:
+    for m in ([] if args.quiet else sc.materials):
         extras = [f"{k}={_fmt(getattr(m, k))}" for k in ("ks", "kr", "kt", "emission") if getattr(m, k).any()]
         extras += [f"ior={m.ior:g}"] if m.kt.any() else []
         print(f"  {m.name:<16} kd={_fmt(m.kd)} " + " ".join(extras))
     print(f"lights: {len(sc.lights)}  ambient {_fmt(sc.ambient)}")
-    for L in sc.lights:
+    for L in ([] if args.quiet else sc.lights):
         where = f"direction {_fmt(L.direction)}" if L.kind == "directional" else f"at {_fmt(L.position)}, {L.falloff} falloff"
         cone = f", cone {L.inner_deg:g}°/{L.outer_deg:g}°" if L.kind == "spot" else ""
         print(f"  {L.kind:<12} intensity {_fmt(L.intensity)} {where}{cone}")
@@ -132,7 +145,7 @@ def _info(args) -> int:
         print(f"effects (at spp={spp}, max_depth={depth}, cutoff={cutoff:g}):")
         for line in p.lines():
             print(line)
-        for w in p.warnings:
+        for w in ([] if args.quiet else p.warnings):
             print(f"warning: {w}", file=sys.stderr)
     return 0
 
@@ -150,9 +163,10 @@ def _verify(args) -> int:
     accel = Accel(sc, args.device)
     o, d = camera_and_random_rays(sc, accel, args.rays, args.seed)
     a = verify(sc, o, d, accel)
-    print(f"{path}: {sc.triangle_count} triangles")
-    print(a.summary())
-    print("agree" if a.ok else "DISAGREE")
+    if not args.quiet:
+        print(f"{path}: {sc.triangle_count} triangles")
+        print(a.summary())
+        print("agree" if a.ok else "DISAGREE")
     return 0 if a.ok else 1
 
 

@@ -35,6 +35,7 @@ def add_output_args(p):
     p.add_argument("--save-model", metavar="MODELS.json",
                    help="merge the measured curve and fits into this cost-model file (raytrace/data/cost_models.json "
                         "is the one --quality and --time-budget read)")
+    cli_args.add_threads(p)
     cli_args.add_quiet(p, "print no table")
 
 
