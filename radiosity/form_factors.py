@@ -118,7 +118,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     areas = wp.array(pt.area.astype(np.float32), dtype=float, device=dev)
     F = wp.zeros(n * n, dtype=float, device=dev)
     vis = int(visibility)
-    bar = Progress("form factors", n * n, enabled=progress)
+    bar = Progress("form factors", n * n, enabled=progress, unit=" pairs")
     if method == "analytic":
         def inputs(off, cnt):
             return [accel.geometry, corners, normals, points, accel.extent, n, off, vis, F]

@@ -116,10 +116,24 @@ def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = 
 
     pool = _executor(workers) if workers > 1 and len(offsets) > 1 else None
     done = 0
-    for count in (pool.map(run, offsets) if pool is not None else map(run, offsets)):
-        done += count
-        if on_done:
-            on_done(done)
+    if pool is None:
+        for off in offsets:
+            done += run(off)
+            if on_done:
+                on_done(done)
+        return
+    futures = [pool.submit(run, off) for off in offsets]
+    try:
+        for f in futures:
+            done += f.result()
+            if on_done:
+                on_done(done)
+    except BaseException:
+        # Ctrl-C (or an error): the chunks not started are dropped, so the process ends once the
+        # running ones return instead of after the whole launch
+        for f in futures:
+            f.cancel()
+        raise
 
 
 #: Items a kernel thread claims at a time from a ``launch_claimed`` queue: blocks of 64 cost
@@ -152,4 +166,16 @@ def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_B
         wp.launch(kernel, dim=blocks, inputs=inputs, device=device)
 
     pool = _executor(workers) if workers > 1 else None
-    list(pool.map(run, range(workers)) if pool is not None else map(run, range(workers)))
+    if pool is None:
+        run(0)
+        return
+    futures = [pool.submit(run, i) for i in range(workers)]
+    try:
+        for f in futures:
+            f.result()
+    except BaseException:
+        # Ctrl-C (or an error): empty the queue, so the running launches claim nothing more
+        counter.numpy()[0] = n
+        for f in futures:
+            f.cancel()
+        raise

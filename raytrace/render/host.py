@@ -315,7 +315,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     chunk = max(64, -(-npix // (16 * worker_count()))) if on_cpu else npix
     stacks = _StackPool(chunk, depth_slots, device)
 
-    bar = Progress("render", npix, enabled=progress)
+    bar = Progress("render", npix, enabled=progress, unit=" px")
 
     def inputs(off, cnt):
         return [accel.geometry, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
