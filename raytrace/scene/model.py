@@ -21,11 +21,10 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
-from PIL import Image
 
 from raytrace.scene import shapes
 from raytrace.scene.effect_names import EFFECTS
-from raytrace.scene.image_files import read_rgbe
+from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.textures import load_texture
 
@@ -299,8 +298,8 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
 
 
 def _environment(t: Table, base_dir: str | None) -> np.ndarray:
-    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (flat RGBE) or 8-bit
-    images through pillow (sRGB-decoded)."""
+    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (Radiance RGBE, run-length
+    encoded or flat) or other images (sRGB-decoded, 16-bit PNGs at 16 bits: ``image_files.read_image``)."""
     name = t.string("environment")
     path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
     if not os.path.isfile(path):
@@ -312,7 +311,7 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
         elif ext == ".hdr":
             img = read_rgbe(path).astype(np.float64)
         else:
-            c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+            c = read_image(path)
             img = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
     except Exception as e:  # a broken file is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], "environment")

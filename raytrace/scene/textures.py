@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from raytrace.scene.image_files import read_image
+
 WRAP_REPEAT = 0
 WRAP_CLAMP = 1
 
@@ -57,8 +59,7 @@ def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Textur
     if not os.path.isfile(path):
         t.fail(f"no such file '{path}'", key)
     try:
-        from PIL import Image
-        c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+        c = read_image(path)  # 0..1 at the file's precision (16-bit PNGs keep 16 bits)
     except Exception as e:  # a broken image is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
     lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) if srgb else c
