@@ -7,6 +7,9 @@ import time
 
 
 class Progress:
+    #: a bar left mid-line on a terminal (by work that was interrupted): :func:`end_line` ends it
+    mid_line = None
+
     def __init__(self, label: str, total: int, enabled: bool = True, stream=None, unit: str = ""):
         self.label, self.total, self.enabled, self.unit = label, max(total, 1), enabled, unit
         self.stream = stream or sys.stderr
@@ -24,6 +27,7 @@ class Progress:
                 bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
                 self.stream.write(f"\r{self.label} [{bar}] {pct:3d}% {self.timing(done, now)}\033[K")
                 self.stream.flush()
+                Progress.mid_line = self.stream
         elif now - self.last >= 2.0 or done >= self.total:
             self.stream.write(f"{self.label}: {pct}% ({self.timing(done, now)})\n")
             self.stream.flush()
@@ -46,6 +50,15 @@ class Progress:
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+            Progress.mid_line = None
+
+
+def end_line():
+    """End a terminal progress bar that was left mid-line (before an ``interrupted`` message)."""
+    stream, Progress.mid_line = Progress.mid_line, None
+    if stream is not None:
+        stream.write("\n")
+        stream.flush()
 
 
 def _si(x: float) -> str:

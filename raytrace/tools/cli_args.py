@@ -20,6 +20,7 @@ import sys
 from raytrace.render.effects import EFFECTS
 from raytrace.render.quality import QUALITIES
 from raytrace.parallel import using_threads
+from raytrace.progress import end_line
 from raytrace.scene.schema import SceneError
 from raytrace.version import package_version
 
@@ -169,7 +170,7 @@ def run_guarded(prog: str, command, args) -> int:
                 else contextlib.nullcontext():
             return command(args)
     except KeyboardInterrupt:
-        _end_progress_line()
+        end_line()
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except SceneError as e:
@@ -178,12 +179,6 @@ def run_guarded(prog: str, command, args) -> int:
     except (ValueError, OSError) as e:
         print(f"{prog}: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return EXIT_USAGE
-
-
-def _end_progress_line():
-    """On a terminal a progress bar may be mid-line: end it before the message."""
-    if getattr(sys.stderr, "isatty", lambda: False)():
-        sys.stderr.write("\n")
 
 
 def dests(parser: argparse.ArgumentParser) -> set[str]:

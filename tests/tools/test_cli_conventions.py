@@ -260,3 +260,18 @@ def test_light_samples_sets_every_area_light(tmp_path):
     assert one > 0 and 2.5 * one < three < 3.5 * one  # shadow rays: one per sample of each light
     with pytest.raises(ValueError, match="light_samples=0"):
         raytrace.render(scene, width=8, height=6, spp=1, light_samples=0)
+
+
+def test_an_interrupted_terminal_bar_is_ended_before_the_message(capsys):
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+    s = Tty()
+    bar = Progress("render", 10, stream=s)
+    bar.update(3)
+
+    def command(args):
+        raise KeyboardInterrupt
+    assert cli_args.run_guarded("raytrace", command, argparse.Namespace()) == 130
+    assert s.getvalue().endswith("\n") and s.getvalue().count("\n") == 1
+    assert capsys.readouterr().err == "interrupted\n"
