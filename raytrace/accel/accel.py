@@ -6,10 +6,6 @@ and launches the query kernels of :mod:`raytrace.accel.query_kernels`.
 """
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
-
 import numpy as np
 import warp as wp
 
@@ -39,27 +35,10 @@ def init_warp(device: str | None = None):
     if device is not None and str(device).startswith("cuda"):
         wp.init()
     else:
-        with _stderr_silenced():
+        from raytrace.accel.quiet_init import stderr_silenced
+        with stderr_silenced():
             wp.init()
     init_warp.done = True
-
-
-@contextlib.contextmanager
-def _stderr_silenced():
-    """File descriptor 2 to /dev/null for the block (output from native code included)."""
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no usable fd 2 (embedded interpreters): nothing to silence
-        yield
-        return
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 2)
-        yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
 
 
 class Accel:
