@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import os
 import pathlib
 import signal
 import subprocess
@@ -275,3 +274,16 @@ def test_an_interrupted_terminal_bar_is_ended_before_the_message(capsys):
     assert cli_args.run_guarded("raytrace", command, argparse.Namespace()) == 130
     assert s.getvalue().endswith("\n") and s.getvalue().count("\n") == 1
     assert capsys.readouterr().err == "interrupted\n"
+
+
+def test_run_guarded_puts_threads_in_force_for_the_command():
+    seen = []
+    assert cli_args.run_guarded("raytrace", lambda a: seen.append(parallel.worker_count()) or 0,
+                                argparse.Namespace(threads=2)) == 0
+    assert seen == [2]
+
+
+def test_quiet_bench_prints_nothing(capsys, tmp_path):
+    assert raytrace_cli.main(["bench", "--rays", "400", "--repeat", "1", "-q", "--threads", "1",
+                              "--json", str(tmp_path / "b.json")]) == 0
+    assert capsys.readouterr().out == "" and json.loads((tmp_path / "b.json").read_text())["threads"] == 1
