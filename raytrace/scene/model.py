@@ -422,7 +422,8 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
 
 def shipped_scene(name: str) -> str:
     """Path of a scene shipped in ``scenes/`` (from a source checkout or the installed package)."""
-    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes", name)
+    checkout = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # raytrace/scene/..
+    here = os.path.join(checkout, "scenes", name)
     if os.path.isfile(here):
         return here
     return str(resources.files("warplight_scenes") / name)

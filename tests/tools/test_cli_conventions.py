@@ -287,3 +287,10 @@ def test_quiet_bench_prints_nothing(capsys, tmp_path):
     assert raytrace_cli.main(["bench", "--rays", "400", "--repeat", "1", "-q", "--threads", "1",
                               "--json", str(tmp_path / "b.json")]) == 0
     assert capsys.readouterr().out == "" and json.loads((tmp_path / "b.json").read_text())["threads"] == 1
+
+
+@pytest.mark.parametrize("main", [raytrace_cli.main, radiosity_cli.main], ids=["raytrace", "radiosity"])
+def test_study_plot_without_matplotlib_is_an_error_before_the_sweep(main, monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    assert main(["study", "--plot", str(tmp_path / "p.png"), "-q"]) == 2
+    assert "--plot needs matplotlib" in capsys.readouterr().err and not list(tmp_path.iterdir())

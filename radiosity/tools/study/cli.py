@@ -8,6 +8,7 @@ import sys
 from radiosity.tools.study.bake_knobs import DEFAULT_REFERENCE_FRACTION, DEFAULT_SCENE, FF_PATCH_AREA, KNOBS, run_sweep
 from raytrace.scene.schema import SceneError
 from raytrace.tools.study.cli import add_output_args, emit, parse_values
+from raytrace.tools.study.output import check_plot_writer
 
 
 def add_study_parser(subparsers):
@@ -56,6 +57,7 @@ def run_study(args) -> int:
         for target, exts in ((args.output, (".csv", ".json")), (args.plot, (".png",))):
             if target and os.path.splitext(target)[1].lower() not in exts:
                 raise ValueError(f"{target}: expected {' or '.join(exts)}")
+        check_plot_writer(args.plot)
         if args.repeat is not None and args.repeat < 1:
             raise ValueError("--repeat must be at least 1")
         values = parse_values(args.values, int if args.knob == "form-factors" else float)

@@ -7,7 +7,7 @@ import sys
 
 from raytrace.scene.schema import SceneError
 from raytrace.tools import cli_args
-from raytrace.tools.study.output import plot, report, save_model, write_table
+from raytrace.tools.study.output import check_plot_writer, plot, report, save_model, write_table
 from raytrace.tools.study.render_knobs import KNOBS, run_sweep
 
 
@@ -77,6 +77,7 @@ def run_study(args) -> int:
         for target, exts in ((args.output, (".csv", ".json")), (args.plot, (".png",))):
             if target and os.path.splitext(target)[1].lower() not in exts:
                 raise ValueError(f"{target}: expected {' or '.join(exts)}")
+        check_plot_writer(args.plot)
         if args.repeat < 1:
             raise ValueError("--repeat must be at least 1")
         cast = float if args.knob == "cutoff" else int

@@ -97,6 +97,16 @@ def _cell(v):
     return v
 
 
+def check_plot_writer(path: str | None):
+    """A ValueError, before a sweep, when ``--plot`` is asked for without matplotlib to draw it."""
+    if not path:
+        return
+    try:
+        import matplotlib  # noqa: F401  (optional: the ``study`` extra)
+    except ImportError:
+        raise ValueError(f"{path}: --plot needs matplotlib (pip install matplotlib, or the 'study' extra)") from None
+
+
 def plot(path: str, result: dict, quiet: bool = False) -> bool:
     """Left: log–log error against time, one line per series, each point labelled with its
     setting and the knee ringed. Right: error against the knob's setting. Returns False (and says
