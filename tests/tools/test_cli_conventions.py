@@ -294,3 +294,15 @@ def test_study_plot_without_matplotlib_is_an_error_before_the_sweep(main, monkey
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     assert main(["study", "--plot", str(tmp_path / "p.png"), "-q"]) == 2
     assert "--plot needs matplotlib" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+def test_version_falls_back_to_pyproject_without_package_metadata(monkeypatch):
+    from importlib import metadata
+
+    from raytrace import version
+
+    def missing(name):
+        raise metadata.PackageNotFoundError(name)
+    monkeypatch.setattr(metadata, "version", missing)
+    assert version.package_version() == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert version.pyproject_version(ROOT / "no-such-folder") == "unknown"
