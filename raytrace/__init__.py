@@ -12,5 +12,8 @@ from raytrace.scene.loading import load_scene  # noqa: E402
 from raytrace.scene.schema import SceneError  # noqa: E402
 from raytrace import render  # noqa: E402  (the render layer, callable as the render function)
 from raytrace import scenes  # noqa: E402
+from raytrace.version import package_version as _package_version  # noqa: E402
+
+__version__ = _package_version()
 
 __all__ = ["Accel", "Scene", "SceneError", "load_scene", "trace", "occluded", "render", "scenes"]

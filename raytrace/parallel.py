@@ -7,6 +7,8 @@ kernels written with :mod:`raytrace.accel.work_queue`). On CUDA one launch alrea
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import threading
 import time
@@ -15,15 +17,49 @@ from concurrent.futures import ThreadPoolExecutor
 import warp as wp
 
 
+#: the ``threads=`` of the API call in progress (:func:`using_threads`), None outside one
+_threads: contextvars.ContextVar[int | None] = contextvars.ContextVar("warplight_threads", default=None)
+
+
 def worker_count() -> int:
-    """Threads to use on the CPU: every core this process may run on (override: WARPLIGHT_THREADS)."""
+    """Threads to use on the CPU: the ``threads=`` of the call in progress (``--threads``), else the
+    environment variable WARPLIGHT_THREADS, else every core this process may run on."""
+    n = _threads.get()
+    if n is not None:
+        return n
     env = os.environ.get("WARPLIGHT_THREADS")
     if env:
-        return max(1, int(env))
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise ValueError(f"WARPLIGHT_THREADS={env!r}: expected a whole number of threads") from None
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def check_threads(threads) -> int | None:
+    """``threads`` as an int ≥ 1 (None stays None: the default); a ValueError otherwise."""
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or int(threads) != threads or threads < 1:
+        raise ValueError(f"threads={threads!r} (--threads): must be a whole number ≥ 1")
+    return int(threads)
+
+
+@contextlib.contextmanager
+def using_threads(threads: int | None):
+    """Within the block, :func:`worker_count` is ``threads`` (None: leave it as it is)."""
+    threads = check_threads(threads)
+    if threads is None:
+        yield
+        return
+    token = _threads.set(threads)
+    try:
+        yield
+    finally:
+        _threads.reset(token)
 
 
 _POOL_PREFIX = "warplight-launch"
@@ -89,10 +125,24 @@ def launch_chunked(kernel, n: int, inputs_for, device: str, chunk: int | None = 
 
     pool = _executor(workers) if workers > 1 and len(offsets) > 1 else None
     done = 0
-    for count in (pool.map(run, offsets) if pool is not None else map(run, offsets)):
-        done += count
-        if on_done:
-            on_done(done)
+    if pool is None:
+        for off in offsets:
+            done += run(off)
+            if on_done:
+                on_done(done)
+        return
+    futures = [pool.submit(run, off) for off in offsets]
+    try:
+        for f in futures:
+            done += f.result()
+            if on_done:
+                on_done(done)
+    except BaseException:
+        # Ctrl-C (or an error): the chunks not started are dropped, so the process ends once the
+        # running ones return instead of after the whole launch
+        for f in futures:
+            f.cancel()
+        raise
 
 
 #: Items a kernel thread claims at a time from a ``launch_claimed`` queue: blocks of 64 cost
@@ -125,4 +175,16 @@ def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_B
         wp.launch(kernel, dim=blocks, inputs=inputs, device=device)
 
     pool = _executor(workers) if workers > 1 else None
-    list(pool.map(run, range(workers)) if pool is not None else map(run, range(workers)))
+    if pool is None:
+        run(0)
+        return
+    futures = [pool.submit(run, i) for i in range(workers)]
+    try:
+        for f in futures:
+            f.result()
+    except BaseException:
+        # Ctrl-C (or an error): empty the queue, so the running launches claim nothing more
+        counter.numpy()[0] = n
+        for f in futures:
+            f.cancel()
+        raise

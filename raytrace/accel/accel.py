@@ -27,11 +27,20 @@ def default_device() -> str:
     return "cuda" if wp.is_cuda_available() else "cpu"
 
 
-def init_warp():
-    if not getattr(init_warp, "done", False):
-        wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+def init_warp(device: str | None = None):
+    """Initialise Warp once. Its native start-up prints a warning on stderr when there is no CUDA
+    driver; that is noise unless CUDA was asked for (``device`` "cuda..."), so it is silenced
+    otherwise (:func:`raytrace.render.host.check_device` then reports a missing GPU clearly)."""
+    if getattr(init_warp, "done", False):
+        return
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+    if device is not None and str(device).startswith("cuda"):
         wp.init()
-        init_warp.done = True
+    else:
+        from raytrace.accel.quiet_init import stderr_silenced
+        with stderr_silenced():
+            wp.init()
+    init_warp.done = True
 
 
 class Accel:

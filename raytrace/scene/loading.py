@@ -25,12 +25,11 @@ import tomllib
 
 import numpy as np
 import trimesh
-from PIL import Image
 
 from raytrace.numerics import srgb_decode
 from raytrace.scene import formats, shapes
 from raytrace.scene.effect_names import EFFECTS
-from raytrace.scene.image_files import read_rgbe
+from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.model import DEFAULT_RENDER, Camera, Light, Material, Object, Scene
 from raytrace.scene.textures import Texture, load_texture
@@ -161,8 +160,8 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
 
 
 def _environment(t: Table, base_dir: str | None) -> np.ndarray:
-    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (flat RGBE) or 8-bit
-    images through pillow (sRGB-decoded)."""
+    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (Radiance RGBE, run-length
+    encoded or flat) or other images (sRGB-decoded, 16-bit PNGs at 16 bits: ``image_files.read_image``)."""
     name = t.string("environment")
     path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
     if not os.path.isfile(path):
@@ -174,7 +173,7 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
         elif ext == ".hdr":
             img = read_rgbe(path).astype(np.float64)
         else:
-            c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+            c = read_image(path)
             img = srgb_decode(c)
     except Exception as e:  # a broken file is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], "environment")

@@ -7,7 +7,7 @@ import sys
 
 from raytrace.scene.schema import SceneError
 from raytrace.tools import cli_args
-from raytrace.tools.study.output import plot, report, save_model, write_table
+from raytrace.tools.study.output import check_plot_writer, plot, report, save_model, write_table
 from raytrace.tools.study.render_knobs import KNOBS, run_sweep
 
 
@@ -35,6 +35,7 @@ def add_output_args(p):
     p.add_argument("--save-model", metavar="MODELS.json",
                    help="merge the measured curve and fits into this cost-model file (raytrace/data/cost_models.json "
                         "is the one --quality and --time-budget read)")
+    cli_args.add_threads(p)
     cli_args.add_quiet(p, "print no table")
 
 
@@ -76,6 +77,7 @@ def run_study(args) -> int:
         for target, exts in ((args.output, (".csv", ".json")), (args.plot, (".png",))):
             if target and os.path.splitext(target)[1].lower() not in exts:
                 raise ValueError(f"{target}: expected {' or '.join(exts)}")
+        check_plot_writer(args.plot)
         if args.repeat < 1:
             raise ValueError("--repeat must be at least 1")
         cast = float if args.knob == "cutoff" else int
