@@ -11,16 +11,21 @@ Conventions, for ``n`` patches and 3 colour channels solved independently:
 * ``areas`` -- (n,) patch areas [length unit^2], needed only for the
   progressive solver (default: all 1) and for ``energy_balance``.
 
-Residual (every method but "progressive")::
+Residual (every method; "progressive" with only a ``row_provider`` excepted)::
 
     residual = max_{i,c} |E + rho * (F B) - B| / max(max E, tiny)
 
-For "progressive" the shooting stops when ``max_{i,c} |dB| / max(max E, tiny)``
-(``dB`` the unshot radiosity) falls to ``tol``. With a dense F it shoots along
-the columns F_ji of the F given (exact even when F is not reciprocal) and the
-reported residual is then the true one above, recomputed at the end; with only
-a ``row_provider`` it takes F_ji = F_ij·A_i/A_j (reciprocity) and reports the
-unshot measure. ``converged`` means ``residual <= tol``.
+"progressive" shoots the patch with the most unshot radiosity ``U`` (Southwell)
+and, after every shot, shoots an ambient term from all patches at once that
+makes Cohen's ambient estimate part of ``B`` exactly (see ``_progressive``); at
+rho = 0.99 that takes a few P shots where plain shooting needs ~100 P. With a
+dense F it shoots along the columns F_ji of the F given (exact even when F is
+not reciprocal), stops once the true residual is within ``tol`` (checked every
+P shots, and implied by ``max |U|``), and reports the true residual; with only
+a ``row_provider`` it takes F_ji = F_ij·A_i/A_j (reciprocity), stops when
+``max_{i,c} |U| / max(max E, tiny) <= tol`` and reports that unshot measure
+(the true residual ``rho F U`` is then at most about ``rho`` times it).
+``converged`` means ``residual <= tol``.
 When ``rho * F`` has row sums at most ``q < 1`` (closed scene, ``rho <= q``),
 the error of ``B`` is at most ``residual * max E / (1 - q)``.
 """
@@ -59,8 +64,9 @@ class Solution:
         Residual after each iteration, subsampled to every k-th iteration
         when ``max_iters`` exceeds 10000; the last entry is always the final one.
     ambient : numpy.ndarray, shape (3,), or None
-        Progressive only: Cohen et al. (1988) ambient estimate for display of
-        intermediate results [unit of ``E``]; NOT included in ``B``.
+        Progressive only: Cohen et al. (1988) ambient estimate of what is still
+        unshot at the end [unit of ``E``]; NOT included in ``B`` (the ambient
+        correction already shot the rest of it into ``B``).
     """
 
     B: np.ndarray
@@ -108,8 +114,9 @@ def solve(
         "direct": ``numpy.linalg.solve`` of ``(I - diag(rho) F) B = E``.
         "jacobi": ``B <- E + rho * (F B)``, vectorised.
         "gauss-seidel": row-by-row sweeps using the newest values.
-        "progressive": Cohen's shooting; each step shoots the patch with the
-        most unshot power ``A_i * sum_c dB_i``, using only row i of F.
+        "progressive": shooting (Cohen et al. 1988) of the patch with the most
+        unshot power ``A_i * sum_c |U_i|``, using only column (or row) i of F,
+        with an exact ambient correction after each shot (``_progressive``).
     tol : float
         Convergence threshold on the residual (module docstring).
     max_iters : int
@@ -200,27 +207,81 @@ def row_sums(F) -> np.ndarray:
 
 
 def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale, every, stride):
+    """Southwell shooting with an exact ambient correction after every shot.
+
+    Bookkeeping: ``S`` is the radiosity shot so far, ``B = E + rho * (F S)`` and the unshot
+    radiosity ``U = B - S``; the true residual is ``E + rho F B - B = rho F U``, so ``U = 0`` is the
+    solution. A shot of patch i moves ``U_i`` into ``S_i`` and adds ``rho * F[:, i] * U_i`` to B and U
+    (Cohen et al. 1988, with the patch of largest ``A_i sum_c |U_i|``: Gortler et al. 1993's Southwell
+    iteration, which lets ``U`` go negative). Pure shooting is slow where rho is high: the unshot power
+    loses only the share ``1 - rho`` per bounce (300 patches at rho = 0.99: residual 0.87 after 20 P shots), most of it
+    in the slowly decaying "ambient" mode. So after each shot a multiple ``alpha`` of the vector ``w``
+    (all patches, or those whose column is known) is shot at once: ``S += alpha w``,
+    ``B += alpha rho (F w)``, ``U += alpha g`` with ``g = rho (F w) - w``, and ``alpha`` minimises
+    ``sum_i A_i U_i^2`` per channel -- Cohen's ambient term, made part of B exactly (a one-vector
+    coarse-grid correction, cf. Feda and Purgathofer 1992's overshooting). It costs O(n) per shot.
+
+    Stopping, with a dense F: when ``q max|U| <= tol * scale`` (``q = max_i rho_i sum_j |F_ij|``
+    bounds the true residual ``rho F U``), or when the true residual, computed every n shots, is
+    within tol; the residual returned is the true one. With only a ``row_provider``: when
+    ``max|U| / scale <= tol``, and that measure is returned.
+    """
     n = E.shape[0]
     A = np.ones(n) if areas is None else np.asarray(areas, dtype=np.float64).reshape(n)
     B = E.copy()
-    dB = E.copy()
+    U = E.copy()
+    if F is not None:
+        w = np.ones(n)
+        Fw = F @ w                                   # F w = row sums
+        q = float((rho * np.abs(F).sum(axis=1)[:, None]).max(initial=0.0))
+        check = max(n, 1)                            # a true residual costs about n shots
+    else:
+        w = np.zeros(n)                              # grows with the columns fetched
+        Fw = np.zeros(n)
+        q, check = 1.0, 0
+    unknown = 0 if F is not None else n             # columns not yet fetched
     history: list[float] = []
-    res = float(np.abs(dB).max(initial=0.0)) / scale
+
+    def measure():
+        return float(np.abs(U).max(initial=0.0)) / scale
+
+    res = measure()
     it = 0
-    while res > tol and it < max_iters:
-        i = int(np.argmax(A * dB.sum(axis=1)))
+    while it < max_iters:
+        if F is not None:
+            if q * res <= tol:
+                break
+            if it and it % check == 0:
+                if float(np.abs(E + rho * (F @ B) - B).max(initial=0.0)) / scale <= tol:
+                    break
+        elif res <= tol:
+            break
+        # shoot the patch with the most unshot power (with only rows at hand: the most among those
+        # not yet shot, until all have been, so that the correction reaches every patch)
+        power = A * np.abs(U).sum(axis=1)
+        i = int(np.argmax(power if F is not None or unknown == 0 else np.where(w == 0.0, power, -1.0)))
         if F is not None:
             col = F[:, i]  # F_ji exactly: the system for the F given, reciprocal or not
         else:
             # only rows are at hand: F_ji = F_ij * A_i / A_j by reciprocity
             col = np.asarray(row_provider(i), dtype=np.float64) * (A[i] / A)
-        shot = dB[i].copy()
-        dB[i] = 0.0
+            if w[i] == 0.0:
+                w[i] = 1.0
+                Fw += col
+                unknown -= 1
+        shot = U[i].copy()
+        U[i] = 0.0
         delta = rho * col[:, None] * shot[None, :]
         B += delta
-        dB += delta
+        U += delta
+        # ambient correction: shoot alpha * w, alpha minimising sum A U^2
+        g = rho * Fw[:, None] - w[:, None]
+        gg = (A[:, None] * g * g).sum(axis=0)
+        alpha = np.where(gg > 0, -(A[:, None] * U * g).sum(axis=0) / np.where(gg > 0, gg, 1.0), 0.0)
+        B += alpha * (rho * Fw[:, None])
+        U += alpha * g
         it += 1
-        res = float(np.abs(dB).max(initial=0.0)) / scale
+        res = measure()
         if it % stride == 0:
             history.append(res)
         if progress and it % every == 0:
@@ -229,10 +290,10 @@ def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale
         history.append(res)
     if progress:
         progress(it, res)
-    # Cohen et al. 1988: ambient = (sum A dB / sum A) / (1 - sum A rho / sum A)
+    # Cohen et al. 1988: ambient = (sum A U / sum A) / (1 - sum A rho / sum A), of what is left unshot
     At = A.sum()
     R_ov = 1.0 / (1.0 - (A[:, None] * rho).sum(axis=0) / At)
-    ambient = (A[:, None] * dB).sum(axis=0) / At * R_ov
+    ambient = (A[:, None] * U).sum(axis=0) / At * R_ov
     if F is not None:
         # judge convergence by the true residual of the system, not by the unshot radiosity
         res = float(np.abs(E + rho * (F @ B) - B).max(initial=0.0)) / scale

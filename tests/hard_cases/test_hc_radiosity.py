@@ -155,10 +155,10 @@ SOLVERS = ["direct", "jacobi", "gauss-seidel", "progressive"]
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_furnace_rho_0999_converges_or_says_so(solver, report):
     """Closed inward-facing cube, ρ = 0.999, emission L: B = πL/(1 − ρ) everywhere. Either the
-    solver says converged and then (a) the true residual is within its tolerance (progressive: ρ·tol,
-    as documented) and (b) B is within residual·(1−ρ)/(1−q) + 2δρ/(1−ρ) of the exact value, δ the
-    largest |row sum − 1| of F (its first-order effect, ×2), q = ρ·max row sum; or it stops at the
-    cap and says converged=False with residual > tol."""
+    solver says converged and then (a) the true residual is within its tolerance and (b) B is
+    within residual·(1−ρ)/(1−q) + 2δρ/(1−ρ) of the exact value, δ the largest |row sum − 1| of F
+    (its first-order effect, ×2), q = ρ·max row sum; or it stops at the cap and says
+    converged=False with residual > tol."""
     sol = furnace(solver, max_iters=100000)
     s = sol.stats
     exact = np.pi * L_EMIT / (1 - RHO)
@@ -170,7 +170,7 @@ def test_furnace_rho_0999_converges_or_says_so(solver, report):
            f"iterations, reported residual {s['residual']:.2e}, true {res:.2e}, |B/exact − 1| {err:.1e}")
     assert s["closed"]
     if s["converged"]:
-        assert res <= (RHO if solver == "progressive" else 1.0) * TOL * (1 + 1e-6)
+        assert res <= TOL * (1 + 1e-6)
         assert err <= s["residual"] * (1 - RHO) / (1 - q) + 2 * delta * RHO / (1 - RHO) + 1e-9
     else:
         assert s["iterations"] == 100000 and s["residual"] > TOL
@@ -178,11 +178,11 @@ def test_furnace_rho_0999_converges_or_says_so(solver, report):
 
 @pytest.mark.parametrize("solver", ["jacobi", "gauss-seidel", "progressive"])
 def test_furnace_at_the_iteration_cap_says_not_converged(solver):
-    sol = furnace(solver, max_iters=50)
+    cap = 5 if solver == "progressive" else 50   # progressive converges in 20 shots here
+    sol = furnace(solver, max_iters=cap)
     s = sol.stats
-    assert not s["converged"] and s["iterations"] == 50 and s["residual"] > TOL
-    if solver != "progressive":   # their residual is the true one
-        assert s["residual"] == pytest.approx(true_residual(sol), rel=1e-9)
+    assert not s["converged"] and s["iterations"] == cap and s["residual"] > TOL
+    assert s["residual"] == pytest.approx(true_residual(sol), rel=1e-9)   # the true residual, for all
 
 
 # -- light leaking under the blocks ----------------------------------------------------------------

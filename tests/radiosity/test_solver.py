@@ -55,9 +55,13 @@ def test_white_furnace(method, r):
 
 @pytest.mark.parametrize("method", ["jacobi", "gauss-seidel", "progressive"])
 def test_not_converged_is_reported(method):
-    rho = np.full((6, 3), 0.999)
-    E = np.ones((6, 3))
-    sol = solve(cube_F(), rho, E, method=method, tol=1e-8, max_iters=50)
+    # 120 patches, one emitter: progressive needs more than 50 shots even with its ambient correction
+    # (on the 6-face cube it converges to 1e-8 in 9)
+    F, A = random_closed_F(120, seed=1)
+    rho = np.full((120, 3), 0.999)
+    E = np.zeros((120, 3))
+    E[0] = 1.0
+    sol = solve(F, rho, E, method=method, tol=1e-8, max_iters=50, areas=A)
     assert not sol.converged
     assert sol.iterations == 50
     assert sol.residual > 1e-8
@@ -108,19 +112,21 @@ def test_progressive_with_row_provider_and_no_F():
     assert sol.ambient is not None and sol.ambient.shape == (3,)
 
 
-def test_progressive_ambient_early_is_positive_and_not_added():
+def test_progressive_shoots_cohens_ambient_into_B():
     F = cube_F()
     rho = np.full((6, 3), 0.8)
     E = np.zeros((6, 3))
     E[0] = 1.0
     sol = solve(F, rho, E, method="progressive", max_iters=1, areas=np.ones(6))
     assert sol.iterations == 1 and not sol.converged
-    # after one shot from face 0 the others hold rho * F_0j, face 0 holds E
-    expected = rho * F[0][:, None]
+    # one shot from face 0 leaves rho * F_0j on the others and E on face 0; the ambient
+    # correction then shoots Cohen's ambient, mean unshot / (1 - mean rho) = 0.8 / 6 / 0.2, from
+    # every face, which adds rho times it to every B (the rows sum to 1)
+    expected = rho * F[0][:, None] + 0.8 * (0.8 / 6 / 0.2)
     expected[0] += 1.0
     np.testing.assert_allclose(sol.B, expected, rtol=1e-12)
-    # ambient = mean unshot / (1 - mean rho) = (1 - F_00) * 0.8 / 6 / 0.2
-    np.testing.assert_allclose(sol.ambient, np.full(3, 0.8 / 6 / 0.2), rtol=1e-12)
+    # what is left unshot then has no mean: Cohen's estimate of what is missing is 0
+    np.testing.assert_allclose(sol.ambient, 0.0, atol=1e-12)
 
 
 def test_progress_callback_and_bad_arguments():
