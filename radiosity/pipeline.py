@@ -60,39 +60,141 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     and :data:`MAX_CLUSTER_SHARE`.
     Returns ``(patches, F, seconds)``.
     """
+    scene = load_scene(scene)
+    pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
+    accel = accel or Accel(scene, device)
+    F, seconds = _compute(scene, pt, kind, method, samples, accel, progress, seed)
+    return pt, F, seconds
+
+
+def _plan(scene, max_patch_area, method, objects, matrix):
+    """Cut the patches and choose the matrix ("dense" or "clustered"); refuse what cannot work
+    (:func:`check_dense_memory`) before any form factor is computed. Returns ``(patches, kind)``,
+    the patches with their clusters for "clustered"."""
     if matrix not in MATRICES:
         raise ValueError(f"unknown matrix '{matrix}' (use {', '.join(MATRICES)})")
-    scene = load_scene(scene)
-    accel = accel or Accel(scene, device)
     pt = scene_patches(scene, max_patch_area, objects)
-    requested, nested = matrix, None
+    kind, nested = matrix, None
     if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic":
         nested = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
         # clusters nest inside the scene's triangles: a mesh of triangles smaller than a patch
         # (a finely tessellated sphere) gives one cluster per patch, and nothing to gain
-        matrix = "clustered" if nested.clusters.count <= nested.count * MAX_CLUSTER_SHARE else "dense"
+        kind = "clustered" if nested.clusters.count <= nested.count * MAX_CLUSTER_SHARE else "dense"
     elif matrix == "auto":
-        matrix = "dense"
-    t0 = time.perf_counter()
-    if matrix == "clustered":
+        kind = "dense"
+    if kind == "clustered":
         if method != "analytic":
             raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
-        pt = nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
+        return nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count)), kind
+    check_dense_memory(scene, pt, objects, method, unclusterable=nested is not None)
+    return pt, kind
+
+
+def _compute(scene, pt, kind, method, samples, accel, progress, seed):
+    """The form factors of :func:`_plan`'s patches; returns ``(F, seconds)``."""
+    t0 = time.perf_counter()
+    if kind == "clustered":
         F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
                               accel, progress=progress, scene=scene)
     else:
-        need = 2.5 * pt.count ** 2 * 8   # the float64 matrix, the kernel's float32 one, a temporary
-        if need > 0.75 * physical_memory():
-            raise ValueError(f"{pt.count} patches need about {need / 2 ** 30:.0f} GiB for the dense form-factor "
-                             f"matrix, more than this machine has ({physical_memory() / 2 ** 30:.0f} GiB): use a "
-                             "larger --max-patch-area" + ("" if requested == "dense" else
-                                                         " (the scene's triangles are too small to cluster)"))
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
-    return pt, F, time.perf_counter() - t0
+    return F, time.perf_counter() - t0
 
 
-#: :func:`form_factors` under a name that :func:`solve`'s keyword ``form_factors`` does not hide
-_patch_form_factors = form_factors
+#: bytes per entry of a dense (P, P) form-factor matrix while it is computed: the float64 matrix,
+#: the kernel's float32 one and a temporary
+DENSE_BYTES_PER_ENTRY = 2.5 * 8
+#: share of the machine's memory a dense matrix may take
+DENSE_MEMORY_SHARE = 0.75
+
+
+def check_dense_memory(scene, pt: ScenePatches, objects=None, method: str = "analytic",
+                       unclusterable: bool = False) -> None:
+    """Refuse, before any form factor is computed, a dense matrix that will not fit in memory.
+
+    The message names the settings that fix it: the ``--max-patch-area`` that gives few enough
+    patches (found by cutting the scene again, which is cheap), or, where even one patch per
+    triangle is too many, a coarser mesh; and ``--matrix clustered`` unless ``unclusterable``
+    (``matrix="auto"`` found the triangles too small to cluster).
+    """
+    need = DENSE_BYTES_PER_ENTRY * pt.count ** 2
+    have = DENSE_MEMORY_SHARE * physical_memory()
+    if need <= have:
+        return
+    fits = int((have / DENSE_BYTES_PER_ENTRY) ** 0.5)
+    triangles = len(np.unique(pt.triangle))
+    if triangles > fits:
+        fix = (f"its {triangles} triangles are a patch each at least, so no --max-patch-area helps: "
+               "use a coarser mesh")
+    else:
+        area, count = pt.max_area, pt.count
+        for _ in range(40):   # patch counts fall about as 1/area until the triangles are reached
+            area *= max(1.1, 1.05 * count / fits)
+            count = scene_patches(scene, area, objects).count
+            if count <= fits:
+                break
+        fix = f"use --max-patch-area {area:.3g} or larger ({count} patches; now {pt.max_area:.3g})"
+    if unclusterable:
+        fix += " (the triangles are too small to cluster, so --matrix clustered would not help)"
+    elif method != "analytic":
+        fix += ", or --form-factors analytic --matrix clustered"
+    else:
+        fix += ", or --matrix clustered"
+    raise ValueError(f"{pt.count} patches need about {_size(need)} for the dense form-factor matrix, more than "
+                     f"the {_size(have)} it may take ({DENSE_MEMORY_SHARE:.0%} of this machine's "
+                     f"{_size(physical_memory())}; {fits} patches fit): {fix}")
+
+
+def _size(nbytes: float) -> str:
+    return f"{nbytes / 2 ** 30:.0f} GiB" if nbytes >= 2 ** 32 else f"{nbytes / 2 ** 20:.3g} MiB"
+
+
+def check_emission(scene, objects=None) -> None:
+    """Refuse, before any work, a scene in which nothing that takes part in the exchange emits.
+
+    Radiosity is lit by emissive materials only (area lights); point, spot and directional lights
+    do not feed it.
+    """
+    keep = range(len(scene.objects)) if objects is None else objects
+    if any(np.any(np.asarray(scene.materials[scene.objects[i].material].emission) > 0) for i in keep):
+        return
+    kinds = sorted({lt.kind for lt in scene.lights if lt.kind != "area"})
+    names = " and ".join([", ".join(kinds[:-1]), kinds[-1]] if len(kinds) > 1 else kinds)
+    lights = f" (its {names} lights do not feed radiosity)" if kinds else ""
+    which = "of the objects chosen" if objects is not None else "in the scene"
+    raise ValueError(f"{scene.source}: nothing {which} emits light{lights}: radiosity needs a surface whose "
+                     "material has emission > 0 (an area light)")
+
+
+#: a solve whose energy balance (``stats["energy_relative_error"]``) is off by more than this
+#: share of the emitted power, or whose form-factor rows sum to more than 1 + this (in a closed
+#: scene: differ from 1 by more), says so in ``stats["warnings"]`` and one line on stderr. Sound
+#: bakes stay well inside: the default Cornell box 0.4 %, its coarsest settings (136 patches,
+#: 1 sample) 2.7 %; a closed box with a block inside at 204 patches and 1 sample 1.5 % (rows 3.4 %).
+BALANCE_TOLERANCE = 0.05
+
+
+def balance_warnings(stats: dict, rows: np.ndarray, share: np.ndarray) -> list[str]:
+    """The warnings for an energy balance or form-factor row sums off by more than
+    :data:`BALANCE_TOLERANCE` (see there); at most one line."""
+    tol = BALANCE_TOLERANCE
+    seen = rows[share > 0]          # buried patches take no part (their rows are 0)
+    problems = []
+    emitted = np.asarray(stats["power_emitted"])
+    kept = np.asarray(stats["power_absorbed"]) + np.asarray(stats["power_escaped"])
+    if stats["energy_relative_error"] > tol:
+        c = int(np.argmax(np.abs(emitted - kept) / np.maximum(emitted, 1e-300)))
+        problems.append(f"absorbed + escaped power is {kept[c] / max(emitted[c], 1e-300) - 1:+.1%} of the emitted "
+                        f"(channel {'RGB'[c]})")
+    if seen.size and seen.max() > 1 + tol:
+        problems.append(f"form-factor rows sum to up to {seen.max():.3f}")
+    if stats["closed"] and seen.size and seen.min() < 1 - tol:
+        problems.append(f"the scene is closed but form-factor rows sum to as little as {seen.min():.3f}")
+    if not problems:
+        return []
+    hint = "" if stats["converged"] else "the solve did not converge; "
+    return [f"energy balance off beyond {tol:.0%}: {'; '.join(problems)} ({hint}more --samples or a smaller "
+            "--max-patch-area give more accurate form factors)"]
 
 
 def physical_memory() -> int:
@@ -110,14 +212,29 @@ def reciprocity_total(F, areas) -> float:
 
 
 def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
-    """Fraction of cosine-distributed rays from patch centroids that leave the scene (0: closed)."""
+    """Share of the power a uniformly emitting scene sends out of it (0: closed).
+
+    Monte Carlo estimate of ``Σ_i A_i (1 − Σ_j F_ij) / Σ_i A_i`` with ``rays`` rays: each starts at a
+    point uniform over the patches' area (a patch with probability ∝ area, then a uniform point on
+    the triangle) and leaves in a cosine-distributed direction about the normal (Lambertian
+    emission: ``n`` plus a uniform unit vector, normalised), and counts if it hits nothing.
+    Its standard error is ``sqrt(f (1 − f) / rays)``.
+    """
     rng = np.random.default_rng(seed)
-    idx = rng.integers(0, pt.count, rays)
+    cum = np.cumsum(pt.area)
+    idx = np.minimum(np.searchsorted(cum, rng.random(rays) * cum[-1], side="right"), pt.count - 1)
+    # a uniform point on each chosen triangle
+    r1, r2 = np.sqrt(rng.random(rays))[:, None], rng.random(rays)[:, None]
+    c = pt.corners[idx]
+    p = (1 - r1) * c[:, 0] + r1 * (1 - r2) * c[:, 1] + r1 * r2 * c[:, 2]
+    # cosine-distributed about the normal: n + (uniform on the unit sphere), normalised
     n = pt.normal[idx]
-    d = rng.normal(size=(rays, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    d = np.where(((d * n).sum(1) < 0)[:, None], -d, d) + n * 1e-3
-    o = pt.centroid[idx] + n * 1e-5 * accel.extent
+    u = rng.normal(size=(rays, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    d = n + u
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.where(length > 1e-6, d / np.maximum(length, 1e-300), n)
+    o = p + n * 1e-5 * accel.extent
     return float((trace(scene, o, d, accel=accel)["triangle"] < 0).mean())
 
 
@@ -151,16 +268,27 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
         is closed), power_emitted, power_absorbed, objects (per object name: visible area and mean
         B), matrix, clusters, form_factor_mib, notes, buried_patches and partly_buried_patches
-        (``radiosity.openness``: B is the radiosity of each patch's visible part).
+        (``radiosity.openness``: B is the radiosity of each patch's visible part), and warnings
+        (:func:`balance_warnings`: an energy balance or row sums off by more than
+        :data:`BALANCE_TOLERANCE`; each is also printed to stderr as one line).
+
+    Raises
+    ------
+    ValueError
+        Before any form factor is computed: when nothing taking part emits
+        (:func:`check_emission`), or when the dense matrix would not fit in memory
+        (:func:`check_dense_memory`).
     """
     t_start = time.perf_counter()
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}' (use {', '.join(SOLVERS)})")
     method = form_factors
     scene = load_scene(scene)
+    # refuse what cannot work before any work: a dark scene, a matrix that does not fit
+    check_emission(scene, objects)
+    pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
     accel = Accel(scene, device)
-    pt, F, ff_s = _patch_form_factors(scene, max_patch_area, method, samples, progress=progress,
-                                      seed=seed, accel=accel, objects=objects, matrix=matrix)
+    F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed)
     dense = isinstance(F, np.ndarray)
     # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
     share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)
@@ -186,8 +314,9 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
-    if not E.any():
-        raise ValueError("the scene has no emissive material: radiosity needs an area light (emission > 0)")
+    if not E.any():   # emissive objects whose patches all vanished (check_emission passed)
+        raise ValueError(f"{scene.source}: no patch emits light: radiosity needs a surface whose material has "
+                         "emission > 0 (an area light)")
     t0 = time.perf_counter()
     def cb(it, res):  # progress of the iterations
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
@@ -232,5 +361,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         "device": accel.device,
         "objects": objects,
     }
+    stats["warnings"] = balance_warnings(stats, rows, share)
+    for w in stats["warnings"]:
+        print(f"radiosity: warning: {w}", file=sys.stderr)
     stats["total_s"] = time.perf_counter() - t_start
     return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share)

@@ -1,0 +1,143 @@
+"""radiosity.pipeline: refuse before computing (nothing emits, a matrix too big), the escape
+fraction against a closed form, and a warning when the energy balance is off."""
+import numpy as np
+import pytest
+import trimesh
+
+import radiosity
+from radiosity import analytic, pipeline
+from radiosity.form_factors import scene_patches
+from radiosity.tools.cli import main
+from raytrace.accel.accel import Accel
+from raytrace.scene.model import load_scene, shipped_scene
+
+CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
+FACING = [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1]}]   # faces −z, 1 above
+
+
+def quad(name, transforms=(), material="m"):
+    return {"name": name, "type": "quad", "material": material, "size": [1, 1], "transforms": list(transforms)}
+
+
+def facing_squares(emit=0.0):
+    return {"camera": CAM, "materials": {"m": {"kd": 0.5, "emission": emit}}, "objects": [quad("a"), quad("b", FACING)]}
+
+
+def inward_box(**mat):
+    box = trimesh.creation.box()
+    return {"camera": CAM, "materials": {"w": mat},
+            "objects": [{"name": "box", "type": "mesh", "material": "w", "vertices": box.vertices.tolist(),
+                         "faces": box.faces[:, ::-1].tolist()}]}
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fail the test if any form factor is computed or any acceleration structure is built."""
+    def refuse(*a, **k):
+        raise AssertionError("work done before the check")
+    for name in ("compute_form_factors", "Accel"):
+        monkeypatch.setattr(pipeline, name, refuse)
+    monkeypatch.setattr(pipeline.clustered, "compute", refuse)
+
+
+# -- nothing emits ---------------------------------------------------------------------------------
+
+def test_nothing_emits_is_refused_before_any_work(no_work):
+    with pytest.raises(ValueError, match=r"spheres\.toml: nothing in the scene emits light \(its point and spot "
+                                         r"lights do not feed radiosity\)"):
+        radiosity.solve(shipped_scene("spheres.toml"))
+
+
+def test_emitter_outside_the_chosen_objects_is_refused(no_work):
+    scene = {"camera": CAM, "materials": {"m": {"kd": 0.5}, "lamp": {"kd": 0.5, "emission": 1.0}},
+             "objects": [quad("a"), quad("b", FACING, material="lamp")]}
+    with pytest.raises(ValueError, match="nothing of the objects chosen emits light"):
+        radiosity.solve(scene, objects=[0])
+
+
+def test_bake_cli_nothing_emits_is_one_line(no_work, tmp_path, capsys):
+    rc = main(["bake", shipped_scene("spheres.toml"), "-o", str(tmp_path / "s.glb")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and err[0].startswith("radiosity: error: ") and "emits" in err[0]
+    assert not (tmp_path / "s.glb").exists()
+
+
+# -- a dense matrix that does not fit --------------------------------------------------------------
+
+def memory_for(monkeypatch, patches):
+    """Pretend the machine holds a dense matrix of ``patches`` patches and no more."""
+    mem = pipeline.DENSE_BYTES_PER_ENTRY * (patches + 0.5) ** 2 / pipeline.DENSE_MEMORY_SHARE
+    monkeypatch.setattr(pipeline, "physical_memory", lambda: int(mem))
+
+
+@pytest.mark.parametrize("matrix", ["auto", "dense"])
+def test_too_big_is_refused_before_work_and_names_a_patch_area_that_fits(monkeypatch, no_work, matrix):
+    memory_for(monkeypatch, 100)
+    scene = facing_squares(emit=1.0)
+    assert scene_patches(load_scene(scene), 0.005, None).count > 100
+    with pytest.raises(ValueError, match=r"100 patches fit\): use --max-patch-area ([0-9.e+-]+) or larger") as e:
+        radiosity.solve(scene, max_patch_area=0.005, matrix=matrix)
+    area = float(str(e.value).split("--max-patch-area ")[1].split()[0])
+    assert scene_patches(load_scene(scene), area, None).count <= 100
+    assert "or --matrix clustered" in str(e.value)
+
+
+@pytest.mark.parametrize("subdivisions,matrix,tail", [
+    (2, "dense", "or --matrix clustered"),
+    # over DENSE_MAX_PATCHES "auto" tries clusters, and a sphere's triangles are too small for them
+    (5, "auto", "(the triangles are too small to cluster, so --matrix clustered would not help)")])
+def test_too_many_triangles_asks_for_a_coarser_mesh(monkeypatch, no_work, subdivisions, matrix, tail):
+    memory_for(monkeypatch, 100)
+    ball = trimesh.creation.icosphere(subdivisions=subdivisions)
+    scene = {"camera": CAM, "materials": {"m": {"kd": 0.5, "emission": 1.0}},
+             "objects": [{"name": "ball", "type": "mesh", "material": "m", "vertices": ball.vertices.tolist(),
+                          "faces": ball.faces.tolist()}]}
+    with pytest.raises(ValueError) as e:
+        radiosity.solve(scene, matrix=matrix)
+    assert (f"its {len(ball.faces)} triangles are a patch each at least, so no --max-patch-area helps: "
+            f"use a coarser mesh {tail}".replace("mesh or", "mesh, or") in str(e.value))
+
+
+# -- escape fraction -------------------------------------------------------------------------------
+
+def escape(scene, area, rays, seed=1):
+    scene = load_scene(scene)
+    return pipeline.escape_fraction(scene, Accel(scene, "cpu"), scene_patches(scene, area, None), rays=rays, seed=seed)
+
+
+def test_escape_fraction_of_facing_squares_is_one_minus_the_form_factor():
+    """Cosine-distributed rays from points uniform over two facing unit squares 1 apart: the share
+    that escapes is 1 − F = 0.800 (uniform directions gave 0.891)."""
+    rays = 100000
+    exact = 1.0 - analytic.parallel_rectangles(1, 1, 1)
+    sigma = np.sqrt(exact * (1 - exact) / rays)
+    for area in (0.5, 0.05):   # points uniform over the patches: the patch size does not matter
+        assert abs(escape(facing_squares(), area, rays) - exact) < 4 * sigma
+
+
+def test_escape_fraction_closed_and_open():
+    assert escape(inward_box(kd=0.5, emission=1.0), 0.05, 50000) == 0.0
+    one = {"camera": CAM, "materials": {"m": {"kd": 0.5}}, "objects": [quad("a")]}
+    assert escape(one, 0.05, 5000) == 1.0
+
+
+# -- the energy balance ------------------------------------------------------------------------------
+
+def test_energy_balance_off_is_one_warning_line(monkeypatch, capsys):
+    """Form factors 10 % too large in a closed box: the bake says so once, in the stats and on stderr."""
+    real = pipeline.compute_form_factors
+    monkeypatch.setattr(pipeline, "compute_form_factors", lambda *a, **k: 1.1 * real(*a, **k))
+    sol = radiosity.solve(inward_box(kd=0.5, emission=1.0), max_patch_area=0.1)
+    w = sol.stats["warnings"]
+    assert sol.stats["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
+    assert len(w) == 1 and "energy balance off beyond 5%" in w[0] and "rows sum to up to 1.100" in w[0]
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert err == [f"radiosity: warning: {w[0]}"]
+
+
+@pytest.mark.parametrize("scene,kw", [(inward_box(kd=0.9, emission=1.0), {"max_patch_area": 0.05}),
+                                      (shipped_scene("cornell_box_classic.toml"), {"max_patch_area": 20000})])
+def test_sound_bakes_have_no_warning(scene, kw, capsys):
+    sol = radiosity.solve(scene, **kw)
+    assert sol.stats["warnings"] == [] and sol.stats["energy_relative_error"] < pipeline.BALANCE_TOLERANCE
+    assert "warning" not in capsys.readouterr().err
