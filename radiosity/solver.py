@@ -246,6 +246,7 @@ def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale
         return float(np.abs(U).max(initial=0.0)) / scale
 
     res = measure()
+    g = gg = None
     it = 0
     while it < max_iters:
         if F is not None:
@@ -269,14 +270,16 @@ def _progressive(F, rho, E, tol, max_iters, areas, row_provider, progress, scale
                 w[i] = 1.0
                 Fw += col
                 unknown -= 1
+                g = None
         shot = U[i].copy()
         U[i] = 0.0
         delta = rho * col[:, None] * shot[None, :]
         B += delta
         U += delta
         # ambient correction: shoot alpha * w, alpha minimising sum A U^2
-        g = rho * Fw[:, None] - w[:, None]
-        gg = (A[:, None] * g * g).sum(axis=0)
+        if g is None:   # w and F w change only while columns are being fetched
+            g = rho * Fw[:, None] - w[:, None]
+            gg = (A[:, None] * g * g).sum(axis=0)
         alpha = np.where(gg > 0, -(A[:, None] * U * g).sum(axis=0) / np.where(gg > 0, gg, 1.0), 0.0)
         B += alpha * (rho * Fw[:, None])
         U += alpha * g
