@@ -167,10 +167,12 @@ def check_emission(scene, objects=None) -> None:
 
 
 #: a solve whose energy balance (``stats["energy_relative_error"]``) is off by more than this
-#: share of the emitted power, or whose form-factor rows sum to more than 1 + this (in a closed
-#: scene: differ from 1 by more), says so in ``stats["warnings"]`` and one line on stderr. Sound
-#: bakes stay well inside: the default Cornell box 0.4 %, its coarsest settings (136 patches,
-#: 1 sample) 2.7 %; a closed box with a block inside at 204 patches and 1 sample 1.5 % (rows 3.4 %).
+#: share of the emitted power, or, in a closed scene, a form-factor row sum differs from 1 by more,
+#: says so in ``stats["warnings"]`` and one line on stderr. Sound bakes stay well inside: the
+#: default Cornell box 0.4 %, its coarsest settings (136 patches, 1 sample) 2.7 %; a closed box with
+#: a block inside at 204 patches and 1 sample 1.5 % (rows 3.4 %). (Single rows of an open scene
+#: are not judged: Monte Carlo form factors with 1 sample reach 1.09 on the Cornell box while its
+#: balance is within 0.12 %.)
 BALANCE_TOLERANCE = 0.05
 
 
@@ -186,10 +188,8 @@ def balance_warnings(stats: dict, rows: np.ndarray, share: np.ndarray) -> list[s
         c = int(np.argmax(np.abs(emitted - kept) / np.maximum(emitted, 1e-300)))
         problems.append(f"absorbed + escaped power is {kept[c] / max(emitted[c], 1e-300) - 1:+.1%} of the emitted "
                         f"(channel {'RGB'[c]})")
-    if seen.size and seen.max() > 1 + tol:
-        problems.append(f"form-factor rows sum to up to {seen.max():.3f}")
-    if stats["closed"] and seen.size and seen.min() < 1 - tol:
-        problems.append(f"the scene is closed but form-factor rows sum to as little as {seen.min():.3f}")
+    if stats["closed"] and seen.size and np.abs(seen - 1).max() > tol:
+        problems.append(f"the scene is closed but its form-factor rows sum to {seen.min():.3f} … {seen.max():.3f}")
     if not problems:
         return []
     hint = "" if stats["converged"] else "the solve did not converge; "

@@ -130,7 +130,7 @@ def test_energy_balance_off_is_one_warning_line(monkeypatch, capsys):
     sol = radiosity.solve(inward_box(kd=0.5, emission=1.0), max_patch_area=0.1)
     w = sol.stats["warnings"]
     assert sol.stats["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
-    assert len(w) == 1 and "energy balance off beyond 5%" in w[0] and "rows sum to up to 1.100" in w[0]
+    assert len(w) == 1 and "energy balance off beyond 5%" in w[0] and "rows sum to 1.100 … 1.100" in w[0]
     err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
     assert err == [f"radiosity: warning: {w[0]}"]
 
@@ -141,3 +141,14 @@ def test_sound_bakes_have_no_warning(scene, kw, capsys):
     sol = radiosity.solve(scene, **kw)
     assert sol.stats["warnings"] == [] and sol.stats["energy_relative_error"] < pipeline.BALANCE_TOLERANCE
     assert "warning" not in capsys.readouterr().err
+
+
+def test_open_scene_energy_off_is_one_warning_line(monkeypatch):
+    """An open scene is judged by its balance alone: the Cornell box with form factors 30 % too large."""
+    real = pipeline.compute_form_factors
+    monkeypatch.setattr(pipeline, "compute_form_factors", lambda *a, **k: 1.3 * real(*a, **k))
+    sol = radiosity.solve(shipped_scene("cornell_box_classic.toml"), max_patch_area=20000)
+    s = sol.stats
+    assert not s["closed"] and s["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
+    assert len(s["warnings"]) == 1 and "absorbed + escaped power is +" in s["warnings"][0]
+    assert "rows" not in s["warnings"][0]
