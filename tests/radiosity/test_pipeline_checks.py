@@ -1,5 +1,7 @@
 """radiosity.pipeline: refuse before computing (nothing emits, a matrix too big), the escape
 fraction against a closed form, and a warning when the energy balance is off."""
+import pathlib
+
 import numpy as np
 import pytest
 import trimesh
@@ -9,7 +11,14 @@ from radiosity import analytic, pipeline
 from radiosity.form_factors import scene_patches
 from radiosity.tools.cli import main
 from raytrace.accel.accel import Accel
-from raytrace.scene.model import load_scene, shipped_scene
+from raytrace.scene.model import load_scene
+
+#: this checkout's scenes (``shipped_scene`` may find an installed copy of another version)
+SCENES = pathlib.Path(__file__).resolve().parents[2] / "scenes"
+
+
+def shipped_scene(name):
+    return str(SCENES / name)
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 FACING = [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1]}]   # faces −z, 1 above
