@@ -186,8 +186,8 @@ def balance_warnings(stats: dict, rows: np.ndarray, share: np.ndarray) -> list[s
     kept = np.asarray(stats["power_absorbed"]) + np.asarray(stats["power_escaped"])
     if stats["energy_relative_error"] > tol:
         c = int(np.argmax(np.abs(emitted - kept) / np.maximum(emitted, 1e-300)))
-        problems.append(f"absorbed + escaped power is {kept[c] / max(emitted[c], 1e-300) - 1:+.1%} of the emitted "
-                        f"(channel {'RGB'[c]})")
+        off = kept[c] / max(emitted[c], 1e-300) - 1
+        problems.append(f"absorbed + escaped power differs from the emitted by {off:+.1%} (channel {'RGB'[c]})")
     if stats["closed"] and seen.size and np.abs(seen - 1).max() > tol:
         problems.append(f"the scene is closed but its form-factor rows sum to {seen.min():.3f} … {seen.max():.3f}")
     if not problems:

@@ -159,5 +159,5 @@ def test_open_scene_energy_off_is_one_warning_line(monkeypatch):
     sol = radiosity.solve(shipped_scene("cornell_box_classic.toml"), max_patch_area=20000)
     s = sol.stats
     assert not s["closed"] and s["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
-    assert len(s["warnings"]) == 1 and "absorbed + escaped power is +" in s["warnings"][0]
+    assert len(s["warnings"]) == 1 and "absorbed + escaped power differs from the emitted by +" in s["warnings"][0]
     assert "rows" not in s["warnings"][0]
