@@ -21,7 +21,7 @@ from radiosity.pipeline import solve
 
 #: the bake's settings when neither the caller nor a quality choice gives them
 DEFAULTS = {"samples": 4, "solver": "gauss-seidel", "tol": 1e-4}
-MESH_SUFFIXES = (".glb", ".ply")
+MESH_SUFFIXES = (".glb", ".gltf", ".ply")
 
 
 def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "analytic",
@@ -37,8 +37,11 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     scene : Scene | str | dict
         Anything :func:`raytrace.load_scene` takes.
     out : str
-        The baked mesh, ``.glb`` or ``.ply``; an ``.npz`` with the linear radiance goes beside it
-        (:func:`radiosity.vertex_bake.write_baked_mesh`).
+        The baked mesh, ``.glb``, ``.gltf`` or ``.ply``; an ``.npz`` with the linear radiance goes
+        beside it (:func:`radiosity.vertex_bake.write_baked_mesh`). A glTF is in metres (from the
+        scene's ``unit``), with linear ``COLOR_0`` (the display colours before their sRGB
+        encoding), the radiance as ``_RADIANCE``, an unlit material, the scene's camera and these
+        statistics in ``scenes[0].extras.warplight`` (:mod:`radiosity.gltf`).
     max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, seed
         :func:`radiosity.solve`'s settings; ``samples``, ``solver`` and ``tol`` default to 4,
         "gauss-seidel" and 1e-4 unless a quality choice sets them.
@@ -73,7 +76,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     scene = load_scene(scene)
     out = os.fspath(out)
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
-        raise ValueError(f"{out}: the baked mesh must be .glb or .ply")
+        raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
     check_image_paths(preview)
     check_device(device)
     fixed = {k: v for k, v in (("max_patch_area", max_patch_area), ("samples", samples), ("solver", solver),
@@ -101,10 +104,16 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     verts, faces, values = vertex_bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal,
                                                      vertex_bake.vertex_weights(sol))
     colors = vertex_bake.to_display(values, exposure=exposure, tonemap=tonemap)
-    written = vertex_bake.write_baked_mesh(out, verts, faces, values, colors)
-    st["output"] = [str(w) for w in written]
     st["baked_vertices"] = int(len(verts))
     st["exposure"], st["scene"] = exposure, source or scene.source
+    st["tonemap"] = tonemap
+    unit = getattr(scene, "unit", "m") or "m"
+    name = os.path.splitext(os.path.basename(st["scene"]))[0] if st["scene"] else "bake"
+    written = vertex_bake.write_baked_mesh(
+        out, verts, faces, values, colors, vertex_bake.display_linear(values, exposure, tonemap), unit=unit,
+        camera=scene.camera, aspect=scene.render["width"] / scene.render["height"], name=name,
+        extras=_gltf_extras(st, tonemap))
+    st["output"] = [str(w) for w in written]
     if preview:
         res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,
                            seed=seed, progress=progress, out=preview, exposure=exposure)
@@ -115,17 +124,31 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     return st
 
 
+def _gltf_extras(st: dict, tonemap: str) -> dict:
+    """The statistics a glTF carries in ``scenes[0].extras.warplight`` (the viewer's legend)."""
+    keys = ("patches", "solver", "iterations", "residual", "converged", "tol", "form_factors", "matrix",
+            "form_factor_s", "solve_s", "total_s", "baked_vertices", "exposure", "scene")
+    out = {k: st[k] for k in keys if k in st and isinstance(st[k], (int, float, str, bool))}
+    out["tonemap"] = tonemap
+    out["radiance_attribute"] = "_RADIANCE"
+    return out
+
+
 def preview_scene(scene: Scene, mesh_path: str) -> Scene:
     """A scene showing the baked mesh at ``mesh_path`` (radiance per vertex, Gouraud) from
-    ``scene``'s camera."""
+    ``scene``'s camera. A glTF bake is in metres: the object scales it back to the scene's units
+    (by the ``mesh_scale`` its ``.npz`` records), so the scene's camera sees it as baked."""
     c = scene.camera
     cam = {"type": c.kind, "position": c.position.tolist(), "look_at": c.look_at.tolist(), "up": c.up.tolist()}
     if c.kind == "perspective":
         cam["fov"] = c.fov_deg
     else:
         cam["view_height"] = c.view_height
+    obj = {"name": "bake", "type": "mesh", "file": os.path.abspath(mesh_path), "material": "baked", "baked": True}
+    scale = vertex_bake.baked_mesh_scale(mesh_path)
+    if scale != 1.0:
+        obj["transforms"] = [{"scale": 1.0 / scale}]
     return load_scene({
         "camera": cam, "materials": {"baked": {"kd": 0.0}},
-        "objects": [{"name": "bake", "type": "mesh", "file": os.path.abspath(mesh_path), "material": "baked",
-                     "baked": True}],
+        "objects": [obj],
     })

@@ -11,7 +11,8 @@ Conventions
   never bleeds across objects, materials or creases.
 * A vertex value is the area-weighted mean of its patches' values, clamped to
   be non-negative afterwards.
-* Display colours are 8-bit sRGB, produced by :func:`to_display`.
+* Display colours are 8-bit sRGB, produced by :func:`to_display`; a glTF holds them linear
+  (:func:`display_linear`, before the sRGB encoding) and in metres (:mod:`radiosity.gltf`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ import numpy as np
 import trimesh
 
 from radiosity.solver import row_sums
-from raytrace.numerics import srgb_encode
+from radiosity import gltf
+from raytrace.numerics import srgb_decode, srgb_encode
 from raytrace.render.film import atomic_write
 
 _QUANT = 1e-9  # position quantum, relative to the bounding-box diagonal
@@ -113,17 +115,10 @@ def vertex_weights(sol) -> np.ndarray:
     return np.maximum(area, 1e-300) * np.maximum(rs / med, 1e-9)
 
 
-def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
-    """Map linear radiometric RGB to 8-bit sRGB, element-wise.
-
-    1. exposure in stops:     x = values * 2**exposure   (NaN -> 0)
-    2. tone map:              "reinhard": y = x / (1 + x) for x >= 0
-                              "clamp":    y = clip(x, 0, 1)
-       (negative x -> 0 in both)
-    3. sRGB OETF:             s = 12.92 y                 if y <= 0.0031308
-                              s = 1.055 y**(1/2.4) - 0.055 otherwise
-    4. quantise:              round(255 s) as uint8.
-    Monotone non-decreasing in ``values``; 0 maps to 0.
+def display_linear(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
+    """Steps 1 and 2 of :func:`to_display`: the linear display value in [0, 1] (float64), after
+    the exposure and the tone map, before the sRGB encoding. This is what a glTF's ``COLOR_0``
+    holds: a viewer that encodes its output as sRGB shows exactly our display colours.
     """
     x = np.asarray(values, dtype=np.float64) * 2.0 ** float(exposure)
     x = np.clip(np.nan_to_num(x, nan=0.0), 0.0, 1e300)  # keep +inf finite
@@ -133,7 +128,22 @@ def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
         y = np.minimum(x, 1.0)
     else:
         raise ValueError(f"unknown tonemap {tonemap!r}; use 'reinhard' or 'clamp'")
-    s = srgb_encode(y)
+    return y
+
+
+def to_display(values, exposure=1.0, tonemap="reinhard") -> np.ndarray:
+    """Map linear radiometric RGB to 8-bit sRGB, element-wise.
+
+    1. exposure in stops:     x = values * 2**exposure   (NaN -> 0)
+    2. tone map:              "reinhard": y = x / (1 + x) for x >= 0
+                              "clamp":    y = clip(x, 0, 1)
+       (negative x -> 0 in both)            (1 and 2: :func:`display_linear`)
+    3. sRGB OETF:             s = 12.92 y                 if y <= 0.0031308
+                              s = 1.055 y**(1/2.4) - 0.055 otherwise
+    4. quantise:              round(255 s) as uint8.
+    Monotone non-decreasing in ``values``; 0 maps to 0.
+    """
+    s = srgb_encode(display_linear(values, exposure, tonemap))
     return np.round(np.clip(s, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
@@ -145,16 +155,25 @@ def _atomic_write(path: Path, data: bytes) -> None:
     atomic_write(str(path), write)
 
 
-def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8) -> list:
+def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_linear=None, unit: str = "m",
+                     camera=None, aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> list:
     """Write the baked mesh; returns the list of written paths.
 
-    ``.glb`` / ``.gltf`` (buffers embedded): vertex colours as COLOR_0.
-    ``.ply``: RGBA vertex colours plus float32 vertex properties
-    ``B_r, B_g, B_b`` (the radiometric values).
-    Always also writes ``<stem>.npz`` (vertices float64, faces int64,
-    vertex_values float32, colors uint8) beside it; ``path`` may itself be
-    ``.npz`` to write only that.  Every file is written atomically (temp file
-    in the same folder, then ``os.replace``).
+    ``.glb`` / ``.gltf`` (buffer embedded; :mod:`radiosity.gltf`): positions in metres (the
+    scene's coordinates times the metres in one ``unit``), ``COLOR_0`` linear float RGB
+    (``colors_linear``, the display colour before its sRGB encoding; default: ``colors_u8``
+    decoded), ``NORMAL``, the radiometric values as the custom attribute ``_RADIANCE``, an unlit
+    white material, ``camera`` (a scene camera, optional) as a camera node with ``aspect``, and
+    ``extras`` (the bake's statistics) in ``scenes[0].extras.warplight``.
+    ``.ply`` (scene units, as the scene): ``red, green, blue, alpha`` are the 8-bit **sRGB**
+    display colours ``colors_u8``; the float32 vertex properties ``B_r, B_g, B_b`` are the
+    linear radiometric values.
+    Always also writes ``<stem>.npz`` beside it, in scene units: ``vertices`` float64, ``faces``
+    int64, ``vertex_values`` float32 (linear radiance), ``colors`` uint8 (sRGB), ``unit`` and
+    ``mesh_scale`` (mesh-file lengths per scene length: metres per unit for glTF, 1 for PLY, so
+    the preview and ``baked = true`` scenes scale the file back); ``path`` may itself be ``.npz``
+    to write only that. Every file is written atomically (temp file in the same folder, then
+    ``os.replace``).
     """
     path = Path(path)
     ext = path.suffix.lower()
@@ -169,30 +188,38 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8) -> list:
     cols = np.asarray(colors_u8, dtype=np.uint8).reshape(len(vertices), -1)
     if cols.shape[1] == 3:
         cols = np.column_stack([cols, np.full(len(cols), 255, np.uint8)])
+    if colors_linear is None:
+        colors_linear = srgb_decode(cols[:, :3] / 255.0)
+    metres = gltf.metres_per_unit(unit)
+    mesh_scale = metres if ext in (".glb", ".gltf") else 1.0
 
     written = []
-    if ext != ".npz":
+    if ext == ".ply":
         mesh = trimesh.Trimesh(vertices, faces, vertex_colors=cols, process=False)
-        if ext == ".ply":
-            for ch, name in enumerate("rgb"):
-                mesh.vertex_attributes[f"B_{name}"] = vals[:, ch]
-            data = mesh.export(file_type="ply")
-        elif ext == ".glb":
-            data = mesh.export(file_type="glb")
-        else:
-            files = trimesh.exchange.gltf.export_gltf(
-                trimesh.Scene(mesh), embed_buffers=True
-            )
-            data = files["model.gltf"]
-        _atomic_write(path, data)
+        for ch, name_ in enumerate("rgb"):
+            mesh.vertex_attributes[f"B_{name_}"] = vals[:, ch]
+        _atomic_write(path, mesh.export(file_type="ply"))
+        written.append(path)
+    elif ext in (".glb", ".gltf"):
+        doc, binary = gltf.document(vertices, faces, colors_linear, vals, scale=metres, cam=camera, aspect=aspect,
+                                    name=name, extras=dict(extras or {}, unit=str(unit), metres_per_unit=metres))
+        _atomic_write(path, (gltf.glb_bytes if ext == ".glb" else gltf.gltf_bytes)(doc, binary))
         written.append(path)
 
     npz_path = path.with_suffix(".npz")
     buf = io.BytesIO()
-    np.savez(buf, vertices=vertices, faces=faces, vertex_values=vals, colors=cols)
+    np.savez(buf, vertices=vertices, faces=faces, vertex_values=vals, colors=cols, unit=np.str_(unit),
+             mesh_scale=np.float64(mesh_scale))
     _atomic_write(npz_path, buf.getvalue())
     written.append(npz_path)
     return written
+
+
+def baked_mesh_scale(path) -> float:
+    """Mesh-file lengths per scene length of a bake (its ``.npz``'s ``mesh_scale``; 1 for a bake
+    written before it was recorded)."""
+    with np.load(Path(path).with_suffix(".npz")) as z:
+        return float(z["mesh_scale"]) if "mesh_scale" in z.files else 1.0
 
 
 def load_baked_npz(path):
