@@ -16,7 +16,7 @@ from raytrace.render.host import render as render_image
 from raytrace.scene.model import Scene, load_scene
 
 from radiosity import quality as quality_mod
-from radiosity import vertex_bake
+from radiosity import gltf, vertex_bake
 from radiosity.pipeline import solve
 
 #: the bake's settings when neither the caller nor a quality choice gives them
@@ -79,6 +79,8 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
     check_image_paths(preview)
     check_device(device)
+    unit = getattr(scene, "unit", "m") or "m"
+    gltf.metres_per_unit(unit)  # an unknown unit fails here, before the solve
     fixed = {k: v for k, v in (("max_patch_area", max_patch_area), ("samples", samples), ("solver", solver),
                                ("tol", tol)) if v is not None}
     settings = {"max_patch_area": max_patch_area, **DEFAULTS}
@@ -107,7 +109,6 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     st["baked_vertices"] = int(len(verts))
     st["exposure"], st["scene"] = exposure, source or scene.source
     st["tonemap"] = tonemap
-    unit = getattr(scene, "unit", "m") or "m"
     name = os.path.splitext(os.path.basename(st["scene"]))[0] if st["scene"] else "bake"
     written = vertex_bake.write_baked_mesh(
         out, verts, faces, values, colors, vertex_bake.display_linear(values, exposure, tonemap), unit=unit,

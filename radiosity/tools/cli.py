@@ -1,4 +1,5 @@
-"""The ``radiosity`` command: ``bake`` a scene's diffuse global illumination to per-vertex colours.
+"""The ``radiosity`` command: ``bake`` a scene's diffuse global illumination to per-vertex colours,
+``view`` a bake in the browser, ``bench`` and ``study``.
 
 ``main(argv)`` returns the exit status: 0 converged, 3 the solver stopped before reaching the
 tolerance (the result is still written, and says so), 2 a bad scene or bad arguments.
@@ -10,7 +11,7 @@ import os
 import sys
 
 import radiosity
-from radiosity.tools import bench, study
+from radiosity.tools import bench, study, viewer
 from raytrace.scene.model import shipped_scene
 from raytrace.tools import cli_args
 
@@ -26,8 +27,8 @@ def _parser():
                                    "BVH), solve B = E + ρ·F·B per RGB channel and write a mesh with vertex colours: "
                                    "radiosity.bake(scene, out, ...), each option its keyword of the same name.")
     cli_args.add_scene(b, DEFAULT_SCENE)
-    cli_args.add_output(b, "baked mesh: .glb or .ply (an .npz with the radiance goes beside it); "
-                           "default: SCENE_NAME_radiosity.glb")
+    cli_args.add_output(b, "baked mesh: .glb, .gltf (metres, linear COLOR_0) or .ply (an .npz with the radiance "
+                           "goes beside it); default: SCENE_NAME_radiosity.glb")
     b.add_argument("--max-patch-area", type=float, help="largest patch, scene units² (default: (diagonal/16)²/2)")
     b.add_argument("--form-factors", choices=("analytic", "montecarlo"), default="analytic",
                    help="point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo")
@@ -50,14 +51,28 @@ def _parser():
     cli_args.add_stats(b, "write timings, residuals and energy figures as JSON")
     cli_args.add_quiet(b)
     cli_args.add_quality_args(b)
+    g = b.add_argument_group("viewer")
+    g.add_argument("--view", action="store_true", help="then serve the bake in the browser viewer (radiosity view)")
+    _add_viewer_args(g)
+    v = sub.add_parser("view", help="show a bake in the browser (a local page: three.js, unlit, the scene's camera)",
+                       description="Serve a viewer page for a .glb/.gltf bake on 127.0.0.1 and print its address: "
+                                   "the vertex colours unlit from the scene's camera, orbit controls, an exposure "
+                                   "slider on the radiance, the bake's statistics. Ctrl-C stops it.")
+    v.add_argument("bake", metavar="BAKE.glb", help="a bake written by radiosity bake (.glb or .gltf)")
+    _add_viewer_args(v)
     bench.add_bench_parser(sub)
     study.add_study_parser(sub)
     return p
 
 
+def _add_viewer_args(parser):
+    parser.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    parser.add_argument("--open", action="store_true", help="also open the page in the default browser")
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    commands = {"bake": _bake, "bench": bench.run_bench, "study": study.run_study}
+    commands = {"bake": _bake, "view": _view, "bench": bench.run_bench, "study": study.run_study}
     return cli_args.run_guarded("radiosity", commands[args.command], args)
 
 
@@ -65,6 +80,8 @@ def _bake(args) -> int:
     path = args.scene or shipped_scene(DEFAULT_SCENE)
     kw = cli_args.api_kwargs(args, skip=("scene",))
     kw["out"] = args.out or os.path.splitext(os.path.basename(path))[0] + "_radiosity.glb"
+    if args.view and os.path.splitext(kw["out"])[1].lower() not in viewer.VIEWABLE:
+        raise ValueError(f"--view: the viewer shows .glb or .gltf bakes, not {kw['out']}")
     st = radiosity.bake(path, **kw)
     if not args.quiet:
         print(f"wrote {', '.join(st['output'])}: {st['patches']} patches, form factors {st['form_factor_s']:.2f} s, "
@@ -73,8 +90,13 @@ def _bake(args) -> int:
     if not st["converged"]:
         print(f"radiosity: warning: NOT converged: residual {st['residual']:.3e} > tol {st['tol']:g} after "
               f"{st['iterations']} iterations; the written result is unconverged", file=sys.stderr)
-        return EXIT_NOT_CONVERGED
-    return 0
+    if args.view:
+        viewer.serve(kw["out"], port=args.port, open=args.open)
+    return 0 if st["converged"] else EXIT_NOT_CONVERGED
+
+
+def _view(args) -> int:
+    return viewer.serve(args.bake, port=args.port, open=args.open)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,8 +17,10 @@ from raytrace.render.quality import QUALITIES
 from raytrace.scene.schema import SceneError
 
 DEVICES = ("cpu", "cuda")
-#: parser dests that are not API keywords by the same name (the rest are)
-NOT_KEYWORDS = {"command", "func", "quiet"}
+#: parser dests that are not API keywords by the same name (the rest are); ``radiosity bake
+#: --view [--port N] [--open]`` serves the bake after baking (``radiosity.tools.viewer.serve``'s
+#: keywords, not ``radiosity.bake``'s)
+NOT_KEYWORDS = {"command", "func", "quiet", "view", "port", "open"}
 
 
 def add_scene(parser, default: str):

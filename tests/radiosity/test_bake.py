@@ -2,7 +2,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from radiosity.vertex_bake import bake_vertices, load_baked_npz, to_display, write_baked_mesh
+from radiosity import gltf
+from radiosity.vertex_bake import bake_vertices, display_linear, load_baked_npz, to_display, write_baked_mesh
+from raytrace.numerics import srgb_encode
 
 # two coplanar triangles sharing the edge (1,0,0)-(0,1,0); equal areas 0.5
 QUAD = np.array(
@@ -100,12 +102,26 @@ def test_write_read_round_trip(tmp_path, ext):
     if ext == ".npz":
         return
     m = trimesh.load(tmp_path / f"baked{ext}", force="mesh", process=False)
-    colors = np.asarray(m.visual.vertex_colors)
-    assert len(m.vertices) == len(v) == len(colors) == 6
-    # colours survive (order may differ: match by position)
-    for i, p in enumerate(v):
-        j = np.flatnonzero(np.all(np.isclose(m.vertices, p), axis=1))
-        assert any(np.array_equal(colors[jj, :3], cols[i]) for jj in j)
+    assert len(m.vertices) == len(v) == 6
+    if ext == ".ply":
+        colors = np.asarray(m.visual.vertex_colors)
+        # the sRGB display colours survive (order may differ: match by position)
+        for i, p in enumerate(v):
+            j = np.flatnonzero(np.all(np.isclose(m.vertices, p), axis=1))
+            assert any(np.array_equal(colors[jj, :3], cols[i]) for jj in j)
+    else:
+        # glTF: the file's order; COLOR_0 linear (its sRGB encoding is the display colour), NORMAL,
+        # the radiance as _RADIANCE, an unlit white material
+        assert np.allclose(m.vertices, v)
+        doc, binary = gltf.read(tmp_path / f"baked{ext}")
+        attrs = doc["meshes"][0]["primitives"][0]["attributes"]
+        lin = gltf.accessor(doc, binary, attrs["COLOR_0"])
+        assert lin.dtype == np.float32 and np.array_equal(np.round(srgb_encode(lin) * 255).astype(np.uint8), cols)
+        assert np.allclose(gltf.accessor(doc, binary, attrs["NORMAL"]), [0, 0, 1])
+        assert np.array_equal(gltf.accessor(doc, binary, attrs["_RADIANCE"]), vv.astype(np.float32))
+        mat = doc["materials"][0]
+        assert "KHR_materials_unlit" in mat["extensions"] and "KHR_materials_unlit" in doc["extensionsUsed"]
+        assert mat["pbrMetallicRoughness"]["baseColorFactor"] == [1, 1, 1, 1]
     if ext == ".ply":
         # float radiometric values travel as extra vertex properties
         raw = m.metadata["_ply_raw"]["vertex"]["data"]
@@ -134,3 +150,36 @@ def test_buried_patches_do_not_darken_the_vertices_they_share():
     sol.patches.area = np.array([1.0, 1.0])
     w = vertex_weights(sol)
     assert w[1] < 1e-8 < w[0]
+
+
+def test_display_linear_is_the_display_colour_before_srgb():
+    vals = np.array([[0.0, 0.01, 0.3], [0.7, 2.0, 50.0]])
+    for tm in ("clamp", "reinhard"):
+        lin = display_linear(vals, -1.0, tm)
+        assert lin.min() >= 0 and lin.max() <= 1
+        assert np.array_equal(np.round(srgb_encode(lin) * 255).astype(np.uint8), to_display(vals, -1.0, tm))
+
+
+def test_gltf_is_in_metres_and_the_npz_in_scene_units(tmp_path):
+    """A bake in millimetres: the glTF holds metres, the .npz the scene's millimetres and the scale."""
+    import types
+    v, f, vv = bake_vertices(QUAD * 500.0, VALS, [0, 1], UP, AREAS)
+    cam = types.SimpleNamespace(kind="perspective", position=[250.0, 250.0, 1000.0], look_at=[250.0, 250.0, 0.0],
+                                up=[0.0, 1.0, 0.0], fov_deg=40.0)
+    write_baked_mesh(tmp_path / "mm.glb", v, f, vv, to_display(vv), unit="mm", camera=cam, aspect=1.5,
+                     name="quad", extras={"patches": 2})
+    doc, binary = gltf.read(tmp_path / "mm.glb")
+    pos = gltf.accessor(doc, binary, doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
+    assert np.allclose(pos, v * 1e-3) and np.isclose(doc["accessors"][0]["max"][0], 0.5)
+    cam_node = next(n for n in doc["nodes"] if "camera" in n)
+    assert np.allclose(cam_node["translation"], [0.25, 0.25, 1.0])
+    assert np.allclose(cam_node["rotation"], [0, 0, 0, 1])  # looking down -z already
+    c = doc["cameras"][0]["perspective"]
+    assert np.isclose(c["yfov"], np.radians(40.0)) and c["aspectRatio"] == 1.5 and 0 < c["znear"] < c["zfar"]
+    assert doc["nodes"][0]["name"] == "quad" and {n["name"] for n in doc["nodes"]} == {"quad", "bake", "camera"}
+    extras = doc["scenes"][0]["extras"]["warplight"]
+    assert extras["patches"] == 2 and extras["unit"] == "mm" and extras["metres_per_unit"] == 1e-3
+    with np.load(tmp_path / "mm.npz") as z:
+        assert np.array_equal(z["vertices"], v) and str(z["unit"]) == "mm" and float(z["mesh_scale"]) == 1e-3
+    with pytest.raises(ValueError, match="unit"):
+        write_baked_mesh(tmp_path / "x.glb", v, f, vv, to_display(vv), unit="furlong")

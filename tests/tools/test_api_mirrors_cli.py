@@ -126,7 +126,7 @@ def test_bake_returns_unconverged_stats_and_the_command_exits_3(tmp_path, capsys
 
 def test_bake_checks_its_arguments_before_solving(tmp_path):
     scene = shipped_scene("cornell_box_classic.toml")
-    with pytest.raises(ValueError, match=".glb or .ply"):
+    with pytest.raises(ValueError, match=r".glb, .gltf or .ply"):
         radiosity.bake(scene, tmp_path / "x.obj")
     with pytest.raises(ValueError, match="unsupported image type"):
         radiosity.bake(scene, tmp_path / "x.glb", preview=tmp_path / "p.gif")
