@@ -46,3 +46,42 @@ def mesh_scene(vertices, faces, camera=None, **extra):
 def pixel_camera(z=5.0, view=1e-3):
     """An orthographic camera on the +z axis looking at the origin through a tiny view."""
     return {"type": "orthographic", "position": [0, 0, z], "look_at": [0, 0, 0], "up": [0, 1, 0], "view_height": view}
+
+
+# --- the Khronos glTF-Validator (npm gltf-validator, installed by .ci/run into tests/.node) ---------
+import json as _json  # noqa: E402
+import pathlib as _pathlib  # noqa: E402
+import shutil as _shutil  # noqa: E402
+import subprocess as _subprocess  # noqa: E402
+
+TESTS = _pathlib.Path(__file__).resolve().parent
+VALIDATOR_SCRIPT = TESTS / "gltf_validate.cjs"
+VALIDATOR_MODULE = TESTS / ".node" / "node_modules" / "gltf-validator"
+
+
+def gltf_report(path) -> dict:
+    """The glTF-Validator's report on ``path`` (a dict: ``issues.numErrors``, ``numWarnings``,
+    ``messages``, ``info``). A missing Node or validator is a failure, never a skip: .ci/run
+    installs both (``npm install --prefix tests/.node gltf-validator``)."""
+    node = _shutil.which("node")
+    assert node, "node is not installed (.ci/run installs it; the glTF tests need it)"
+    assert VALIDATOR_MODULE.is_dir(), (f"{VALIDATOR_MODULE} is missing: run "
+                                       "`npm install --prefix tests/.node gltf-validator` (.ci/run does)")
+    r = _subprocess.run([node, str(VALIDATOR_SCRIPT), str(path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode in (0, 1), f"glTF-Validator failed on {path}: {r.stderr.strip()}"
+    return _json.loads(r.stdout)
+
+
+def assert_valid_gltf(path) -> dict:
+    """Validate ``path``: 0 errors and 0 warnings (infos and hints are allowed); returns the report."""
+    rep = gltf_report(path)
+    issues = rep["issues"]
+    bad = [m for m in issues["messages"] if m["severity"] <= 1]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, f"{path}: {_json.dumps(bad, indent=1)}"
+    return rep
+
+
+@pytest.fixture(scope="session")
+def valid_gltf():
+    """``valid_gltf(path)``: assert the glTF-Validator finds 0 errors and 0 warnings in ``path``."""
+    return assert_valid_gltf

@@ -90,7 +90,7 @@ def test_to_display():
 
 
 @pytest.mark.parametrize("ext", [".glb", ".gltf", ".ply", ".npz"])
-def test_write_read_round_trip(tmp_path, ext):
+def test_write_read_round_trip(tmp_path, ext, valid_gltf):
     v, f, vv = bake_vertices(QUAD, VALS, [0, 1], UP, AREAS)
     cols = to_display(vv)
     written = write_baked_mesh(tmp_path / f"baked{ext}", v, f, vv, cols)
@@ -122,6 +122,7 @@ def test_write_read_round_trip(tmp_path, ext):
         mat = doc["materials"][0]
         assert "KHR_materials_unlit" in mat["extensions"] and "KHR_materials_unlit" in doc["extensionsUsed"]
         assert mat["pbrMetallicRoughness"]["baseColorFactor"] == [1, 1, 1, 1]
+        valid_gltf(tmp_path / f"baked{ext}")
     if ext == ".ply":
         # float radiometric values travel as extra vertex properties
         raw = m.metadata["_ply_raw"]["vertex"]["data"]
@@ -160,7 +161,7 @@ def test_display_linear_is_the_display_colour_before_srgb():
         assert np.array_equal(np.round(srgb_encode(lin) * 255).astype(np.uint8), to_display(vals, -1.0, tm))
 
 
-def test_gltf_is_in_metres_and_the_npz_in_scene_units(tmp_path):
+def test_gltf_is_in_metres_and_the_npz_in_scene_units(tmp_path, valid_gltf):
     """A bake in millimetres: the glTF holds metres, the .npz the scene's millimetres and the scale."""
     import types
     v, f, vv = bake_vertices(QUAD * 500.0, VALS, [0, 1], UP, AREAS)
@@ -168,6 +169,7 @@ def test_gltf_is_in_metres_and_the_npz_in_scene_units(tmp_path):
                                 up=[0.0, 1.0, 0.0], fov_deg=40.0)
     write_baked_mesh(tmp_path / "mm.glb", v, f, vv, to_display(vv), unit="mm", camera=cam, aspect=1.5,
                      name="quad", extras={"patches": 2})
+    valid_gltf(tmp_path / "mm.glb")
     doc, binary = gltf.read(tmp_path / "mm.glb")
     pos = gltf.accessor(doc, binary, doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
     assert np.allclose(pos, v * 1e-3) and np.isclose(doc["accessors"][0]["max"][0], 0.5)

@@ -121,7 +121,7 @@ def test_cornell_box_bleeds_colour_and_converges():
     assert s["energy_relative_error"] < 0.02
 
 
-def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys):
+def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys, valid_gltf):
     out, stats, prev = tmp_path / "c.glb", tmp_path / "s.json", tmp_path / "p.png"
     rc = main(["bake", "-o", str(out), "--max-patch-area", "20000", "--stats", str(stats),
                "--preview", str(prev), "--preview-size", "32"])
@@ -134,6 +134,7 @@ def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys):
     assert out.exists() and (tmp_path / "c.npz").exists() and prev.exists()
     mesh = trimesh.load(out, force="mesh")
     assert len(mesh.visual.vertex_colors) == s["baked_vertices"]
+    valid_gltf(out)
 
 
 def test_bake_cli_says_when_it_did_not_converge(tmp_path, capsys):

@@ -116,10 +116,11 @@ def test_bake_writes_what_the_command_writes(tmp_path):
     assert st["exposure"] == cli_stats["exposure"] == load_scene(shipped_scene("cornell_box_classic.toml")).render["exposure"]
 
 
-def test_bake_returns_unconverged_stats_and_the_command_exits_3(tmp_path, capsys):
+def test_bake_returns_unconverged_stats_and_the_command_exits_3(tmp_path, capsys, valid_gltf):
     st = radiosity.bake(shipped_scene("cornell_box_classic.toml"), tmp_path / "c.glb", max_patch_area=40000,
                         solver="jacobi", max_iters=1, tol=1e-9)
     assert st["converged"] is False and (tmp_path / "c.glb").exists()
+    valid_gltf(tmp_path / "c.glb")
     assert radiosity_cli.main(["bake", "-o", str(tmp_path / "d.glb"), "--max-patch-area", "40000", "--solver",
                                "jacobi", "--max-iters", "1", "--tol", "1e-9", "-q"]) == 3
 
@@ -144,8 +145,9 @@ def test_render_effect_radiosity_on_is_the_two_pass_render(tmp_path):
     assert s["effects"]["radiosity"]["on"] and "radiosity" in s and s["output"] == str(out) and out.exists()
 
 
-def test_bake_quality_is_chosen_around_explicit_settings(tmp_path):
+def test_bake_quality_is_chosen_around_explicit_settings(tmp_path, valid_gltf):
     st = radiosity.bake(shipped_scene("cornell_box_classic.toml"), tmp_path / "q.glb", quality="draft", samples=2)
+    valid_gltf(tmp_path / "q.glb")
     q = st["quality"]
     assert q["quality"] == "draft" and q["samples"] == st["samples"] == 2 and st["solver"] == q["solver"]
     assert q["solve_kwargs"]["form_factors"] == "analytic"

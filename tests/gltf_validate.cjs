@@ -8,7 +8,7 @@ const fs = require('fs');
 const path = require('path');
 
 const modulePath = process.env.GLTF_VALIDATOR ||
-  path.join(__dirname, '..', '.node', 'node_modules', 'gltf-validator');
+  path.join(__dirname, '.node', 'node_modules', 'gltf-validator');
 const validator = require(modulePath);
 
 const file = process.argv[2];
