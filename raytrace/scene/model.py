@@ -1,34 +1,15 @@
-"""The scene model: plain data, validated once at load.
-
-A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-format.md``)::
-
-    ambient = [0.05, 0.05, 0.05]        # I_a, the ambient light
-    [render]   width/height/spp/max_depth/cutoff/exposure/gather defaults for this scene
-    [camera]   type, position, look_at, up, fov (perspective) or view_height (orthographic)
-    [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission
-    [[lights]] type = point | spot | directional, intensity, position/direction, ...
-    [[objects]] name, type, material, smooth, transforms, + the type's parameters
-
-:func:`load_scene` returns a :class:`Scene`; every problem is a one-line :class:`SceneError`.
+"""The scene model: plain data (materials, lights, camera, objects, the scene), validated once at
+load by :mod:`raytrace.scene.loading`, and the shipped scenes' paths.
 """
 from __future__ import annotations
 
 import copy
-import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
-from PIL import Image
 
-from raytrace.numerics import srgb_decode
-from raytrace.scene import shapes
-from raytrace.scene.effect_names import EFFECTS
-from raytrace.scene.image_files import read_rgbe
-from raytrace.scene.schema import SceneError, Table
-from raytrace.scene.textures import load_texture
 
 #: ``Object.bake`` as the kernels see it: what a radiosity bake's per-vertex radiance holds
 BAKE_NONE = 0
@@ -147,6 +128,9 @@ class Scene:
     effects: dict = field(default_factory=dict)  # effect name → forced on/off, from [effects]
     environment: np.ndarray | None = None  # (H, W, 3) lat-long radiance seen by escaping rays
     textures: list = field(default_factory=list)  # raytrace.scene.textures.Texture, indexed by materials
+    unit: str = ""        # the length unit ("m", "mm", …; "" when the scene does not say)
+    warnings: list = field(default_factory=list)  # one-line notes of the load (unmapped features, defaults)
+    cameras: list = field(default_factory=list)   # (name, Camera) of every camera in an imported file
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):
@@ -207,219 +191,6 @@ class Scene:
         """(T, 3, 3) float64 corner positions, in triangle-id order."""
         v, f = self.flat()[:2]
         return v[f]
-
-
-def load_scene(scene, base_dir: str | None = None) -> Scene:
-    """Load and validate a scene from a TOML path or a dict.
-
-    Parameters
-    ----------
-    scene : str | os.PathLike | dict | Scene
-        A path to a ``.toml`` file, or the same data as a dict (mesh files in a dict are resolved
-        against ``base_dir``, default the current directory). A :class:`Scene` is returned as is.
-
-    Raises
-    ------
-    SceneError
-        One line naming the file and the key, for any problem with the scene.
-    """
-    if isinstance(scene, Scene):
-        return scene
-    if isinstance(scene, dict):
-        return _parse(scene, "<dict>", base_dir)
-    path = os.fspath(scene)
-    if not os.path.isfile(path):
-        raise SceneError(f"{path}: no such scene file")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise SceneError(f"{path}: not valid TOML: {e}") from None
-    return _parse(data, path, os.path.dirname(os.path.abspath(path)))
-
-
-def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
-    top = Table(source, "", data)
-    render = dict(DEFAULT_RENDER)
-    r = top.table("render")
-    if r is not None:
-        for k in ("width", "height", "spp", "max_depth", "gather"):
-            if r.has(k):
-                render[k] = r.number(k, lo=0 if k in ("max_depth", "gather") else 1, hi=1 << 15, integer=True)
-        if r.has("cutoff"):
-            render["cutoff"] = r.number("cutoff", lo=0, hi=1)
-        if r.has("exposure"):
-            render["exposure"] = r.number("exposure", lo=-64, hi=64)
-        r.finish()
-    camera = _camera(top.table("camera", required=True))
-    materials, names, textures = [], {}, []
-    mats = top.table("materials", required=True)
-    for name in list(mats.data):
-        names[name] = len(materials)
-        materials.append(_material(name, mats.table(name), base_dir, textures))
-    mats.finish()
-    light_tables = top.tables("lights")
-    lights = [_light(t) for t in light_tables]
-    objects = [_object(i, t, names, base_dir) for i, t in enumerate(top.tables("objects"))]
-    by_name = {o.name: i for i, o in enumerate(objects)}
-    for t, light in zip(light_tables, lights):
-        if light.kind == "area":
-            if light.object not in by_name:
-                t.fail(f"no object named '{light.object}'", "object")
-            light.object_index = by_name[light.object]
-            light.intensity = materials[objects[light.object_index].material].emission
-            if not np.any(light.intensity > 0):
-                t.fail(f"object '{light.object}' is not emissive (its material has no emission)", "object")
-    if not objects:
-        top.fail("the scene has no objects", "objects")
-    used = set()
-    for o in objects:
-        if o.name in used:
-            top.fail(f"two objects are named '{o.name}'", "objects")
-        used.add(o.name)
-    effects = {}
-    e = top.table("effects")
-    if e is not None:
-        for k in list(e.data):
-            if k not in EFFECTS:
-                e.fail(f"unknown effect '{k}' (effects: {', '.join(EFFECTS)})", k)
-            effects[k] = e.boolean(k, False)
-        e.finish()
-    ambient = top.colour("ambient", 0.0, hi=math.inf)
-    background = top.colour("background", 0.0, hi=math.inf)
-    environment = None
-    if top.has("environment"):
-        environment = _environment(top, base_dir)
-    top.finish()
-    for t, o in zip(top.tables("objects"), objects):
-        m = materials[o.material]
-        if max(m.kd_tex, m.ks_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
-            t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
-    return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
-                 textures)
-
-
-def _environment(t: Table, base_dir: str | None) -> np.ndarray:
-    """A lat-long environment image as linear radiance (H, W, 3): .npy, .hdr (flat RGBE) or 8-bit
-    images through pillow (sRGB-decoded)."""
-    name = t.string("environment")
-    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
-    if not os.path.isfile(path):
-        t.fail(f"no such file '{path}'", "environment")
-    ext = os.path.splitext(path)[1].lower()
-    try:
-        if ext == ".npy":
-            img = np.load(path).astype(np.float64)
-        elif ext == ".hdr":
-            img = read_rgbe(path).astype(np.float64)
-        else:
-            c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
-            img = srgb_decode(c)
-    except Exception as e:  # a broken file is one line for the user
-        t.fail(f"cannot read '{path}': {e}".splitlines()[0], "environment")
-    if img.ndim != 3 or img.shape[2] != 3 or min(img.shape[:2]) < 1:
-        t.fail(f"'{path}' is not an RGB image", "environment")
-    if not np.all(np.isfinite(img)) or np.any(img < 0):
-        t.fail(f"'{path}' has negative or non-finite values", "environment")
-    return img
-
-
-def _camera(t: Table) -> Camera:
-    kind = t.string("type", "perspective", choices=("perspective", "orthographic"))
-    cam = Camera(kind, t.vector("position", required=True), t.vector("look_at", required=True),
-                 t.vector("up", default=[0, 1, 0]))
-    if kind == "perspective":
-        cam.fov_deg = t.number("fov", 40.0, lo=0, hi=179, lo_open=True)
-    else:
-        cam.view_height = t.number("view_height", 2.0, lo=0, lo_open=True)
-    forward = cam.look_at - cam.position
-    if np.linalg.norm(forward) == 0:
-        t.fail("look_at equals position", "look_at")
-    if np.linalg.norm(np.cross(forward, cam.up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(cam.up):
-        t.fail("up is parallel to the viewing direction", "up")
-    t.finish()
-    return cam
-
-
-def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
-    tex = {}
-    for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
-        if t.has(key):
-            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture")))
-            tex[key] = len(textures) - 1
-    if "bump_texture" in tex and "normal_texture" in tex:
-        t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
-    bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
-    for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
-        if t.has(key) and not tex:
-            t.fail("only meaningful with kd_texture or ks_texture", key)
-    kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)
-    ks = t.colour("ks", 1.0 if "ks_texture" in tex else 0.0)
-    m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=ks,
-                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
-                 kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
-                 emission=t.colour("emission", 0.0, hi=math.inf),
-                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1),
-                 bump_tex=tex.get("bump_texture", -1), normal_tex=tex.get("normal_texture", -1), bump_scale=bump_scale)
-    t.finish()
-    return m
-
-
-def _light(t: Table) -> Light:
-    kind = t.string("type", required=True, choices=("point", "spot", "directional", "area"))
-    if kind == "area":
-        light = Light(kind, np.zeros(3), object=t.string("object", required=True),
-                      samples=int(t.number("samples", 16, lo=1, hi=4096, integer=True)))
-        t.finish()
-        return light
-    light = Light(kind, t.colour("intensity", required=True, hi=math.inf))
-    if kind == "directional":
-        light.direction = _unit(t, "direction", required=True)
-    else:
-        light.position = t.vector("position", required=True)
-        light.falloff = t.string("falloff", "inverse_square", choices=("inverse_square", "none"))
-    if kind == "spot":
-        if t.has("look_at"):
-            d = t.vector("look_at") - light.position
-            if np.linalg.norm(d) == 0:
-                t.fail("look_at equals position", "look_at")
-            light.direction = d / np.linalg.norm(d)
-        else:
-            light.direction = _unit(t, "direction", required=True)
-        light.outer_deg = t.number("outer_angle", 30.0, lo=0, hi=180, lo_open=True)
-        light.inner_deg = t.number("inner_angle", light.outer_deg, lo=0, hi=light.outer_deg)
-    t.finish()
-    return light
-
-
-def _unit(t: Table, k: str, required=False) -> np.ndarray:
-    v = t.vector(k, required=required)
-    if np.linalg.norm(v) == 0:
-        t.fail("direction is zero", k)
-    return v / np.linalg.norm(v)
-
-
-def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
-    name = t.string("name", f"object{i}")
-    kind = t.string("type", required=True, choices=shapes.PRIMITIVES)
-    mat = t.string("material", required=True)
-    if mat not in materials:
-        t.fail(f"unknown material '{mat}'", "material")
-    smooth = t.boolean("smooth", kind in shapes.SMOOTH_BY_DEFAULT)
-    shading = t.string("shading", "phong" if smooth else "flat", choices=("flat", "phong", "gouraud"))
-    if t.has("smooth") and t.has("shading") and smooth != (shading != "flat"):
-        t.fail(f"smooth = {str(smooth).lower()} contradicts shading = \"{shading}\"", "shading")
-    baked = t.boolean("baked", False)
-    if baked and not (kind == "mesh" and t.has("file")):
-        t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
-    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
-    emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
-    m = shapes.transform_matrix(t)
-    vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
-    if not np.all(np.isfinite(vertices)):
-        t.fail("the transforms give non-finite vertices", "transforms")
-    t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
 
 
 def shipped_scene(name: str) -> str:
