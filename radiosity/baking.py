@@ -80,7 +80,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
     check_image_paths(preview)
     check_device(device)
-    unit = getattr(scene, "unit", "m") or "m"
+    unit = getattr(scene, "unit", "m") or "m"  # "" (the scene does not say): metres
     gltf.metres_per_unit(unit)  # an unknown unit fails here, before the solve
     fixed = {k: v for k, v in (("max_patch_area", max_patch_area), ("samples", samples), ("solver", solver),
                                ("tol", tol)) if v is not None}

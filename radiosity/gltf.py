@@ -3,7 +3,8 @@
 What the file holds (``docs/guide.md``, "The baked mesh in other viewers"):
 
 * one mesh, one triangle primitive, in **metres** (glTF's unit): positions are the scene's
-  coordinates times the metres per scene unit (:data:`UNIT_METRES`, from ``Scene.unit``);
+  coordinates times the metres per scene unit (:data:`UNIT_METRES`, from ``Scene.unit``; a scene
+  that does not say is taken to be in metres);
 * ``COLOR_0`` (float32 RGB, linear, in [0, 1]): the display colour **before** the sRGB
   encoding, i.e. the radiance after the bake's exposure and tone map
   (:func:`radiosity.vertex_bake.display_linear`). A viewer that writes sRGB output shows exactly
@@ -27,17 +28,19 @@ import struct
 
 import numpy as np
 
-#: metres per scene unit, for ``Scene.unit``
-UNIT_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "km": 1000.0,
-               "in": 0.0254, "ft": 0.3048, "yd": 0.9144}
+from raytrace.scene.formats import UNITS
+
+#: metres per scene unit, for ``Scene.unit`` (the scene format's one table)
+UNIT_METRES = UNITS
 RADIANCE_ATTRIBUTE = "_RADIANCE"
 _FLOAT, _UINT16, _UINT32 = 5126, 5123, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 
 def metres_per_unit(unit: str | None) -> float:
-    """Metres in one scene unit (``"mm"`` → 0.001); ValueError for a unit not in :data:`UNIT_METRES`."""
-    key = "m" if unit is None else str(unit).strip().lower()
+    """Metres in one scene unit (``"mm"`` → 0.001; None or ``""``, a scene that does not say: 1);
+    ValueError for a unit not in :data:`UNIT_METRES`."""
+    key = str(unit or "m").strip().lower()
     if key not in UNIT_METRES:
         raise ValueError(f"unknown length unit {unit!r}; use one of {', '.join(UNIT_METRES)}")
     return UNIT_METRES[key]
