@@ -6,7 +6,7 @@ import pytest
 import trimesh
 
 import radiosity
-from radiosity import analytic
+from radiosity import analytic, gltf
 from radiosity.tools.cli import main
 from raytrace.scene.model import shipped_scene
 
@@ -132,8 +132,11 @@ def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys, valid_gltf):
         assert k in s
     assert s["objects"]["red_wall"]["mean_B"][0] > s["objects"]["red_wall"]["mean_B"][1]
     assert out.exists() and (tmp_path / "c.npz").exists() and prev.exists()
-    mesh = trimesh.load(out, force="mesh")
-    assert len(mesh.visual.vertex_colors) == s["baked_vertices"]
+    mesh = trimesh.load(out, force="mesh", process=False)
+    assert len(mesh.vertices) == s["baked_vertices"]
+    doc, _ = gltf.read(out)
+    color = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"]]
+    assert color["count"] == s["baked_vertices"] and color["componentType"] == 5126   # linear float
     valid_gltf(out)
 
 
