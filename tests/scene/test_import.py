@@ -191,7 +191,7 @@ polygons = [[[-0.5, -0.5, 1], [0.5, -0.5, 1], [0.5, 0.5, 1], [-0.5, 0.5, 1]]]
     np.testing.assert_allclose(a, b, atol=1e-6)
 
 
-def test_command_lines_take_gltf_and_obj(tmp_path, capsys):
+def test_command_lines_take_gltf_and_obj(tmp_path, capsys, valid_gltf):
     """raytrace render/info and radiosity bake load a .glb (and an .obj) as the whole scene."""
     from radiosity.tools.cli import main as radiosity_main
     from raytrace.tools.cli import main as raytrace_main
@@ -204,6 +204,7 @@ def test_command_lines_take_gltf_and_obj(tmp_path, capsys):
     assert radiosity_main(["bake", path, "-o", str(tmp_path / "b.glb"), "--max-patch-area", "4",
                            "--device", "cpu", "-q"]) == 0
     assert (tmp_path / "b.npz").is_file()
+    valid_gltf(tmp_path / "b.glb")   # a bake of a glTF scene is itself valid glTF
     trimesh.creation.box().export(tmp_path / "box.obj")
     assert raytrace_main(["info", str(tmp_path / "box.obj")]) == 0
     assert raytrace_main(["info", str(tmp_path / "missing.glb")]) == 2
