@@ -145,3 +145,24 @@ def test_bake_cli_says_when_it_did_not_converge(tmp_path, capsys):
                "--max-iters", "1", "--tol", "1e-9", "-q"])
     assert rc == 3
     assert "NOT converged" in capsys.readouterr().err
+
+
+def test_a_bake_in_metres_previews_as_the_scene_in_its_own_units(tmp_path, valid_gltf):
+    """The Cornell box is in millimetres and its .glb in metres; the preview scales the file back,
+    so it sees what a bake of the same box declared in metres sees."""
+    from PIL import Image
+    from raytrace.scene.loading import load_scene
+    scene = load_scene(shipped_scene("cornell_box_classic.toml"))
+    assert scene.unit == "mm"
+    images = {}
+    for unit in ("mm", "m"):
+        scene.unit = unit
+        st = radiosity.bake(scene, tmp_path / f"{unit}.glb", max_patch_area=20000, preview=tmp_path / f"{unit}.png",
+                            preview_size=24)
+        doc, _ = gltf.read(tmp_path / f"{unit}.glb")
+        assert np.isclose(doc["accessors"][0]["max"][0], 556.0 * gltf.metres_per_unit(unit), rtol=1e-3)
+        assert doc["scenes"][0]["extras"]["warplight"]["unit"] == unit
+        valid_gltf(tmp_path / f"{unit}.glb")
+        images[unit] = np.asarray(Image.open(st["preview"]), np.float64)
+    assert images["mm"].mean() > 10
+    assert np.abs(images["mm"] - images["m"]).mean() < 0.5
