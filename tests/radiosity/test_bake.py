@@ -185,3 +185,22 @@ def test_gltf_is_in_metres_and_the_npz_in_scene_units(tmp_path, valid_gltf):
         assert np.array_equal(z["vertices"], v) and str(z["unit"]) == "mm" and float(z["mesh_scale"]) == 1e-3
     with pytest.raises(ValueError, match="unit"):
         write_baked_mesh(tmp_path / "x.glb", v, f, vv, to_display(vv), unit="furlong")
+
+
+def test_camera_rotation_quaternions_are_exact():
+    """The camera node's quaternion turns glTF's camera axes (-z forward, +y up) onto ours."""
+    import types
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        pos, at, up = rng.normal(size=(3, 3))
+        cam = types.SimpleNamespace(kind="perspective", position=pos, look_at=at, up=up, fov_deg=30.0)
+        _, node = gltf.camera(cam, 1.0, 1.0, np.zeros((1, 3)))
+        x, y, z, w = node["rotation"]
+        assert np.isclose(x * x + y * y + z * z + w * w, 1.0)
+        rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        f = (at - pos) / np.linalg.norm(at - pos)
+        assert np.allclose(rot @ [0, 0, -1], f, atol=1e-9)
+        r = np.cross(f, up) / np.linalg.norm(np.cross(f, up))
+        assert np.allclose(rot @ [1, 0, 0], r, atol=1e-9)
