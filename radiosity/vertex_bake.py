@@ -167,7 +167,7 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
     ``extras`` (the bake's statistics) in ``scenes[0].extras.warplight``.
     ``.ply`` (scene units, as the scene): ``red, green, blue, alpha`` are the 8-bit **sRGB**
     display colours ``colors_u8``; the float32 vertex properties ``B_r, B_g, B_b`` are the
-    linear radiometric values.
+    linear radiometric values; header comments say so (with ``extras``' exposure and tone map).
     Always also writes ``<stem>.npz`` beside it, in scene units: ``vertices`` float64, ``faces``
     int64, ``vertex_values`` float32 (linear radiance), ``colors`` uint8 (sRGB), ``unit`` and
     ``mesh_scale`` (mesh-file lengths per scene length: metres per unit for glTF, 1 for PLY, so
@@ -198,7 +198,7 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
         mesh = trimesh.Trimesh(vertices, faces, vertex_colors=cols, process=False)
         for ch, name_ in enumerate("rgb"):
             mesh.vertex_attributes[f"B_{name_}"] = vals[:, ch]
-        _atomic_write(path, mesh.export(file_type="ply"))
+        _atomic_write(path, _ply_with_comments(mesh.export(file_type="ply"), unit, extras or {}))
         written.append(path)
     elif ext in (".glb", ".gltf"):
         doc, binary = gltf.document(vertices, faces, colors_linear, vals, scale=metres, cam=camera, aspect=aspect,
@@ -213,6 +213,18 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
     _atomic_write(npz_path, buf.getvalue())
     written.append(npz_path)
     return written
+
+
+def _ply_with_comments(data: bytes, unit: str, extras: dict) -> bytes:
+    """The PLY with header comments that say what its colours and properties are."""
+    how = ""
+    if "exposure" in extras or "tonemap" in extras:
+        how = f" (exposure {extras.get('exposure', 0):g} stops, {extras.get('tonemap', 'clamp')} tone map)"
+    lines = [f"comment warplight radiosity bake; lengths in scene units ({unit or 'unit not given'})",
+             f"comment red green blue alpha: 8-bit sRGB-encoded display colours{how}",
+             "comment B_r B_g B_b: linear radiance per vertex (float32; no exposure, no tone map)"]
+    magic, fmt, rest = data.split(b"\n", 2)   # 'ply', 'format ...', the rest of the header and the data
+    return b"\n".join([magic, fmt, "\n".join(lines).encode(), rest])
 
 
 def baked_mesh_scale(path) -> float:

@@ -124,6 +124,8 @@ def test_write_read_round_trip(tmp_path, ext, valid_gltf):
         assert mat["pbrMetallicRoughness"]["baseColorFactor"] == [1, 1, 1, 1]
         valid_gltf(tmp_path / f"baked{ext}")
     if ext == ".ply":
+        header = (tmp_path / "baked.ply").read_bytes().split(b"end_header")[0].decode()
+        assert "sRGB" in header and "comment B_r B_g B_b: linear radiance" in header
         # float radiometric values travel as extra vertex properties
         raw = m.metadata["_ply_raw"]["vertex"]["data"]
         for ch, name in enumerate("rgb"):
