@@ -25,8 +25,10 @@ from raytrace.scene.schema import SceneError
 from raytrace.version import package_version
 
 DEVICES = ("cpu", "cuda")
-#: parser dests that are not API keywords by the same name (the rest are)
-NOT_KEYWORDS = {"command", "func", "quiet"}
+#: parser dests that are not API keywords by the same name (the rest are); ``radiosity bake
+#: --view [--port N] [--open]`` serves the bake after baking (``radiosity.tools.viewer.serve``'s
+#: keywords, not ``radiosity.bake``'s)
+NOT_KEYWORDS = {"command", "func", "quiet", "view", "port", "open"}
 
 #: exit statuses every command shares (:func:`run_guarded`)
 EXIT_OK, EXIT_USAGE, EXIT_INTERRUPTED = 0, 2, 130

@@ -11,7 +11,7 @@ from radiosity import analytic, pipeline
 from radiosity.form_factors import scene_patches
 from radiosity.tools.cli import main
 from raytrace.accel.accel import Accel
-from raytrace.scene.model import load_scene
+from raytrace.scene.loading import load_scene
 
 #: this checkout's scenes (``shipped_scene`` may find an installed copy of another version)
 SCENES = pathlib.Path(__file__).resolve().parents[2] / "scenes"

@@ -6,7 +6,7 @@ import pytest
 import trimesh
 
 import radiosity
-from radiosity import analytic
+from radiosity import analytic, gltf
 from radiosity.tools.cli import main
 from raytrace.scene.model import shipped_scene
 
@@ -121,7 +121,7 @@ def test_cornell_box_bleeds_colour_and_converges():
     assert s["energy_relative_error"] < 0.02
 
 
-def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys):
+def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys, valid_gltf):
     out, stats, prev = tmp_path / "c.glb", tmp_path / "s.json", tmp_path / "p.png"
     rc = main(["bake", "-o", str(out), "--max-patch-area", "20000", "--stats", str(stats),
                "--preview", str(prev), "--preview-size", "32"])
@@ -132,8 +132,12 @@ def test_bake_cli_writes_mesh_stats_and_preview(tmp_path, capsys):
         assert k in s
     assert s["objects"]["red_wall"]["mean_B"][0] > s["objects"]["red_wall"]["mean_B"][1]
     assert out.exists() and (tmp_path / "c.npz").exists() and prev.exists()
-    mesh = trimesh.load(out, force="mesh")
-    assert len(mesh.visual.vertex_colors) == s["baked_vertices"]
+    mesh = trimesh.load(out, force="mesh", process=False)
+    assert len(mesh.vertices) == s["baked_vertices"]
+    doc, _ = gltf.read(out)
+    color = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"]]
+    assert color["count"] == s["baked_vertices"] and color["componentType"] == 5126   # linear float
+    valid_gltf(out)
 
 
 def test_bake_cli_says_when_it_did_not_converge(tmp_path, capsys):
@@ -141,3 +145,24 @@ def test_bake_cli_says_when_it_did_not_converge(tmp_path, capsys):
                "--max-iters", "1", "--tol", "1e-9", "-q"])
     assert rc == 3
     assert "NOT converged" in capsys.readouterr().err
+
+
+def test_a_bake_in_metres_previews_as_the_scene_in_its_own_units(tmp_path, valid_gltf):
+    """The Cornell box is in millimetres and its .glb in metres; the preview scales the file back,
+    so it sees what a bake of the same box declared in metres sees."""
+    from PIL import Image
+    from raytrace.scene.loading import load_scene
+    scene = load_scene(shipped_scene("cornell_box_classic.toml"))
+    assert scene.unit == "mm"
+    images = {}
+    for unit in ("mm", "m"):
+        scene.unit = unit
+        st = radiosity.bake(scene, tmp_path / f"{unit}.glb", max_patch_area=20000, preview=tmp_path / f"{unit}.png",
+                            preview_size=24)
+        doc, _ = gltf.read(tmp_path / f"{unit}.glb")
+        assert np.isclose(doc["accessors"][0]["max"][0], 556.0 * gltf.metres_per_unit(unit), rtol=1e-3)
+        assert doc["scenes"][0]["extras"]["warplight"]["unit"] == unit
+        valid_gltf(tmp_path / f"{unit}.glb")
+        images[unit] = np.asarray(Image.open(st["preview"]), np.float64)
+    assert images["mm"].mean() > 10
+    assert np.abs(images["mm"] - images["m"]).mean() < 0.5
