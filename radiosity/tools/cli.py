@@ -62,6 +62,7 @@ def _parser():
                                    "slider on the radiance, the bake's statistics. Ctrl-C stops it.")
     v.add_argument("bake", metavar="BAKE.glb", help="a bake written by radiosity bake (.glb or .gltf)")
     _add_viewer_args(v)
+    cli_args.add_quiet(v, "print only the page's address, on stdout")
     bench.add_bench_parser(sub)
     study.add_study_parser(sub)
     return cli_args.finish(p, {"bake": {EXIT_NOT_CONVERGED: "the solver stopped at --max-iters before reaching "
@@ -99,7 +100,7 @@ def _bake(args) -> int:
 
 
 def _view(args) -> int:
-    return viewer.serve(args.bake, port=args.port, open=args.open)
+    return viewer.serve(args.bake, port=args.port, open=args.open, quiet=args.quiet)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -84,12 +84,16 @@ def url(server, query: str = "") -> str:
     return f"http://{host}:{port}/?file={server.bake_url.lstrip('/')}" + (f"&{query}" if query else "")
 
 
-def serve(bake, port: int | None = None, open: bool = False, ready=None) -> int:
-    """Serve the viewer for ``bake`` until interrupted (Ctrl-C); prints the page's address and, with
-    ``open``, starts a browser on it. ``ready(server)`` is called once it listens (tests)."""
+def serve(bake, port: int | None = None, open: bool = False, ready=None, quiet: bool = False) -> int:
+    """Serve the viewer for ``bake`` until interrupted (Ctrl-C); prints the page's address (with
+    ``quiet``, the address alone on stdout, for scripts) and, with ``open``, starts a browser on it.
+    ``ready(server)`` is called once it listens (tests)."""
     server = make_server(bake, port or 0)
     address = url(server)
-    print(f"radiosity view: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
+    if quiet:
+        print(address, flush=True)
+    else:
+        print(f"radiosity view: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
     if open:
         threading.Thread(target=webbrowser.open, args=(address,), daemon=True).start()
     if ready is not None:
