@@ -26,6 +26,7 @@ from raytrace.progress import Progress
 
 from radiosity import shafts
 from radiosity.ff_kernels import far_field_kernel, pair_list_kernel
+from radiosity.form_factors import patch_sizes
 
 #: Patches per cluster when none is given: the P·C far field and the near field, which grows with
 #: the patches per cluster, cost about the same at √(P / NEAR_CLUSTERS).
@@ -196,6 +197,8 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     vec = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3, device=dev)  # noqa: E731
     corners, normals, pts = local(pt.corners), vec(pt.normal), local(points)
     c_corners, c_normals, c_pts = local(cl.corners), vec(cl.normal), local(cluster_points)
+    fl = lambda x: wp.array(patch_sizes(x).astype(np.float32), dtype=float, device=dev)  # noqa: E731
+    sizes, c_sizes = fl(pt), fl(cl)
     cluster_of = wp.array(pt.cluster.astype(np.int32), dtype=wp.int32, device=dev)
     far_w = wp.array((far * (1 + rays)).astype(np.int8), dtype=wp.int8, device=dev)
     rays_w = wp.array(rays.astype(np.int8), dtype=wp.int8, device=dev)
@@ -205,13 +208,13 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     dst_w = wp.array(dst, dtype=wp.int32, device=dev)
     bar = Progress("form factors (clustered)", n * m + len(src), enabled=progress)
     launch_chunked(far_field_kernel, n * m,
-                   lambda off, cnt: [accel.bvh, pts, normals, cluster_of, far_w, c_corners, c_normals, c_pts,
-                                     accel.extent, m, off, far_F],
+                   lambda off, cnt: [accel.bvh, pts, normals, sizes, cluster_of, far_w, c_corners, c_normals, c_pts,
+                                     c_sizes, m, off, far_F],
                    dev, chunk=chunk_size(n * m, 64, 4096, 1 << 20), on_done=bar.update)
     if len(src):
         launch_chunked(pair_list_kernel, len(src),
-                       lambda off, cnt: [accel.bvh, corners, normals, pts, src_w, dst_w, cluster_of, rays_w,
-                                         accel.extent, off, near_F],
+                       lambda off, cnt: [accel.bvh, corners, normals, pts, sizes, src_w, dst_w, cluster_of,
+                                         rays_w, off, near_F],
                        dev, chunk=chunk_size(len(src), 64, 4096, 1 << 20), on_done=lambda d: bar.update(n * m + d))
     bar.close()
     op = ClusteredFormFactors(far_F.numpy().astype(np.float64).reshape(n, m), pt.cluster, pt.area,

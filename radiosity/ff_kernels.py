@@ -5,19 +5,19 @@
   times the visibility of one shadow ray from p_k to the sample point q_k of patch j; averaged over k.
   One thread computes both F_ij and F_ji: the two share their visibility rays (p_k to q_k), so
   each ray is cast once per pair of patches.
-* ``montecarlo_kernel``: mean_k cos_i·cos_j·A_j/(π·r² + A_j)·V(p_k, q_k) — the area-to-area
-  estimator with Wallace's disk approximation (bounded by 1 for touching patches, where the plain
-  cos·cos/(π r²) kernel blows up); the second method, and the one to compare against.
+* The visibility ray of sample k aims at q_k, or, where q_k lies behind the source's plane, at the
+  centroid of the receiver's part in front of it (``clipped_target``), and starts off each patch by
+  a *local* offset (``radiosity_origin``: a fraction of max(|p|, patch size), not of the scene).
+* ``--form-factors montecarlo`` casts rays instead (``radiosity.form_factors.shoot_form_factors``).
 
 A receiver that faces away from p contributes 0 (one-sided patches).
 """
 import warp as wp
 
 from raytrace import numerics
-from raytrace.render.surfaces import offset_origin
 from raytrace.accel.intersect import Bvh, any_hit
 
-from radiosity.ff_funcs import lambert_point_triangle, point_to_point_kernel
+from radiosity.ff_funcs import lambert_point_triangle
 
 
 @wp.func
@@ -77,10 +77,19 @@ def lambert_clipped(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) 
 
 
 @wp.func
-def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, scale: float) -> float:
+def radiosity_origin(p: wp.vec3, n: wp.vec3, size: float) -> wp.vec3:
+    """p moved off its patch along n by ``numerics.RADIOSITY_OFFSET_REL`` × max(|p|_inf, size),
+    size being the patch's longest edge: local, so thin gaps far larger than the rounding of p
+    still block (host twin: ``numerics.radiosity_offset_points``)."""
+    m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), size))
+    return p + wp.static(numerics.RADIOSITY_OFFSET_REL) * m * n
+
+
+@wp.func
+def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, size_p: float, q: wp.vec3, n_q: wp.vec3, size_q: float) -> float:
     """1 when the segment between the two surface points is unobstructed, else 0."""
-    po = offset_origin(p, n_p, scale)
-    qo = offset_origin(q, n_q, scale)
+    po = radiosity_origin(p, n_p, size_p)
+    qo = radiosity_origin(q, n_q, size_q)
     d = qo - po
     dist = wp.length(d)
     if dist <= 0.0:
@@ -88,6 +97,46 @@ def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3, scale: f
     if any_hit(g, po, d / dist, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
         return 0.0
     return 1.0
+
+
+@wp.func
+def clipped_target(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, q: wp.vec3) -> wp.vec3:
+    """Where the visibility ray from p to receiver (a, b, c) aims: its sample point q when q lies in
+    front of the plane (p, n), else the centroid of the part of the receiver in front of it (the
+    part the clipped Lambert integral counts). A ray to a q behind p's plane passes behind p's own
+    surface (into the cube a floor patch reaches under), so it was blocked though the counted part
+    is in plain view: rows of a closed room with a cube in it fell to 0.87."""
+    e = wp.static(1e-4)
+    da = wp.dot(a - p, n)
+    db = wp.dot(b - p, n)
+    dc = wp.dot(c - p, n)
+    dmax = wp.max(wp.max(da, db), dc)
+    if wp.dot(q - p, n) > e * dmax:
+        return q
+    # the clipped polygon's vertices: the corners in front, and the cuts of the edges that cross
+    s = wp.vec3(0.0, 0.0, 0.0)
+    k = float(0.0)
+    if da > 0.0:
+        s += a
+        k += 1.0
+    if db > 0.0:
+        s += b
+        k += 1.0
+    if dc > 0.0:
+        s += c
+        k += 1.0
+    if (da > 0.0) != (db > 0.0):
+        s += cut(a, b, da, db)
+        k += 1.0
+    if (db > 0.0) != (dc > 0.0):
+        s += cut(b, c, db, dc)
+        k += 1.0
+    if (dc > 0.0) != (da > 0.0):
+        s += cut(c, a, dc, da)
+        k += 1.0
+    if k == 0.0:
+        return q
+    return s / k
 
 
 @wp.func
@@ -106,10 +155,12 @@ def pair_indices(pair: int, n: int, F: wp.array(dtype=float)) -> wp.vec2i:
 
 @wp.func
 def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals: wp.array(dtype=wp.vec3),
-                     i: int, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                     points: wp.array2d(dtype=wp.vec3), j: int, scale: float, use_visibility: int) -> float:
+                     src_sizes: wp.array(dtype=float), i: int, corners: wp.array2d(dtype=wp.vec3),
+                     normals: wp.array(dtype=wp.vec3), points: wp.array2d(dtype=wp.vec3),
+                     sizes: wp.array(dtype=float), j: int, use_visibility: int) -> float:
     """F from source patch i to receiver triangle j: the mean over i's sample points p_k of the clipped
-    Lambert form factor to j, each times the visibility of the ray p_k → q_k (q_k: j's k-th point).
+    Lambert form factor to j, each times the visibility of the ray p_k → q_k (q_k: j's k-th point,
+    or the clipped part's centroid, see ``clipped_target``).
     Source and receiver may come from different patch sets (fine patches to clusters)."""
     a = corners[j, 0]
     b = corners[j, 1]
@@ -126,19 +177,23 @@ def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals:
         if f <= 0.0:
             continue
         if use_visibility != 0:
-            f = f * visible(g, p, ni, points[j, k], nj, scale)
+            q = clipped_target(p, ni, a, b, c, points[j, k])
+            f = f * visible(g, p, ni, src_sizes[i], q, nj, sizes[j])
         total += f
     return total / float(s)
 
 
 @wp.func
 def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp.array2d(dtype=wp.vec3),
-                          normals: wp.array(dtype=wp.vec3), i: int, j: int, scale: float,
+                          normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int,
                           use_visibility: int) -> wp.vec2:
     """(F_ij, F_ji) as ``point_polygon_ff`` gives each: the k-th visibility ray of one direction
-    joins the same two sample points as that of the other, so it is cast once for both."""
+    joins the same two sample points as that of the other, so it is cast once for both (twice where
+    ``clipped_target`` moves an end)."""
     ni = normals[i]
     nj = normals[j]
+    si = sizes[i]
+    sj = sizes[j]
     s = points.shape[1]
     fij = float(0.0)
     fji = float(0.0)
@@ -153,17 +208,31 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp
             f2 = lambert_clipped(q, nj, corners[i, 0], corners[i, 1], corners[i, 2])
         if f1 <= 0.0 and f2 <= 0.0:
             continue
-        v = float(1.0)
+        v1 = float(1.0)
+        v2 = float(1.0)
         if use_visibility != 0:
-            v = visible(g, p, ni, q, nj, scale)
-        fij += wp.max(f1, 0.0) * v
-        fji += wp.max(f2, 0.0) * v
+            t1 = q
+            t2 = p
+            if f1 > 0.0:
+                t1 = clipped_target(p, ni, corners[j, 0], corners[j, 1], corners[j, 2], q)
+            if f2 > 0.0:
+                t2 = clipped_target(q, nj, corners[i, 0], corners[i, 1], corners[i, 2], p)
+            if wp.length(t1 - q) == 0.0 and wp.length(t2 - p) == 0.0:
+                v1 = visible(g, p, ni, si, q, nj, sj)
+                v2 = v1
+            else:
+                if f1 > 0.0:
+                    v1 = visible(g, p, ni, si, t1, nj, sj)
+                if f2 > 0.0:
+                    v2 = visible(g, q, nj, sj, t2, ni, si)
+        fij += wp.max(f1, 0.0) * v1
+        fji += wp.max(f2, 0.0) * v2
     return wp.vec2(fij / float(s), fji / float(s))
 
 
 @wp.kernel
 def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                    points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
+                    points: wp.array2d(dtype=wp.vec3), sizes: wp.array(dtype=float), n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
     """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
     pair = first_pair + wp.tid()
@@ -173,16 +242,17 @@ def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arra
     j = pair % n
     if i >= j:
         return
-    both = point_polygon_ff_both(g, points, corners, normals, i, j, scale, use_visibility)
+    both = point_polygon_ff_both(g, points, corners, normals, sizes, i, j, use_visibility)
     F[pair] = both[0]
     F[j * n + i] = both[1]
 
 
 @wp.kernel
 def far_field_kernel(g: Bvh, points: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                     cluster_of: wp.array(dtype=wp.int32), far: wp.array2d(dtype=wp.int8),
+                     sizes: wp.array(dtype=float), cluster_of: wp.array(dtype=wp.int32), far: wp.array2d(dtype=wp.int8),
                      c_corners: wp.array2d(dtype=wp.vec3), c_normals: wp.array(dtype=wp.vec3),
-                     c_points: wp.array2d(dtype=wp.vec3), scale: float, m: int, first_pair: int,
+                     c_points: wp.array2d(dtype=wp.vec3), c_sizes: wp.array(dtype=float), m: int,
+                     first_pair: int,
                      F: wp.array(dtype=float)):
     """F[i·m + J]: patch i to cluster J where ``far[I, J]`` is 1 (no visibility rays needed) or 2
     (with visibility rays); 0 elsewhere."""
@@ -195,14 +265,14 @@ def far_field_kernel(g: Bvh, points: wp.array2d(dtype=wp.vec3), normals: wp.arra
     mode = int(far[cluster_of[i], cj])
     if mode == 0:
         return
-    F[pair] = point_polygon_ff(g, points, normals, i, c_corners, c_normals, c_points, cj, scale, mode - 1)
+    F[pair] = point_polygon_ff(g, points, normals, sizes, i, c_corners, c_normals, c_points, c_sizes, cj, mode - 1)
 
 
 @wp.kernel
 def pair_list_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                     points: wp.array2d(dtype=wp.vec3), src: wp.array(dtype=wp.int32),
+                     points: wp.array2d(dtype=wp.vec3), sizes: wp.array(dtype=float), src: wp.array(dtype=wp.int32),
                      dst: wp.array(dtype=wp.int32), cluster_of: wp.array(dtype=wp.int32),
-                     rays: wp.array2d(dtype=wp.int8), scale: float, first_pair: int, F: wp.array(dtype=float)):
+                     rays: wp.array2d(dtype=wp.int8), first_pair: int, F: wp.array(dtype=float)):
     """F[k]: patch src[k] to patch dst[k] (the near field of clustered form factors), with visibility
     rays where ``rays[I, J]`` of their clusters is 1."""
     k = first_pair + wp.tid()
@@ -210,31 +280,5 @@ def pair_list_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arr
         return
     i = src[k]
     j = dst[k]
-    F[k] = point_polygon_ff(g, points, normals, i, corners, normals, points, j, scale,
+    F[k] = point_polygon_ff(g, points, normals, sizes, i, corners, normals, points, sizes, j,
                             int(rays[cluster_of[i], cluster_of[j]]))
-
-
-@wp.kernel
-def montecarlo_kernel(g: Bvh, normals: wp.array(dtype=wp.vec3), areas: wp.array(dtype=float),
-                      points: wp.array2d(dtype=wp.vec3), scale: float, n: int, first_pair: int,
-                      use_visibility: int, F: wp.array(dtype=float)):
-    pair = first_pair + wp.tid()
-    ij = pair_indices(pair, n, F)
-    i = ij[0]
-    j = ij[1]
-    if i < 0:
-        return
-    ni = normals[i]
-    nj = normals[j]
-    s = points.shape[1]
-    total = float(0.0)
-    for k in range(s):
-        p = points[i, k]
-        q = points[j, (k * 7 + 3) % s]   # decorrelate the pairing of the two point sets
-        f = point_to_point_kernel(p, ni, q, nj, areas[j])
-        if f <= 0.0:
-            continue
-        if use_visibility != 0:
-            f = f * visible(g, p, ni, q, nj, scale)
-        total += f
-    F[pair] = total / float(s)

@@ -60,6 +60,24 @@ def offset_points(p, n, scale: float):
     return p + (RAY_OFFSET_REL * m)[:, None] * n
 
 
+#: Radiosity rays (form-factor visibility, Monte Carlo form-factor rays, the buried test) start
+#: this far off their patch, as a fraction of max(|p|_inf, patch size) where |p| is in the
+#: re-centred frame and the patch size is its longest edge. About 34 float32 ulps of the larger of
+#: the two, so the sample point's own rounding (≤ 1 ulp of |p|) and that of the triangle test are
+#: cleared; but *local*: a 0.1 mm gap behind a lamp panel in a 7 m room (|p| ≤ 3.5 m, patches of
+#: 0.2 m) is 14× the offset, where the renderer's rule (``RAY_OFFSET_REL`` × the scene extent,
+#: 0.14 mm) stepped through it. The renderer keeps its own rule (its images are pinned).
+RADIOSITY_OFFSET_REL = 2e-6
+
+
+def radiosity_offset_points(p, n, size):
+    """Host-side twin of ``radiosity.ff_kernels.radiosity_origin`` (numpy, float64): points p (k, 3)
+    in the kernels' re-centred frame, moved along n (k, 3) by ``RADIOSITY_OFFSET_REL`` ×
+    max(|p|_inf, size) (size: scalar or (k,), the patch's longest edge)."""
+    m = np.maximum(np.abs(p).max(axis=1), size)
+    return p + (RADIOSITY_OFFSET_REL * m)[:, None] * n
+
+
 #: Shadow rays toward a point or spot light stop this fraction short of the light, so geometry
 #: the light sits on (a lamp against a ceiling) does not shadow it.
 SHADOW_END_REL = 1e-4
