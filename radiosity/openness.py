@@ -14,6 +14,11 @@ buried, and the solve works with its visible part (area o·A, form factors F_ij 
 reciprocity o·A_i·F_ij/o = A_i·F_ij still holds): B is then the radiosity of what can be seen.
 Fully buried patches (o = 0) keep B = E.
 
+A point is also buried where another surface lies *on* it facing it (:func:`in_contact`): the
+bottom of a cube standing on a floor. Its test rays start just past the floor and leave the scene
+(no back face to meet), so it used to count as open: openness 1, row sum 0, and its share of a
+closed room's power "escaped".
+
 Measured on the classic Cornell box against a path tracer (docs/performance.md): the rendered
 indirect light came out 2 % too dark at 884 patches before, 0.4 % after.
 """
@@ -21,8 +26,12 @@ from __future__ import annotations
 
 import numpy as np
 
+import warp as wp
+
+from raytrace import numerics
 from raytrace.accel.accel import trace
-from raytrace.numerics import offset_points
+from raytrace.accel.intersect import Bvh, any_hit_where
+from raytrace.numerics import radiosity_offset_points
 
 #: Test-ray directions per sample point: the normal, then (polar angle, count) rings about it.
 RINGS = ((45.0, 6), (80.0, 6))
@@ -46,13 +55,66 @@ def _directions(normals: np.ndarray) -> np.ndarray:
     return (local[None, :, :1] * t1[:, None] + local[None, :, 1:2] * t2[:, None] + local[None, :, 2:] * n[:, None])
 
 
-def buried(scene, accel, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+@wp.struct
+class ContactQuery:
+    n: wp.vec3          # the point's unit normal
+
+
+@wp.func
+def _faces_back(q: ContactQuery, tri: int, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3) -> bool:
+    """A triangle whose front faces the point (normal against the point's, within 60°)."""
+    g = wp.cross(p1 - p0, p2 - p0)
+    gl = wp.length(g)
+    if gl <= 0.0:
+        return False
+    return wp.dot(g, q.n) < -0.5 * gl
+
+
+_facing_hit = any_hit_where(_faces_back)
+
+
+@wp.kernel
+def contact_kernel(g: Bvh, points: wp.array(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                   sizes: wp.array(dtype=float), out: wp.array(dtype=wp.int32)):
+    """out[k] = 1 when a surface facing point k crosses the segment p ± δ·n (δ: the radiosity
+    offset at p): something lies on p, within the distance its rays start off it."""
+    k = wp.tid()
+    p = points[k]
+    n = normals[k]
+    m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), sizes[k]))
+    dl = wp.static(2.0 * numerics.RADIOSITY_OFFSET_REL) * m
+    q = ContactQuery()
+    q.n = n
+    out[k] = int(_facing_hit(g, p + dl * n, -n, 2.0 * dl, q) >= 0)
+
+
+def in_contact(accel, points: np.ndarray, normals: np.ndarray, sizes) -> np.ndarray:
+    """(k,) bool: is there a surface facing each point (k, 3) (unit normals (k, 3)) within twice
+    its radiosity ray offset (``numerics.RADIOSITY_OFFSET_REL`` × max(|p|, size)) of it? Such a
+    point is covered (a cube's bottom on the floor): its rays start beyond the cover."""
+    k = len(points)
+    if k == 0:
+        return np.zeros(0, bool)
+    dev = accel.device
+    out = wp.zeros(k, dtype=wp.int32, device=dev)
+    size = np.broadcast_to(np.asarray(sizes, np.float32), (k,))
+    wp.launch(contact_kernel, dim=k, device=dev, inputs=[
+        accel.bvh, wp.array(accel.to_local(points), dtype=wp.vec3, device=dev),
+        wp.array(np.asarray(normals, np.float32), dtype=wp.vec3, device=dev),
+        wp.array(np.ascontiguousarray(size), dtype=float, device=dev), out])
+    return out.numpy().astype(bool)
+
+
+def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
-    buried, i.e. does every test ray from it first meet a back face?"""
+    buried, i.e. does every test ray from it first meet a back face, or does a surface facing it
+    lie on it (:func:`in_contact`)? ``sizes`` (P,): the patches' longest edges, which the ray
+    offset scales with (``numerics.RADIOSITY_OFFSET_REL``; default 0)."""
     P, s = points.shape[:2]
     nrm = np.repeat(normals, s, axis=0)
+    size = np.repeat(np.zeros(P) if sizes is None else np.asarray(sizes, np.float64), s)
     d = _directions(nrm)                                   # (P·s, R, 3)
-    o = offset_points(points.reshape(-1, 3) - accel.center, nrm, accel.extent) + accel.center
+    o = radiosity_offset_points(points.reshape(-1, 3) - accel.center, nrm, size) + accel.center
     o = np.repeat(o[:, None], d.shape[1], axis=1)
     hit = trace(scene, o.reshape(-1, 3), d.reshape(-1, 3), accel=accel)
     tri = hit["triangle"]
@@ -60,9 +122,11 @@ def buried(scene, accel, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     tv = verts[faces[np.maximum(tri, 0)]]
     n_hit = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
     back = (tri >= 0) & (np.einsum("ij,ij->i", n_hit, d.reshape(-1, 3)) > 0)
-    return back.reshape(P, s, -1).all(axis=2)
+    out = back.reshape(P, s, -1).all(axis=2).reshape(-1)
+    out[~out] = in_contact(accel, points.reshape(-1, 3)[~out], nrm[~out], size[~out])
+    return out.reshape(P, s)
 
 
-def openness(scene, accel, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+def openness(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P,) share of each patch's sample points that are not buried."""
-    return 1.0 - buried(scene, accel, points, normals).mean(axis=1)
+    return 1.0 - buried(scene, accel, points, normals, sizes).mean(axis=1)

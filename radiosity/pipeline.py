@@ -14,12 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from raytrace.accel.accel import Accel, trace
+from raytrace.numerics import radiosity_offset_points
 from raytrace.scene.loading import load_scene
 
 from radiosity import solver as solver_mod
 from radiosity import clustered
-from radiosity.form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
-from radiosity.openness import openness
+from radiosity.form_factors import ScenePatches, compute_form_factors, patch_sizes, sample_points, scene_patches
+from radiosity.openness import in_contact, openness
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -211,17 +212,24 @@ def reciprocity_total(F, areas) -> float:
     return float(np.abs(G - G.T).sum() / max(G.sum(), 1e-300))
 
 
-def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1) -> float:
+def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1,
+                    share: np.ndarray | None = None) -> float:
     """Share of the power a uniformly emitting scene sends out of it (0: closed).
 
     Monte Carlo estimate of ``Σ_i A_i (1 − Σ_j F_ij) / Σ_i A_i`` with ``rays`` rays: each starts at a
     point uniform over the patches' area (a patch with probability ∝ area, then a uniform point on
     the triangle) and leaves in a cosine-distributed direction about the normal (Lambertian
     emission: ``n`` plus a uniform unit vector, normalised), and counts if it hits nothing.
-    Its standard error is ``sqrt(f (1 − f) / rays)``.
+    Its standard error is ``sqrt(f (1 − f) / rays)``. With ``share`` (each patch's openness) the
+    patches are drawn ∝ share·A, and a ray that misses does not count when its start is covered
+    (:func:`radiosity.openness.in_contact`: a cube's bottom on the floor, whose rays start below it).
+    Rays start off the surface by the radiosity offset (``numerics.RADIOSITY_OFFSET_REL``).
     """
     rng = np.random.default_rng(seed)
-    cum = np.cumsum(pt.area)
+    weight = pt.area if share is None else pt.area * share
+    if weight.sum() <= 0:
+        return 0.0
+    cum = np.cumsum(weight)
     idx = np.minimum(np.searchsorted(cum, rng.random(rays) * cum[-1], side="right"), pt.count - 1)
     # a uniform point on each chosen triangle
     r1, r2 = np.sqrt(rng.random(rays))[:, None], rng.random(rays)[:, None]
@@ -234,8 +242,12 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
     d = n + u
     length = np.linalg.norm(d, axis=1, keepdims=True)
     d = np.where(length > 1e-6, d / np.maximum(length, 1e-300), n)
-    o = p + n * 1e-5 * accel.extent
-    return float((trace(scene, o, d, accel=accel)["triangle"] < 0).mean())
+    size = patch_sizes(pt)[idx]
+    o = radiosity_offset_points(p - accel.center, n, size) + accel.center
+    miss = trace(scene, o, d, accel=accel)["triangle"] < 0
+    if share is not None and miss.any():
+        miss[miss] = ~in_contact(accel, p[miss], n[miss], size[miss])
+    return float(miss.mean())
 
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
@@ -291,7 +303,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed)
     dense = isinstance(F, np.ndarray)
     # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
-    share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)
+    share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal, patch_sizes(pt))
     area = np.where(share > 0, share, 1.0) * pt.area
     scale = np.where(share > 0, 1.0 / np.maximum(share, 1e-300), 0.0)
     if dense:
@@ -323,14 +335,18 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=area,
                            progress=cb if progress else None)
     solve_s = time.perf_counter() - t0
-    eb = solver_mod.energy_balance(F, rho, E, sol.B, area)
+    # buried patches (sealed inside an object, or covered by one) take no part in the exchange:
+    # their rows are 0 and their emission never leaves, so the balance is over the others
+    live = share > 0
+    eb = solver_mod.energy_balance(F, rho, E, sol.B, area * live)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
     rows = solver_mod.row_sums(F)
-    escaped = (area[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]).sum(axis=0)
+    escaped = (live * area)[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]
+    escaped = escaped.sum(axis=0)
     emitted = np.asarray(eb["power_emitted"])
     absorbed = np.asarray(eb["power_absorbed"])
     balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
-    esc = escape_fraction(scene, accel, pt)
+    esc = escape_fraction(scene, accel, pt, share=share)
     objects = {}
     for oi, o in enumerate(scene.objects):
         m = pt.object == oi
@@ -353,7 +369,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         "form_factor_mib": F.nbytes / 2 ** 20,
         "notes": notes,
         "escape_fraction": esc, "closed": esc == 0.0,
-        "row_sum_error": float(np.abs(rows - 1.0).max()) if esc == 0.0 else None,
+        "row_sum_error": float(np.abs(rows[live] - 1.0).max()) if esc == 0.0 and live.any() else None,
         "power_emitted": emitted.tolist(),
         "power_absorbed": absorbed.tolist(),
         "power_escaped": escaped.tolist(),
