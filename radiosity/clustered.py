@@ -179,9 +179,10 @@ def near_blocks(blocks, values, n: int) -> NearBlocks:
 
 
 def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, progress: bool = False,
-            far_ratio: float = numerics.CLUSTER_FAR_RATIO, scene=None) -> ClusteredFormFactors:
+            far_ratio: float = numerics.CLUSTER_FAR_RATIO, scene=None, targets=None) -> ClusteredFormFactors:
     """Clustered form factors of the patches ``pt`` (which carry ``.cluster`` and ``.clusters``),
-    with ``points`` (P, s, 3) and ``cluster_points`` (C, s, 3) sample points in world space.
+    with ``points`` (P, s, 3) and ``cluster_points`` (C, s, 3) sample points in world space, and
+    ``targets`` (P, s, 3) where the near field's visibility rays aim (default ``points``).
 
     With ``scene``, cluster pairs that no surface can come between (:mod:`radiosity.shafts`)
     skip their visibility rays."""
@@ -196,6 +197,7 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     vec = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3, device=dev)  # noqa: E731
     corners, normals, pts = local(pt.corners), vec(pt.normal), local(points)
+    tgts = pts if targets is None else local(targets)
     c_corners, c_normals, c_pts = local(cl.corners), vec(cl.normal), local(cluster_points)
     fl = lambda x: wp.array(patch_sizes(x).astype(np.float32), dtype=float, device=dev)  # noqa: E731
     sizes, c_sizes = fl(pt), fl(cl)
@@ -213,7 +215,7 @@ def compute(pt, points, cluster_points, accel: Accel, visibility: bool = True, p
                    dev, chunk=chunk_size(n * m, 64, 4096, 1 << 20), on_done=bar.update)
     if len(src):
         launch_chunked(pair_list_kernel, len(src),
-                       lambda off, cnt: [accel.bvh, corners, normals, pts, sizes, src_w, dst_w, cluster_of,
+                       lambda off, cnt: [accel.bvh, corners, normals, pts, tgts, sizes, src_w, dst_w, cluster_of,
                                          rays_w, off, near_F],
                        dev, chunk=chunk_size(len(src), 64, 4096, 1 << 20), on_done=lambda d: bar.update(n * m + d))
     bar.close()

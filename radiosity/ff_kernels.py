@@ -184,12 +184,15 @@ def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals:
 
 
 @wp.func
-def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp.array2d(dtype=wp.vec3),
+def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
+                          corners: wp.array2d(dtype=wp.vec3),
                           normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int,
                           use_visibility: int) -> wp.vec2:
     """(F_ij, F_ji) as ``point_polygon_ff`` gives each: the k-th visibility ray of one direction
     joins the same two sample points as that of the other, so it is cast once for both (twice where
-    ``clipped_target`` moves an end)."""
+    ``clipped_target`` moves an end, or a patch's ``targets`` differ from its ``points``: rays
+    start from points on the open part of a partly buried patch, and aim at points spread over all
+    of it, as the Lambert integral covers all of it)."""
     ni = normals[i]
     nj = normals[j]
     si = sizes[i]
@@ -211,12 +214,12 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp
         v1 = float(1.0)
         v2 = float(1.0)
         if use_visibility != 0:
-            t1 = q
-            t2 = p
+            t1 = targets[j, k]
+            t2 = targets[i, k]
             if f1 > 0.0:
-                t1 = clipped_target(p, ni, corners[j, 0], corners[j, 1], corners[j, 2], q)
+                t1 = clipped_target(p, ni, corners[j, 0], corners[j, 1], corners[j, 2], t1)
             if f2 > 0.0:
-                t2 = clipped_target(q, nj, corners[i, 0], corners[i, 1], corners[i, 2], p)
+                t2 = clipped_target(q, nj, corners[i, 0], corners[i, 1], corners[i, 2], t2)
             if wp.length(t1 - q) == 0.0 and wp.length(t2 - p) == 0.0:
                 v1 = visible(g, p, ni, si, q, nj, sj)
                 v2 = v1
@@ -232,7 +235,8 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), corners: wp
 
 @wp.kernel
 def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                    points: wp.array2d(dtype=wp.vec3), sizes: wp.array(dtype=float), n: int, first_pair: int,
+                    points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
+                    sizes: wp.array(dtype=float), n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
     """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
     pair = first_pair + wp.tid()
@@ -242,7 +246,7 @@ def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arra
     j = pair % n
     if i >= j:
         return
-    both = point_polygon_ff_both(g, points, corners, normals, sizes, i, j, use_visibility)
+    both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, i, j, use_visibility)
     F[pair] = both[0]
     F[j * n + i] = both[1]
 
@@ -270,7 +274,8 @@ def far_field_kernel(g: Bvh, points: wp.array2d(dtype=wp.vec3), normals: wp.arra
 
 @wp.kernel
 def pair_list_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                     points: wp.array2d(dtype=wp.vec3), sizes: wp.array(dtype=float), src: wp.array(dtype=wp.int32),
+                     points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
+                     sizes: wp.array(dtype=float), src: wp.array(dtype=wp.int32),
                      dst: wp.array(dtype=wp.int32), cluster_of: wp.array(dtype=wp.int32),
                      rays: wp.array2d(dtype=wp.int8), first_pair: int, F: wp.array(dtype=float)):
     """F[k]: patch src[k] to patch dst[k] (the near field of clustered form factors), with visibility
@@ -280,5 +285,5 @@ def pair_list_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arr
         return
     i = src[k]
     j = dst[k]
-    F[k] = point_polygon_ff(g, points, normals, sizes, i, corners, normals, points, sizes, j,
+    F[k] = point_polygon_ff(g, points, normals, sizes, i, corners, normals, targets, sizes, j,
                             int(rays[cluster_of[i], cluster_of[j]]))

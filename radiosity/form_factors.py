@@ -91,7 +91,8 @@ def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
 
 def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samples: int = 4,
                          accel: Accel | None = None, visibility: bool = True, progress: bool = False,
-                         seed: int = 0) -> np.ndarray:
+                         seed: int = 0, points: np.ndarray | None = None,
+                         targets: np.ndarray | None = None) -> np.ndarray:
     """Dense (P, P) float64 form factors between the patches of ``scene``.
 
     Parameters
@@ -106,6 +107,12 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     visibility : bool
         Trace shadow rays between the sample points (off: the unoccluded form factor, by the
         analytic kernel for either method).
+    points : (P, samples, 3), optional
+        The sample points (default :func:`sample_points` with ``seed``): where rays start.
+    targets : (P, samples, 3), optional
+        Analytic: where the visibility rays toward each patch aim (default ``points``); the
+        pipeline starts rays on the open part of a partly buried patch and aims them at points
+        spread over all of it (:func:`radiosity.openness.open_points`).
     """
     if method not in METHODS:
         raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
@@ -114,11 +121,12 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     accel = accel or Accel(scene)
     dev = accel.device
     n = pt.count
-    pts = sample_points(pt, samples, seed)
+    pts = sample_points(pt, samples, seed) if points is None else np.asarray(points, np.float64)
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     corners = local(pt.corners)
     normals = wp.array(pt.normal.astype(np.float32), dtype=wp.vec3, device=dev)
     points = local(pts)
+    tgts = points if targets is None else local(targets)
     F = wp.zeros(n * n, dtype=float, device=dev)
     vis = int(visibility)
     bar = Progress("form factors", n * n, enabled=progress, unit=" pairs")
@@ -127,7 +135,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
     # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
     def inputs(off, cnt):
-        return [accel.bvh, corners, normals, points, sizes, n, off, vis, F]
+        return [accel.bvh, corners, normals, points, tgts, sizes, n, off, vis, F]
     kernel = analytic_kernel
     launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()

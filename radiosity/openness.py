@@ -130,3 +130,43 @@ def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) ->
 def openness(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P,) share of each patch's sample points that are not buried."""
     return 1.0 - buried(scene, accel, points, normals, sizes).mean(axis=1)
+
+
+#: :func:`open_points`: a patch with buried sample points draws this many more rounds of as many
+#: points, to measure its openness more finely and to find open points to replace the buried ones.
+OPEN_ROUNDS = 8
+
+
+def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, rounds: int = OPEN_ROUNDS):
+    """``(share, points)``: each patch's openness, and sample points (P, s, 3) on its open part.
+
+    Patches whose ``points`` are all open keep them (share 1). A patch with a buried point draws
+    ``rounds`` more sets of s points; its share is the open fraction of all its (rounds + 1)·s
+    points, and its sample points are s of the open ones (repeated if fewer). Form factors from
+    these points are those of the visible part, so they need no 1/o scaling (a closed scene's
+    rows still sum to 1), and a patch that is mostly buried but shows a corner is not taken for
+    fully buried (with 4 points, a floor patch at the foot of a cube was, and kept B = E). A patch
+    with no open point among them all is buried (share 0) and keeps its points.
+    """
+    from radiosity import patches as patches_mod   # here: radiosity.form_factors imports nothing of ours
+
+    P, s = points.shape[:2]
+    sizes = np.asarray(sizes, np.float64)
+    b = buried(scene, accel, points, pt.normal, sizes)
+    share = 1.0 - b.mean(axis=1)
+    out = np.array(points, np.float64, copy=True)
+    part = np.flatnonzero(b.any(axis=1))
+    if len(part) == 0 or rounds < 1:
+        return share, out
+    sub = patches_mod.Patches(corners=pt.corners[part], parent_face=pt.triangle[part], area=pt.area[part],
+                              normal=pt.normal[part], centroid=pt.centroid[part])
+    extra = sub.sample_points(s * rounds, np.random.default_rng(seed + 104729))
+    eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
+    cand = np.concatenate([points[part], extra], axis=1)             # (m, (rounds + 1)·s, 3)
+    ok = ~np.concatenate([b[part], eb], axis=1)
+    share[part] = ok.mean(axis=1)
+    for r, i in enumerate(part):
+        good = np.flatnonzero(ok[r])
+        if len(good):
+            out[i] = cand[r, good[np.arange(s) % len(good)]]
+    return share, out

@@ -20,7 +20,7 @@ from raytrace.scene.loading import load_scene
 from radiosity import solver as solver_mod
 from radiosity import clustered
 from radiosity.form_factors import ScenePatches, compute_form_factors, patch_sizes, sample_points, scene_patches
-from radiosity.openness import in_contact, openness
+from radiosity.openness import in_contact, open_points
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -91,14 +91,18 @@ def _plan(scene, max_patch_area, method, objects, matrix):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed):
-    """The form factors of :func:`_plan`'s patches; returns ``(F, seconds)``."""
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None):
+    """The form factors of :func:`_plan`'s patches (rays from the sample ``points``, default
+    ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``); returns
+    ``(F, seconds)``."""
     t0 = time.perf_counter()
     if kind == "clustered":
-        F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
-                              accel, progress=progress, scene=scene)
+        F = clustered.compute(pt, sample_points(pt, samples, seed) if points is None else points,
+                              sample_points(pt.clusters, samples, seed + 1), accel, progress=progress, scene=scene,
+                              targets=targets)
     else:
-        F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
+        F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
+                                 points=points, targets=targets)
     return F, time.perf_counter() - t0
 
 
@@ -300,12 +304,14 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     check_emission(scene, objects)
     pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
     accel = Accel(scene, device)
-    F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed)
+    # solve for the visible part of each patch (radiosity.openness): area o·A, and form factors
+    # from sample points on that part only (buried points are replaced by open ones)
+    spread = sample_points(pt, samples, seed)
+    share, points = open_points(scene, accel, pt, spread, patch_sizes(pt), seed)
+    F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread)
     dense = isinstance(F, np.ndarray)
-    # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
-    share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal, patch_sizes(pt))
     area = np.where(share > 0, share, 1.0) * pt.area
-    scale = np.where(share > 0, 1.0 / np.maximum(share, 1e-300), 0.0)
+    scale = (share > 0).astype(np.float64)
     if dense:
         F *= scale[:, None]
     else:
