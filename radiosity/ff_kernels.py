@@ -87,14 +87,18 @@ def radiosity_origin(p: wp.vec3, n: wp.vec3, size: float) -> wp.vec3:
 
 @wp.func
 def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, size_p: float, q: wp.vec3, n_q: wp.vec3, size_q: float) -> float:
-    """1 when the segment between the two surface points is unobstructed, else 0."""
+    """1 when the segment between the two surface points is unobstructed, else 0.
+
+    Both ends are moved off their surfaces by the local offset, and the whole segment between
+    them is tested: no ``SHADOW_END_REL`` shortening (1e-4 of the length, 0.26 mm over 2.6 m),
+    which let a ray aimed at a lamp housing stop short of the panel 0.1 mm in front of it."""
     po = radiosity_origin(p, n_p, size_p)
     qo = radiosity_origin(q, n_q, size_q)
     d = qo - po
     dist = wp.length(d)
     if dist <= 0.0:
         return 1.0
-    if any_hit(g, po, d / dist, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+    if any_hit(g, po, d / dist, dist):
         return 0.0
     return 1.0
 

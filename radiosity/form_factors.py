@@ -92,7 +92,7 @@ def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
 def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samples: int = 4,
                          accel: Accel | None = None, visibility: bool = True, progress: bool = False,
                          seed: int = 0, points: np.ndarray | None = None,
-                         targets: np.ndarray | None = None) -> np.ndarray:
+                         targets: np.ndarray | None = None, areas: np.ndarray | None = None) -> np.ndarray:
     """Dense (P, P) float64 form factors between the patches of ``scene``.
 
     Parameters
@@ -113,6 +113,11 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         Analytic: where the visibility rays toward each patch aim (default ``points``); the
         pipeline starts rays on the open part of a partly buried patch and aims them at points
         spread over all of it (:func:`radiosity.openness.open_points`).
+    areas : (P,), optional
+        The areas reciprocal completion weighs with (default the patches'; the visible areas
+        o·A of :func:`radiosity.openness.open_points` measured worse on a cube standing in a
+        closed room: rows 0.951 … 1.037 against 0.993 … 1.004). Analytic only: Monte Carlo rows
+        are kept as shot, so they sum to 1 in a closed scene.
     """
     if method not in METHODS:
         raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
@@ -131,7 +136,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     vis = int(visibility)
     bar = Progress("form factors", n * n, enabled=progress, unit=" pairs")
     if method == "montecarlo" and visibility:
-        return reciprocal_completion(shoot_form_factors(scene, pt, pts, accel, seed, progress), pt.area)
+        return shoot_form_factors(scene, pt, pts, accel, seed, progress)
     sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
     # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
     def inputs(off, cnt):
@@ -139,7 +144,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     kernel = analytic_kernel
     launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()
-    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area)
+    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area if areas is None else areas)
 
 
 def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO):

@@ -91,7 +91,7 @@ def _plan(scene, max_patch_area, method, objects, matrix):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None):
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None, areas=None):
     """The form factors of :func:`_plan`'s patches (rays from the sample ``points``, default
     ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``); returns
     ``(F, seconds)``."""
@@ -102,7 +102,7 @@ def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=Non
                               targets=targets)
     else:
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
-                                 points=points, targets=targets)
+                                 points=points, targets=targets, areas=areas)
     return F, time.perf_counter() - t0
 
 
@@ -308,9 +308,9 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     # from sample points on that part only (buried points are replaced by open ones)
     spread = sample_points(pt, samples, seed)
     share, points = open_points(scene, accel, pt, spread, patch_sizes(pt), seed)
+    area = np.where(share > 0, share, 1.0) * pt.area
     F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread)
     dense = isinstance(F, np.ndarray)
-    area = np.where(share > 0, share, 1.0) * pt.area
     scale = (share > 0).astype(np.float64)
     if dense:
         F *= scale[:, None]

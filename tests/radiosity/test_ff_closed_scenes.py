@@ -1,0 +1,157 @@
+"""Form factors that are right in the near field, in closed scenes with objects in them, and across
+thin gaps (the team's issue "radiosity that is right on every scene", items 4, 5 and 7).
+
+Measured before these changes (commit 4343748) and after, with the scenes below:
+
+* Monte Carlo furnace (closed box, ρ = 0.9): B 63 % low → exact to 1e-8; a 0.01² square 0.001 above
+  a unit square: F 0.0072 → 1.0 (exact 0.999997); perpendicular plates at 16 samples 7–8 % low →
+  −0.04 %.
+* A unit cube in a closed 4 × 4 × 3 room (ρ = 0.9 furnace, 944 patches, 4 samples), Monte Carlo:
+  floating, rows 0.649 … 1.007 → 1 exactly, B 31 % low on average → exact; standing on the floor,
+  closed=False, row_sum_error None, 38 % of the power "escaped" → closed, rows 1, escaped 0,
+  B within 0.3 %. Analytic: floating rows 0.989 … 1.005 → 0.994 … 1.005; standing closed=False and
+  B 90 % off on the cube's bottom → closed, rows 0.993 … 1.004, B −0.9 % mean, 1.4 % worst.
+* The 0.1 mm gap behind a lamp panel in a 6.9 m room: rays from the housing's face behind the panel
+  reached the room through the panel (F 0.50) → 0.
+"""
+import numpy as np
+import pytest
+import trimesh
+
+import radiosity
+from radiosity import analytic
+from radiosity.form_factors import compute_form_factors, scene_patches
+
+CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
+
+
+def plates(*objs):
+    return {"camera": CAM, "materials": {"m": {"kd": 0.5}}, "objects": list(objs)}
+
+
+def quad(name, transforms, size=(1, 1)):
+    return {"name": name, "type": "quad", "material": "m", "size": list(size), "transforms": transforms}
+
+
+def object_ff(pt, F, a, b):
+    ia, ib = pt.object == a, pt.object == b
+    return (pt.area[ia, None] * F[np.ix_(ia, ib)]).sum() / pt.area[ia].sum()
+
+
+def mesh(name, m, material, inward=False):
+    return {"name": name, "type": "mesh", "material": material, "vertices": m.vertices.tolist(),
+            "faces": (m.faces[:, ::-1] if inward else m.faces).tolist()}
+
+
+# -- item 4: Monte Carlo form factors in the near field ---------------------------------------------
+
+def test_montecarlo_furnace_is_exact():
+    box = trimesh.creation.box()
+    scene = {"camera": CAM, "materials": {"w": {"kd": 0.9, "emission": 0.3}}, "objects": [mesh("box", box, "w", True)]}
+    sol = radiosity.solve(scene, form_factors="montecarlo", max_patch_area=0.05, solver="gauss-seidel", tol=1e-8)
+    assert sol.stats["closed"] and sol.stats["row_sum_error"] < 1e-6
+    np.testing.assert_allclose(sol.B, np.pi * 0.3 / (1 - 0.9), rtol=1e-3)
+
+
+def test_montecarlo_near_field_square():
+    small = quad("s", [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0.1, 0.2, 0.001]}], size=(0.01, 0.01))
+    pt, F, _ = radiosity.form_factors(plates(quad("a", []), small), method="montecarlo", samples=16)
+    assert object_ff(pt, F, 1, 0) == pytest.approx(0.999997, rel=1e-2)
+
+
+def test_montecarlo_perpendicular_plates_at_16_samples():
+    b = quad("b", [{"rotate": [1, 0, 0], "degrees": -90}, {"translate": [0, -0.5, 0.5]}])
+    pt, F, _ = radiosity.form_factors(plates(quad("a", []), b), max_patch_area=0.005, method="montecarlo", samples=16)
+    exact = analytic.perpendicular_rectangles(1, 1, 1)
+    assert object_ff(pt, F, 0, 1) == pytest.approx(exact, rel=1e-2)
+    assert object_ff(pt, F, 1, 0) == pytest.approx(exact, rel=1e-2)
+
+
+# -- item 5: a cube in a closed room ----------------------------------------------------------------
+
+def room_with_cube(z, rho=0.9, L=0.3):
+    room = trimesh.creation.box(extents=(4, 4, 3))
+    room.apply_translation((0, 0, 1.5))
+    cube = trimesh.creation.box(extents=(1, 1, 1))
+    cube.apply_translation((0.3, -0.2, z + 0.5))
+    return {"camera": {"position": [0, 0, 2], "look_at": [1, 0, 1]},
+            "materials": {"w": {"kd": rho, "emission": L}},
+            "objects": [mesh("room", room, "w", True), mesh("cube", cube, "w")]}
+
+
+@pytest.mark.parametrize("z", [0.7, 0.0], ids=["floating", "standing"])
+def test_cube_in_a_closed_room_stays_closed(z):
+    sol = radiosity.solve(room_with_cube(z), form_factors="montecarlo", max_patch_area=0.1, samples=4,
+                          solver="gauss-seidel", tol=1e-8)
+    s, live = sol.stats, sol.openness > 0
+    assert s["closed"] and s["row_sum_error"] is not None and s["row_sum_error"] < 1e-3
+    assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
+    assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
+    exact = np.pi * 0.3 / (1 - 0.9)
+    assert abs(sol.B[live, 0].mean() / exact - 1) < 1e-3
+    assert np.abs(sol.B[live, 0] / exact - 1).max() < 1e-2
+    assert s["energy_relative_error"] < 1e-3
+    if z == 0.0:   # the cube's bottom lies on the floor: buried
+        pt = sol.patches
+        bottom = (pt.object == 1) & (pt.normal[:, 2] < -0.5)
+        assert (sol.openness[bottom] == 0).all()
+
+
+def test_cube_standing_in_a_closed_room_analytic():
+    sol = radiosity.solve(room_with_cube(0.0), max_patch_area=0.1, samples=4, solver="gauss-seidel", tol=1e-8)
+    s, live = sol.stats, sol.openness > 0
+    assert s["closed"] and s["row_sum_error"] is not None
+    # one visibility ray per sample point and pair: rows within 1 % (they fell to 0 on the cube's bottom)
+    assert np.abs(sol.row_sums[live] - 1).max() < 1e-2
+    exact = np.pi * 0.3 / (1 - 0.9)
+    assert abs(sol.B[live, 0].mean() / exact - 1) < 2e-2 and np.abs(sol.B[live, 0] / exact - 1).max() < 3e-2
+
+
+def test_patch_sealed_inside_an_object_does_not_escape():
+    room = trimesh.creation.box(extents=(4, 4, 3))
+    inner = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    inner.apply_translation((0.3, 0.3, 0.3))
+    shell = trimesh.creation.box(extents=(1, 1, 1))
+    scene = {"camera": CAM, "materials": {"w": {"kd": 0.5, "emission": 0.3}},
+             "objects": [mesh("room", room, "w", True), mesh("shell", shell, "w"), mesh("inner", inner, "w")]}
+    sol = radiosity.solve(scene, form_factors="montecarlo", max_patch_area=0.2, samples=4, tol=1e-8)
+    s = sol.stats
+    assert (sol.openness[sol.patches.object == 2] == 0).all()
+    assert s["closed"] and s["row_sum_error"] < 1e-3
+    assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
+
+
+# -- item 7: a 0.1 mm gap in a 6.9 m room -----------------------------------------------------------
+
+def gap_room(gap=1e-4):
+    room = trimesh.creation.box(extents=(6.9, 6.9, 2.7))
+    room.apply_translation((0, 0, 1.35))
+    housing = trimesh.creation.box(extents=(0.6, 0.6, 0.1))
+    housing.apply_translation((0.5, 0.3, 2.65))
+    panel = {"name": "panel", "type": "quad", "material": "lamp", "size": [0.6, 0.6],
+             "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0.5, 0.3, 2.6 - gap]}]}
+    return {"camera": {"position": [0, 0, 1.5], "look_at": [1, 0, 1.5]},
+            "materials": {"wall": {"kd": 0.7}, "lamp": {"kd": 0.0, "emission": 5.0}, "metal": {"kd": 0.5}},
+            "objects": [mesh("room", room, "wall", True), mesh("housing", housing, "metal"), panel]}
+
+
+@pytest.mark.parametrize("method", ["analytic", "montecarlo"])
+def test_a_thin_gap_blocks_form_factor_rays(method):
+    from raytrace.scene.loading import load_scene
+    scene = load_scene(gap_room())
+    pt = scene_patches(scene)
+    F = compute_form_factors(scene, pt, method=method, samples=4)
+    behind = (pt.object == 1) & (pt.normal[:, 2] < -0.5)     # the housing's face behind the panel
+    room = pt.object == 0
+    assert behind.any() and F[np.ix_(behind, room)].sum(axis=1).max() < 1e-3
+
+
+def test_thin_gap_room_balances():
+    sol = radiosity.solve(gap_room(), samples=16, solver="gauss-seidel", tol=1e-8)
+    s, live = sol.stats, sol.openness > 0
+    wide = radiosity.solve(gap_room(2e-2), samples=16, solver="gauss-seidel", tol=1e-8).stats
+    assert s["closed"]
+    assert sol.row_sums[live].max() < 1.03       # 4–16 visibility rays per pair: rows within 2 %
+    assert s["energy_relative_error"] < 2e-3
+    # the 0.1 mm gap lights the room as a wide one does (it was 1.4–2.8 % too bright)
+    assert s["objects"]["room"]["mean_B"][0] == pytest.approx(wide["objects"]["room"]["mean_B"][0], rel=3e-3)
