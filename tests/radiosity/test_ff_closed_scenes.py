@@ -12,7 +12,7 @@ Measured before these changes (commit 4343748) and after, with the scenes below:
   B within 0.3 %. Analytic: floating rows 0.989 … 1.005 → 0.994 … 1.005; standing closed=False and
   B 90 % off on the cube's bottom → closed, rows 0.993 … 1.004, B −0.9 % mean, 1.4 % worst.
 * The 0.1 mm gap behind a lamp panel in a 6.9 m room: rays from the housing's face behind the panel
-  reached the room through the panel (F 0.50) → 0.
+  reached the room through the panel (F 0.999 analytic, 0.996 Monte Carlo) → below 1e-3.
 """
 import numpy as np
 import pytest
