@@ -10,9 +10,10 @@ Here a sample point is *buried* when every one of ``BURIED_RAYS`` test rays (the
 rings at 45° and 80° from it) first hits a back face: it lies inside a closed volume or right
 under another surface. A floor point under a table top is not buried (its 80° rays reach the
 walls), nor is one beside a block. The patch's openness o is the share of its sample points not
-buried, and the solve works with its visible part (area o·A, form factors F_ij / o, so
-reciprocity o·A_i·F_ij/o = A_i·F_ij still holds): B is then the radiosity of what can be seen.
-Fully buried patches (o = 0) keep B = E.
+buried (measured on (OPEN_ROUNDS + 1)·s points where any is buried, :func:`open_points`), and the
+solve works with its visible part: area o·A, and form factors whose rays start from sample points
+on that part only, so B is the radiosity of what can be seen and a closed scene's rows still sum
+to 1. Fully buried patches (o = 0) keep B = E and take no part in the balance.
 
 A point is also buried where another surface lies *on* it facing it (:func:`in_contact`): the
 bottom of a cube standing on a floor. Its test rays start just past the floor and leave the scene

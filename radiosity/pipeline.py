@@ -91,7 +91,7 @@ def _plan(scene, max_patch_area, method, objects, matrix):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None, areas=None):
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None):
     """The form factors of :func:`_plan`'s patches (rays from the sample ``points``, default
     ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``); returns
     ``(F, seconds)``."""
@@ -102,7 +102,7 @@ def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=Non
                               targets=targets)
     else:
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
-                                 points=points, targets=targets, areas=areas)
+                                 points=points, targets=targets)
     return F, time.perf_counter() - t0
 
 
