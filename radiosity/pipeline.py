@@ -345,14 +345,16 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     # their rows are 0 and their emission never leaves, so the balance is over the others
     live = share > 0
     eb = solver_mod.energy_balance(F, rho, E, sol.B, area * live)
-    # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
+    # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij); a closed one
+    # (no escape ray got out) loses nothing, and a row short of 1 there is an error of F that the
+    # balance shows, not power that escaped
     rows = solver_mod.row_sums(F)
+    esc = escape_fraction(scene, accel, pt, share=share)
     escaped = (live * area)[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]
-    escaped = escaped.sum(axis=0)
+    escaped = escaped.sum(axis=0) * (esc > 0.0)
     emitted = np.asarray(eb["power_emitted"])
     absorbed = np.asarray(eb["power_absorbed"])
     balance_err = float(np.max(np.abs(emitted - absorbed - escaped) / np.maximum(emitted, 1e-300)))
-    esc = escape_fraction(scene, accel, pt, share=share)
     objects = {}
     for oi, o in enumerate(scene.objects):
         m = pt.object == oi

@@ -10,7 +10,9 @@ Measured before these changes (commit 4343748) and after, with the scenes below:
   floating, rows 0.649 … 1.007 → 1 exactly, B 31 % low on average → exact; standing on the floor,
   closed=False, row_sum_error None, 38 % of the power "escaped" → closed, rows 1, escaped 0,
   B within 0.3 %. Analytic: floating rows 0.989 … 1.005 → 0.994 … 1.005; standing closed=False and
-  B 90 % off on the cube's bottom → closed, rows 0.993 … 1.004, B −0.9 % mean, 1.4 % worst.
+  B 90 % off on the cube's bottom, 4.3 % of the power "escaped" → closed, rows 0.993 … 1.004
+  (0.995 … 1.002 at 16 samples), B −0.9 % mean, 1.4 % worst, nothing escapes (a closed scene's row
+  deficit is an error of F, which the energy balance now shows: 1.0 %).
 * The 0.1 mm gap behind a lamp panel in a 6.9 m room: rays from the housing's face behind the panel
   reached the room through the panel (F 0.999 analytic, 0.996 Monte Carlo) → below 1e-3.
 """
@@ -101,6 +103,7 @@ def test_cube_standing_in_a_closed_room_analytic():
     sol = radiosity.solve(room_with_cube(0.0), max_patch_area=0.1, samples=4, solver="gauss-seidel", tol=1e-8)
     s, live = sol.stats, sol.openness > 0
     assert s["closed"] and s["row_sum_error"] is not None
+    assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
     # one visibility ray per sample point and pair: rows within 1 % (they fell to 0 on the cube's bottom)
     assert np.abs(sol.row_sums[live] - 1).max() < 1e-2
     exact = np.pi * 0.3 / (1 - 0.9)
