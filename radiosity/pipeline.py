@@ -282,7 +282,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     RadiositySolution
         With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
-        is closed), power_emitted, power_absorbed, objects (per object name: visible area and mean
+        is closed; over the patches not buried), power_emitted, power_absorbed, power_escaped
+        (0 in a closed scene; buried patches take no part in these), objects (per object name: visible area and mean
         B), matrix, clusters, form_factor_mib, notes, buried_patches and partly_buried_patches
         (``radiosity.openness``: B is the radiosity of each patch's visible part), and warnings
         (:func:`balance_warnings`: an energy balance or row sums off by more than
