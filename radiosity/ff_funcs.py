@@ -7,7 +7,9 @@ Occlusion is not handled here: callers multiply by their own visibility.
 * ``lambert_point_triangle`` -- differential area (point ``p``, normal ``n``)
   to triangle, by Lambert's contour formula; returns ``|F|``.
 * ``point_to_point_kernel`` -- the Monte Carlo area-to-area estimator term with Wallace's disk
-  approximation, ``cos_i cos_j A_j / (pi r^2 + A_j)``, zero when either side faces away.
+  approximation, ``cos_i cos_j A_j / (pi r^2 + A_j)``, zero when either side faces away. No kernel
+  uses it any more: it is biased in the near field (``--form-factors montecarlo`` now shoots rays,
+  ``radiosity.form_factors.shoot_form_factors``); kept as the reference its tests describe.
 """
 
 import warp as wp

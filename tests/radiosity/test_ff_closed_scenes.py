@@ -155,6 +155,6 @@ def test_thin_gap_room_balances():
     wide = radiosity.solve(gap_room(2e-2), samples=16, solver="gauss-seidel", tol=1e-8).stats
     assert s["closed"]
     assert sol.row_sums[live].max() < 1.03       # 4–16 visibility rays per pair: rows within 2 %
-    assert s["energy_relative_error"] < 2e-3
+    assert s["energy_relative_error"] < 1e-3
     # the 0.1 mm gap lights the room as a wide one does (it was 1.4–2.8 % too bright)
     assert s["objects"]["room"]["mean_B"][0] == pytest.approx(wide["objects"]["room"]["mean_B"][0], rel=3e-3)
