@@ -19,7 +19,7 @@ from raytrace.scene.loading import load_scene
 
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
-from radiosity.pipeline import solve
+from radiosity.pipeline import diffuse_objects, solve
 
 #: the bake's settings when neither the caller nor a quality choice gives them
 DEFAULTS = {"samples": 4, "solver": "gauss-seidel", "tol": 1e-4}
@@ -106,8 +106,9 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     if settings["samples"] < 1 or max_iters < 1 or settings["tol"] <= 0 or preview_size < 1:
         raise ValueError("--samples, --max-iters and --preview-size must be ≥ 1 and --tol > 0")
     exposure = scene.render["exposure"] if exposure is None else float(exposure)
+    # mirrors and glass block light but take no part in the diffuse exchange (as in the two-pass render)
     sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
-                matrix=matrix, seed=seed, **settings)
+                matrix=matrix, seed=seed, objects=diffuse_objects(scene), **settings)
     pt, st = sol.patches, sol.stats
     if progress:
         for note in st["notes"]:

@@ -3,6 +3,16 @@
 Units: a material's ``emission`` is radiance L; a Lambertian emitter's exitance is E = π·L, and the
 radiosity B (exitance, per RGB channel) is what the solver returns. The radiance a camera sees on a
 Lambertian patch is B/π. Reflectance ρ is the material's diffuse colour ``kd``.
+
+Point, spot and directional lights feed the exchange too (:func:`punctual_irradiance`): H_i is a
+patch's direct irradiance from them (point and spot ``intensity`` a radiant intensity I, irradiance
+I·cos θ/d²; directional an irradiance), averaged over its sample points with a shadow ray from
+each, and a patch lit by H reflects ρ·H. The system solved is
+
+    B = E + ρ·H + ρ·F·B
+
+so its unshot term is E + ρ·H (emission plus the punctual lights' first bounce); ``sol.E`` is E
+alone, ``sol.H`` is H (docs/scene-format.md "Units of light").
 """
 from __future__ import annotations
 
@@ -13,7 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from raytrace.accel.accel import Accel, trace
+from raytrace.accel.accel import Accel, occluded, trace
+from raytrace.numerics import SHADOW_END_REL, offset_points
 from raytrace.scene.loading import load_scene
 
 from radiosity import solver as solver_mod
@@ -35,6 +46,12 @@ class RadiositySolution:
     row_sums: np.ndarray | None = None   # (P,) Σ_j F_ij, once (energy escaped, bake vertex weights)
     openness: np.ndarray | None = None   # (P,) share of each patch not buried (radiosity.openness);
                                          # B and F are those of the visible part, area openness·A
+    H: np.ndarray | None = None   # (P, 3) direct irradiance from point, spot and directional lights
+
+    @property
+    def direct_punctual(self) -> np.ndarray:
+        """(P, 3) exitance ρ·H of the punctual lights' first bounce (0 without such lights)."""
+        return np.zeros_like(self.B) if self.H is None else self.rho * self.H
 
     @property
     def radiance(self) -> np.ndarray:
@@ -149,21 +166,81 @@ def _size(nbytes: float) -> str:
     return f"{nbytes / 2 ** 30:.0f} GiB" if nbytes >= 2 ** 32 else f"{nbytes / 2 ** 20:.3g} MiB"
 
 
-def check_emission(scene, objects=None) -> None:
-    """Refuse, before any work, a scene in which nothing that takes part in the exchange emits.
+def diffuse_objects(scene) -> list[int]:
+    """Indices of the objects that take part in the diffuse exchange: those without mirror (k_r)
+    or glass (k_t). Mirrors and glass still block light; finely tessellated ones (the default
+    scene's spheres) would otherwise be a patch per triangle."""
+    return [i for i, o in enumerate(scene.objects)
+            if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
 
-    Radiosity is lit by emissive materials only (area lights); point, spot and directional lights
-    do not feed it.
+
+def check_emission(scene, objects=None) -> None:
+    """Refuse, before any work, a scene with no light: nothing that takes part in the exchange
+    emits, and it has no point, spot or directional light with intensity > 0.
     """
     keep = range(len(scene.objects)) if objects is None else objects
     if any(np.any(np.asarray(scene.materials[scene.objects[i].material].emission) > 0) for i in keep):
         return
-    kinds = sorted({lt.kind for lt in scene.lights if lt.kind != "area"})
-    names = " and ".join([", ".join(kinds[:-1]), kinds[-1]] if len(kinds) > 1 else kinds)
-    lights = f" (its {names} lights do not feed radiosity)" if kinds else ""
+    if any(lt.kind != "area" and np.any(np.asarray(lt.intensity) > 0) for lt in scene.lights):
+        return
     which = "of the objects chosen" if objects is not None else "in the scene"
-    raise ValueError(f"{scene.source}: nothing {which} emits light{lights}: radiosity needs a surface whose "
-                     "material has emission > 0 (an area light)")
+    raise ValueError(f"{scene.source}: nothing {which} emits light and it has no point, spot or directional "
+                     "light: radiosity needs a surface whose material has emission > 0 (an area light) or a light")
+
+
+def punctual_irradiance(scene, accel: Accel, points: np.ndarray, normals: np.ndarray,
+                        share: np.ndarray | None = None) -> np.ndarray:
+    """(P, 3) direct irradiance of each patch from the scene's point, spot and directional lights.
+
+    ``points`` (P, s, 3) are the patches' sample points (:func:`radiosity.form_factors.sample_points`),
+    ``normals`` (P, 3) their (one-sided) normals. At each point: I·cos θ/d² for a point or spot light
+    (I/1 with ``falloff = "none"``; a spot weighted by the renderer's smoothstep between its cones),
+    I·cos θ for a directional one, 0 where cos θ ≤ 0 or a shadow ray (``raytrace.occluded``, from the
+    point lifted off the patch as the renderer lifts its shadow rays, to just short of the light)
+    finds geometry. The mean is over the patch's visible sample points (``share``: its openness,
+    :mod:`radiosity.openness`; buried points are in shadow anyway), as B is the visible part's.
+    """
+    P, s = points.shape[:2]
+    H = np.zeros((P, 3))
+    lights = [lt for lt in scene.lights if lt.kind != "area" and np.any(np.asarray(lt.intensity) > 0)]
+    if not lights or P == 0:
+        return H
+    nrm = np.repeat(normals / np.linalg.norm(normals, axis=1, keepdims=True), s, axis=0)
+    p = points.reshape(-1, 3)
+    o = offset_points(p - accel.center, nrm, accel.extent) + accel.center
+    for lt in lights:
+        inten = np.asarray(lt.intensity, np.float64).reshape(-1)
+        inten = np.broadcast_to(inten, (3,)) if inten.size == 1 else inten
+        if lt.kind == "directional":
+            d = -np.asarray(lt.direction, np.float64)
+            d = np.broadcast_to(d / np.linalg.norm(d), p.shape)
+            dist = np.full(len(p), np.inf)
+            scale = np.ones(len(p))
+        else:
+            to = np.asarray(lt.position, np.float64) - p
+            dist = np.linalg.norm(to, axis=1)
+            d = to / np.maximum(dist, 1e-30)[:, None]
+            scale = 1.0 / np.maximum(dist ** 2, 1e-30) if lt.falloff == "inverse_square" else np.ones(len(p))
+            if lt.kind == "spot":
+                axis = np.asarray(lt.direction, np.float64)
+                c = -(d @ (axis / np.linalg.norm(axis)))
+                lo, hi = np.cos(np.radians(lt.outer_deg)), np.cos(np.radians(lt.inner_deg))
+                if hi - lo > 1e-6:
+                    t = np.clip((c - lo) / (hi - lo), 0.0, 1.0)
+                    scale = scale * t * t * (3.0 - 2.0 * t)
+                else:
+                    scale = np.where(c < lo, 0.0, scale)
+        cos = np.einsum("ij,ij->i", nrm, d)
+        lit = (cos > 0) & (scale > 0)
+        idx = np.flatnonzero(lit)
+        if idx.size:
+            tmax = dist[idx] * (1.0 - SHADOW_END_REL)
+            blocked = occluded(scene, o[idx], np.ascontiguousarray(d[idx]), tmax, accel=accel)
+            lit[idx[blocked]] = False
+        e = np.where(lit, cos * scale, 0.0)
+        H += e.reshape(P, s).sum(axis=1)[:, None] * inten[None, :]
+    seen = s * (np.ones(P) if share is None else share)
+    return np.where(seen[:, None] > 0, H / np.maximum(seen, 1e-300)[:, None], 0.0)
 
 
 #: a solve whose energy balance (``stats["energy_relative_error"]``) is off by more than this
@@ -314,16 +391,19 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
-    if not E.any():   # emissive objects whose patches all vanished (check_emission passed)
-        raise ValueError(f"{scene.source}: no patch emits light: radiosity needs a surface whose material has "
-                         "emission > 0 (an area light)")
+    # the punctual lights' first bounce: B = E + ρ·H + ρ·F·B
+    H = punctual_irradiance(scene, accel, sample_points(pt, samples, seed), pt.normal, share)
+    E_all = E + rho * H
+    if not E_all.any():   # emissive objects whose patches all vanished, or lights that reach no patch
+        raise ValueError(f"{scene.source}: no patch emits or is lit: radiosity needs a surface whose material has "
+                         "emission > 0 (an area light) or a light that reaches a diffuse patch")
     t0 = time.perf_counter()
     def cb(it, res):  # progress of the iterations
         sys.stderr.write(f"solve ({solver}): iteration {it}, residual {res:.3g}\n")
-    sol = solver_mod.solve(F, rho, E, method=solver, tol=tol, max_iters=max_iters, areas=area,
+    sol = solver_mod.solve(F, rho, E_all, method=solver, tol=tol, max_iters=max_iters, areas=area,
                            progress=cb if progress else None)
     solve_s = time.perf_counter() - t0
-    eb = solver_mod.energy_balance(F, rho, E, sol.B, area)
+    eb = solver_mod.energy_balance(F, rho, E_all, sol.B, area)
     # an open scene loses what leaves through its openings: A_i·B_i·(1 − Σ_j F_ij)
     rows = solver_mod.row_sums(F)
     escaped = (area[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]).sum(axis=0)
@@ -365,4 +445,5 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     for w in stats["warnings"]:
         print(f"radiosity: warning: {w}", file=sys.stderr)
     stats["total_s"] = time.perf_counter() - t_start
-    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share)
+    stats["punctual_lights"] = sum(1 for lt in scene.lights if lt.kind != "area")
+    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share, H)

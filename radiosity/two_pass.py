@@ -8,14 +8,18 @@ neither reflect nor emit diffusely there). The bake stays on the object's own tr
 the grid points of each face's patches (``Object.bake_grid``), which the renderer interpolates
 where a ray lands (``raytrace.render.bake_lookup``). What it holds (``Object.bake``):
 
-* ``all``: B/π (emission and all interreflection from emissive surfaces), drawn in place of
-  emission and ambient; direct Phong light from point, spot and directional lights adds (their
-  light is not interreflected: only emissive surfaces are);
+* ``all``: (B − ρ·H)/π (emission and all interreflection), drawn in place of emission and
+  ambient; the direct Phong light of point, spot and directional lights adds per pixel (the solve
+  interreflects their light, B = E + ρ·H + ρ·F·B, ``radiosity.pipeline``; the bake leaves out
+  their first bounce ρ·H, which the renderer draws with its per-pixel shadows);
 * ``indirect`` (``baked_scene(split=True)``, every emitter an area light): emission + indirect
-  light; the area lights add the direct light per pixel, so shadows and falloff keep per-pixel
-  detail;
+  light, (B − ρ·F·E − ρ·H)/π; the area and punctual lights add the direct light per pixel, so
+  shadows and falloff keep per-pixel detail;
 * ``reflected`` (``gather=True``; what ``raytrace render`` uses with ``gather`` > 0): the indirect
   reflected light, for a final gather per pixel.
+
+So the two-pass render is, pixel by pixel, the plain render less its ambient term plus indirect
+light ≥ 0 (``tests/radiosity/test_convention.py``): the first bounce is k_d/π × irradiance in both.
 
 Against a path tracer on the classic Cornell box (docs/performance.md): 7.7 % relative RMSE for
 the bake alone, 2.8 % split, 1.3 % with the final gather, at the default patch size.
@@ -28,7 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from radiosity import vertex_bake
-from radiosity.pipeline import solve
+from radiosity.pipeline import diffuse_objects, solve
 from raytrace.accel.accel import Accel, default_device
 from raytrace.parallel import using_threads
 from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
@@ -49,7 +53,8 @@ def emitters_without_area_light(scene: Scene) -> list[str]:
 def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gather: bool = False) -> Scene:
     """``scene`` with each object that has patches in ``sol`` replaced by its bake.
 
-    ``direct=False`` drops the lights (the bake alone: what ``radiosity bake --preview`` shows).
+    ``direct=False`` drops the lights (the bake alone, B/π: what ``radiosity bake --preview`` shows);
+    with them on, the punctual lights' first bounce ρ·H is left to the renderer in every mode.
     ``split=True`` bakes emission + indirect light only, (B − ρ·F·E)/π, and leaves the first
     bounce from emitters to the renderer's area lights (sampled per pixel, so shadows and falloff
     keep their detail); every emissive object must then be an area light.
@@ -61,14 +66,16 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
     after two bounces, and through that average.
     """
     pt = sol.patches
-    radiance = sol.radiance
+    punctual = sol.direct_punctual                       # ρ·H: drawn per pixel while the lights are on
+    radiance = (sol.B - punctual) / np.pi if direct else sol.radiance
     kind = "all"
     if split or gather:
         unlit = emitters_without_area_light(scene)
         if not direct or unlit:
             raise ValueError("a split bake needs direct light on and every emissive object an area light "
                              f"(not: {', '.join(unlit) or 'direct is off'})")
-        first = sol.rho * (sol.F @ sol.E)                 # the first bounce ρ·F·E
+        # the first bounce: ρ·F·E from the emitters, ρ·H from point, spot and directional lights
+        first = sol.rho * (sol.F @ sol.E) + punctual
         if gather:
             radiance, kind = (sol.B - sol.E - first) / np.pi, "reflected"
         else:
@@ -132,8 +139,7 @@ def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16, 
     ``max_patch_area``, ``form_factors`` and ``samples`` go to the solve (None: its defaults, and
     ``GATHER_FF_SAMPLES`` sample points when the bake is gathered)."""
 
-    diffuse = [i for i, o in enumerate(scene.objects)
-               if not (np.any(scene.materials[o.material].kr > 0) or np.any(scene.materials[o.material].kt > 0))]
+    diffuse = diffuse_objects(scene)
     # every emitter an area light: the bake carries indirect light only, direct light stays per pixel
     split = not emitters_without_area_light(scene)
     gathered = split and gather > 0

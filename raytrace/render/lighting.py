@@ -40,7 +40,8 @@ def area_light(bvh: Bvh, mesh: Mesh, lights: Lights, li: int, n_s: int, p: wp.ve
     """Phong light from an area light: N = ``n_s`` samples by area over its triangles.
 
     Each sample q on the emitter (radiance L_e, area A) acts as a point light of intensity
-    L_e·A·cos θ_q / N, so the sum estimates ∫ L_e·cos θ_q/d² (k_d (n·l) + k_s (r·v)^n) dA.
+    L_e·A·cos θ_q / N, so the sum estimates ∫ L_e·cos θ_q/d² (k_d (n·l) + k_s (r·v)^n)/π dA: a
+    Lambertian surface sends k_d/π × the panel's irradiance, as in the radiosity solve.
     The samples are points of the pixel's lattice (:mod:`raytrace.render.sampling`): x picks the triangle
     in the cumulative-area table and, rescaled within its share, the first coordinate on it; y the
     second. Returns (RGB contribution, shadow rays cast).
@@ -108,26 +109,27 @@ def area_light(bvh: Bvh, mesh: Mesh, lights: Lights, li: int, n_s: int, p: wp.ve
 def direct_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
                  view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, bake_mode: int, ps: PixelSample,
                  scale: float, shadows: bool, area: bool):
-    """Σ over lights of unshadowed Phong at surface point p (geometric normal ng facing the viewer,
+    """Σ over lights of unshadowed Phong (:func:`raytrace.render.shading.phong`, k_d/π per unit irradiance) at surface point p (geometric normal ng facing the viewer,
     shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
 
     ``bake_mode`` (``Mesh.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
     the light of emitters (area lights add nothing); 2 a bake of emission + indirect light only,
     or 3 one of reflected light gathered per pixel: area lights add their direct light as a
     Lambertian reflector does, k_d/π · ∫ L cos cos / d² dA, the same light the radiosity solve's
-    first bounce would have carried."""
+    first bounce would have carried. Point, spot and directional lights add their Phong light in
+    every mode (the bakes leave out their first bounce, ``radiosity.two_pass.baked_scene``)."""
     out = wp.vec3(0.0)
     rays = int(0)
     p_out = offset_origin(p_shadow, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
             if area and bake_mode != 1:
-                # a plain surface: Phong; an indirect-only or gathered bake: Lambertian, no highlight, k_d/π
+                # a plain surface: Phong; an indirect-only or gathered bake: Lambertian, no highlight
                 lambertian = bake_mode >= 2
                 acc, n_rays = area_light(bvh, mesh, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
                                          wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
                 rays += n_rays
-                out += acc * wp.where(lambertian, wp.static(numerics.INV_PI), 1.0)
+                out += acc
             continue
         l, dist, lscale = light_sample(lights, li, p)
         if max3(lscale) <= 0.0:
@@ -148,14 +150,26 @@ def direct_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, p_shadow: wp.
 def gathered_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, ng: wp.vec3, kd: wp.vec3, ps: PixelSample, scale: float,
                    shadows: bool):
     """Direct light a final-gather ray finds reflected where it lands (p, geometric normal ng
-    facing the ray): one sample of each area light, Lambertian, k_d/π · ∫ L cos cos / d² dA (the
-    light of the solve's first bounce). Returns (RGB, shadow rays cast)."""
+    facing the ray), Lambertian, k_d/π × the irradiance there: one sample of each area light,
+    k_d/π · ∫ L cos cos / d² dA, and each point, spot and directional light, k_d/π · H (the light
+    of the solve's first bounce). Returns (RGB, shadow rays cast)."""
     out = wp.vec3(0.0)
     rays = int(0)
     p_out = offset_origin(p, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
             acc, n_rays = area_light(bvh, mesh, lights, li, 1, p, p_out, ng, ng, ng, kd, wp.vec3(0.0), 1.0, ps, shadows, scale)
-            out += acc * wp.static(numerics.INV_PI)
+            out += acc
             rays += n_rays
+            continue
+        l, dist, lscale = light_sample(lights, li, p)
+        cos_l = wp.dot(ng, l)
+        if max3(lscale) <= 0.0 or cos_l <= 0.0:
+            continue
+        if shadows:
+            if lights.occludable[li] != 0:
+                rays += 1
+                if any_hit(bvh, p_out, l, dist * (1.0 - wp.static(numerics.SHADOW_END_REL))):
+                    continue
+        out += wp.cw_mul(lscale, kd) * (cos_l * wp.static(numerics.INV_PI))
     return out, rays

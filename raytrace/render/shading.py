@@ -1,13 +1,19 @@
 """Local illumination and the optics of mirrors and glass, as Warp functions.
 
-Phong, per RGB channel (the seed documents' form)::
+Phong, per RGB channel, in radiometric units (docs/scene-format.md "Units of light")::
 
-    I = I_a·k_a + Σ_lights I_i·att_i·spot_i·(k_d·(n·l) + k_s·(r·v)^n)
+    L = I_a·k_a + Σ_lights H_i·(k_d·(n·l) + k_s·(r·v)^n) / π
 
-``att_i`` is the distance falloff: ``1/d²`` for lights with ``falloff = "inverse_square"`` (the
-default, physically a point source of radiant intensity I_i), ``1`` for ``falloff = "none"``
-and for directional lights. ``spot_i`` is 1 inside a spot's inner cone, 0 outside its outer cone
-and a smoothstep in between. Lights behind the surface (n·l ≤ 0) contribute nothing.
+``H_i = I_i·att_i·spot_i`` is the light's irradiance on a surface facing it: ``att_i`` is the
+distance falloff, ``1/d²`` for lights with ``falloff = "inverse_square"`` (the default: a point
+source of radiant intensity I_i in W/sr), ``1`` for ``falloff = "none"`` and for directional lights
+(whose I_i is an irradiance). ``spot_i`` is 1 inside a spot's inner cone, 0 outside its outer cone
+and a smoothstep in between. Lights behind the surface (n·l ≤ 0) contribute nothing. So ``k_d`` is
+a reflectance: a Lambertian surface sends k_d/π × its irradiance, for every light (area lights
+too: :func:`raytrace.render.lighting.area_light`) and in every pass (radiosity's B = ρ·H + …,
+radiance B/π). The highlight keeps its shape and its ratio to the diffuse term: ``k_s`` is the
+lobe's peak relative to a white Lambertian surface facing the light (not energy-normalised). The
+ambient term ``I_a·k_a`` is a radiance as it stands.
 
 Mirrors and glass: a ray leaves a hit with reflection weight ``k_r + k_t·F`` and refraction
 weight ``k_t·(1 − F)``, where F is the exact unpolarised Fresnel reflectance of a dielectric of
@@ -117,7 +123,8 @@ def light_sample(lights: Lights, i: int, p: wp.vec3):
 
 @wp.func
 def phong(kd: wp.vec3, ks: wp.vec3, shininess: float, n: wp.vec3, l: wp.vec3, v: wp.vec3) -> wp.vec3:
-    """k_d·(n·l) + k_s·(r·v)^shininess for unit n, l (toward the light) and v (toward the eye)."""
+    """(k_d·(n·l) + k_s·(r·v)^shininess)/π for unit n, l (toward the light) and v (toward the eye):
+    the radiance reflected per unit irradiance of a light facing the surface (BRDF × cos)."""
     ndotl = wp.dot(n, l)
     if ndotl <= 0.0:
         return wp.vec3(0.0)
@@ -126,4 +133,4 @@ def phong(kd: wp.vec3, ks: wp.vec3, shininess: float, n: wp.vec3, l: wp.vec3, v:
     spec = float(0.0)
     if rv > 0.0:
         spec = wp.pow(rv, shininess)
-    return kd * ndotl + ks * spec
+    return (kd * ndotl + ks * spec) * wp.static(numerics.INV_PI)

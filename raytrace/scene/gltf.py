@@ -343,9 +343,10 @@ class _Reader(Container):
     def light(self, lt: dict, li: int, world: np.ndarray) -> dict:
         w = f"extensions.KHR_lights_punctual.lights[{li}]"
         colour = self.numbers(lt, "color", 3, [1, 1, 1], w, 0, 1)
-        # candela (point, spot) and lux (directional) → warplight intensity: ÷π, since a
-        # Lambertian BRDF is ρ/π and warplight's diffuse term is k_d·I·cosθ/d² (docs/scene-format.md)
-        intensity = colour * float(self.numbers(lt, "intensity", 0, 1.0, w, 0)) / math.pi
+        # candela (point, spot) → radiant intensity, lux (directional) → irradiance, as they are:
+        # warplight's diffuse term is k_d/π × irradiance, a Lambertian BRDF as glTF's
+        # (docs/scene-format.md "Units of light")
+        intensity = colour * float(self.numbers(lt, "intensity", 0, 1.0, w, 0))
         if "range" in lt:
             self.note("light range (inverse-square falloff kept)")
         fwd = world[:3, :3] @ [0.0, 0.0, -1.0]

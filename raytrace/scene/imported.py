@@ -70,14 +70,14 @@ def framing_camera(box: np.ndarray) -> dict:
 
 def key_light(camera: dict, box: np.ndarray) -> dict:
     """A point light above the camera, lifted by half the camera's distance to the scene centre,
-    whose intensity is its squared distance to that centre: irradiance 1 there, so a white diffuse
-    surface facing it shows radiance ~1 at exposure 0."""
+    whose intensity is π × its squared distance to that centre: irradiance π there, so a white
+    diffuse surface facing it shows radiance ~1 (k_d/π × π) at exposure 0."""
     c = box.mean(axis=0)
     p = np.asarray(camera["position"], np.float64)
     up = np.asarray(camera.get("up", [0, 1, 0]), np.float64)
     up = up / np.linalg.norm(up)
     pos = p + up * 0.5 * max(float(np.linalg.norm(p - c)), 1e-6)
-    return {"type": "point", "position": pos.tolist(), "intensity": float(np.sum((pos - c) ** 2))}
+    return {"type": "point", "position": pos.tolist(), "intensity": math.pi * float(np.sum((pos - c) ** 2))}
 
 
 def finish_standalone(imp: Imported, camera: dict | None, render: dict | None, what: str):
