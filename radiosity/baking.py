@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 from raytrace.parallel import using_threads
 from raytrace.render.film import write_json
@@ -150,8 +151,10 @@ def _gltf_extras(st: dict, tonemap: str) -> dict:
 
 def preview_scene(scene: Scene, mesh_path: str) -> Scene:
     """A scene showing the baked mesh at ``mesh_path`` (radiance per vertex, Gouraud) from
-    ``scene``'s camera. A glTF bake is in metres: the object scales it back to the scene's units
-    (by the ``mesh_scale`` its ``.npz`` records), so the scene's camera sees it as baked."""
+    ``scene``'s camera, with ``scene``'s mirrors and glass (which take no part in the bake) as
+    they are, unlit, so they reflect and refract the bake as the two-pass render's do. A glTF
+    bake is in metres: the object scales it back to the scene's units (by the ``mesh_scale`` its
+    ``.npz`` records), so the scene's camera sees it as baked."""
     c = scene.camera
     cam = {"type": c.kind, "position": c.position.tolist(), "look_at": c.look_at.tolist(), "up": c.up.tolist()}
     if c.kind == "perspective":
@@ -162,7 +165,15 @@ def preview_scene(scene: Scene, mesh_path: str) -> Scene:
     scale = vertex_bake.baked_mesh_scale(mesh_path)
     if scale != 1.0:
         obj["transforms"] = [{"scale": 1.0 / scale}]
-    return load_scene({
+    shown = load_scene({
         "camera": cam, "materials": {"baked": {"kd": 0.0}},
         "objects": [obj],
     })
+    keep = [o for i, o in enumerate(scene.objects) if i not in set(diffuse_objects(scene))]
+    if not keep:
+        return shown
+    used = sorted({o.material for o in keep})
+    index = {m: len(shown.materials) + k for k, m in enumerate(used)}
+    return replace(shown, materials=shown.materials + [scene.materials[m] for m in used],
+                   objects=shown.objects + [replace(o, material=index[o.material]) for o in keep],
+                   textures=scene.textures)

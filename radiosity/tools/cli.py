@@ -25,7 +25,7 @@ def _parser():
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     b = sub.add_parser("bake", help="solve the radiosity of a scene and bake it to per-vertex colours",
                        description="Cut the scene into patches, compute form factors (with visibility on the "
-                                   "BVH), solve B = E + ρ·F·B per RGB channel and write a mesh with vertex colours: "
+                                   "BVH), solve B = E + ρ·H + ρ·F·B per RGB channel (H: direct irradiance from point, spot and directional lights) and write a mesh with vertex colours: "
                                    "radiosity.bake(scene, out, ...), each option its keyword of the same name.")
     cli_args.add_scene(b, DEFAULT_SCENE)
     cli_args.add_output(b, "baked mesh: .glb, .gltf (metres, linear COLOR_0) or .ply (an .npz with the radiance "

@@ -113,21 +113,22 @@ def direct_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, p_shadow: wp.
     shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
 
     ``bake_mode`` (``Mesh.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
-    the light of emitters (area lights add nothing); 2 a bake of emission + indirect light only,
-    or 3 one of reflected light gathered per pixel: area lights add their direct light as a
-    Lambertian reflector does, k_d/π · ∫ L cos cos / d² dA, the same light the radiosity solve's
-    first bounce would have carried. Point, spot and directional lights add their Phong light in
-    every mode (the bakes leave out their first bounce, ``radiosity.two_pass.baked_scene``)."""
+    the diffuse light of emitters (area lights add their highlight only); 2 a bake of emission +
+    indirect light only, or 3 one of reflected light gathered per pixel: area lights add their
+    Phong light, whose diffuse part k_d/π · ∫ L cos cos / d² dA is the light the radiosity solve's
+    first bounce carried. Point, spot and directional lights add their Phong light in every mode
+    (the bakes leave out their first bounce ρ·H, ``radiosity.two_pass.baked_scene``). So a bake
+    never takes direct light away: the highlight stays in every mode."""
     out = wp.vec3(0.0)
     rays = int(0)
     p_out = offset_origin(p_shadow, ng, scale)
     for li in range(lights.count):
         if lights.kind[li] == LIGHT_AREA:
-            if area and bake_mode != 1:
-                # a plain surface: Phong; an indirect-only or gathered bake: Lambertian, no highlight
-                lambertian = bake_mode >= 2
-                acc, n_rays = area_light(bvh, mesh, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd,
-                                         wp.where(lambertian, wp.vec3(0.0), ks), shininess, ps, shadows, scale)
+            # a bake of all light holds the area light's diffuse light: only its highlight adds
+            kd_a = wp.where(bake_mode == 1, wp.vec3(0.0), kd)
+            if area and max3(kd_a) + max3(ks) > 0.0:
+                acc, n_rays = area_light(bvh, mesh, lights, li, lights.samples[li], p, p_out, ng, ns, view, kd_a,
+                                         ks, shininess, ps, shadows, scale)
                 rays += n_rays
                 out += acc
             continue

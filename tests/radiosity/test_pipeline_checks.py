@@ -51,10 +51,25 @@ def no_work(monkeypatch):
 
 # -- nothing emits ---------------------------------------------------------------------------------
 
-def test_nothing_emits_is_refused_before_any_work(no_work):
-    with pytest.raises(ValueError, match=r"spheres\.toml: nothing in the scene emits light \(its point and spot "
-                                         r"lights do not feed radiosity\)"):
-        radiosity.solve(shipped_scene("spheres.toml"))
+DARK_TOML = """
+[camera]
+position = [0, 0, 3]
+look_at = [0, 0, 0]
+[materials.m]
+kd = 0.5
+[[objects]]
+type = "quad"
+material = "m"
+"""
+
+
+def test_nothing_emits_is_refused_before_any_work(no_work, tmp_path):
+    # no emission and no light: refused (point, spot and directional lights feed radiosity, so a
+    # scene lit by them only is baked: tests/radiosity/test_convention.py)
+    (tmp_path / "dark.toml").write_text(DARK_TOML)
+    with pytest.raises(ValueError, match=r"dark\.toml: nothing in the scene emits light and it has no point, "
+                                         r"spot or directional light"):
+        radiosity.solve(str(tmp_path / "dark.toml"))
 
 
 def test_emitter_outside_the_chosen_objects_is_refused(no_work):
@@ -65,7 +80,8 @@ def test_emitter_outside_the_chosen_objects_is_refused(no_work):
 
 
 def test_bake_cli_nothing_emits_is_one_line(no_work, tmp_path, capsys):
-    rc = main(["bake", shipped_scene("spheres.toml"), "-o", str(tmp_path / "s.glb")])
+    (tmp_path / "dark.toml").write_text(DARK_TOML)
+    rc = main(["bake", str(tmp_path / "dark.toml"), "-o", str(tmp_path / "s.glb")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and err[0].startswith("radiosity: error: ") and "emits" in err[0]
     assert not (tmp_path / "s.glb").exists()

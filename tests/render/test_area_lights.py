@@ -48,10 +48,11 @@ def test_penumbra_widens_with_the_light_as_geometry_predicts():
 
 
 def test_unoccluded_area_light_matches_the_integral():
-    # a point right under a small lamp at height h: irradiance ≈ L·A/h² (cos θ ≈ 1 both ends)
+    # a point right under a small lamp at height h: irradiance ≈ L·A/h² (cos θ ≈ 1 both ends),
+    # radiance k_d/π of it (the same Lambertian term as every other light and as radiosity)
     d = scene(0.02, samples=16, blocker=False)
     v = raytrace.render(d, width=1, height=1, spp=1).image[0, 0, 0]
-    assert v == pytest.approx(0.5 * 1.0 * 0.02 ** 2 / 4.0, rel=1e-3)
+    assert v == pytest.approx(0.5 / np.pi * 1.0 * 0.02 ** 2 / 4.0, rel=1e-3)
 
 
 def test_area_light_effect_and_validation():

@@ -24,15 +24,15 @@ def phong_sphere(falloff, d):
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_phong_at_nearest_point_of_lit_sphere(device):
-    # n·l = 1 and r·v = 1 at the pole: I_a·k_a + I·(k_d + k_s), no falloff
+    # n·l = 1 and r·v = 1 at the pole: I_a·k_a + I·(k_d + k_s)/π, no falloff (I an irradiance)
     got = one_pixel(phong_sphere("none", 3.0), device=device)
-    np.testing.assert_allclose(got, IA * KA + I * (KD + KS), rtol=1e-5)
+    np.testing.assert_allclose(got, IA * KA + I * (KD + KS) / np.pi, rtol=1e-5)
 
 
 def test_phong_inverse_square_falloff():
-    # the same point with I/d², d = 3 − 1 = 2 from the light to the surface
+    # the same point with irradiance I/d² (I in W/sr), d = 3 − 1 = 2 from the light to the surface
     got = one_pixel(phong_sphere("inverse_square", 3.0))
-    np.testing.assert_allclose(got, IA * KA + I / 4.0 * (KD + KS), rtol=1e-5)
+    np.testing.assert_allclose(got, IA * KA + I / 4.0 * (KD + KS) / np.pi, rtol=1e-5)
 
 
 def test_point_in_shadow_reads_only_ambient():
@@ -116,7 +116,8 @@ def lit_quad(light):
 def test_directional_light_follows_lambert_cosine():
     d = np.array([1.0, 0.0, -1.0]) / np.sqrt(2)   # 45° from the normal
     got = one_pixel(lit_quad({"type": "directional", "direction": d.tolist(), "intensity": 2.0}))
-    np.testing.assert_allclose(got, 0.1 * 0.2 + 2.0 * 0.5 * np.cos(np.pi / 4), rtol=1e-5)
+    # irradiance E·cos θ, radiance k_d/π of it
+    np.testing.assert_allclose(got, 0.1 * 0.2 + 2.0 * np.cos(np.pi / 4) * 0.5 / np.pi, rtol=1e-5)
 
 
 @pytest.mark.parametrize("axis_deg,expect_lit", [(0.0, 1.0), (25.0, 0.5), (40.0, 0.0)])
@@ -126,7 +127,7 @@ def test_spot_light_cone(axis_deg, expect_lit):
     spot = {"type": "spot", "position": [0, 0, 2], "direction": [np.sin(a), 0, -np.cos(a)], "intensity": 8.0,
             "inner_angle": 20, "outer_angle": 30}
     got = one_pixel(lit_quad(spot))[0]
-    full = 8.0 / 4.0 * 0.5   # I/d² · k_d, n·l = 1
+    full = 8.0 / 4.0 * 0.5 / np.pi   # I/d² · k_d/π, n·l = 1
     c_in, c_out, c = np.cos(np.radians(20)), np.cos(np.radians(30)), np.cos(a)
     x = np.clip((c - c_out) / (c_in - c_out), 0, 1)
     smooth = x * x * (3 - 2 * x)

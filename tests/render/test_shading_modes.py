@@ -24,7 +24,7 @@ def phong(p, n, v):
     if ndl <= 0:
         return IA * KA
     r = 2 * ndl * n - l
-    return IA * KA + I * (KD * ndl + KS * max(r @ v, 0.0) ** N)
+    return IA * KA + I * (KD * ndl + KS * max(r @ v, 0.0) ** N) / np.pi   # I an irradiance (no falloff)
 
 
 @pytest.mark.parametrize("at", [(0.2, 0.15), (0.35, -0.3)])

@@ -95,13 +95,13 @@ def test_surface_emitted_direct_and_mirror_ray_by_hand(probe):
     np.testing.assert_allclose(out[1], [0, 0, 1], atol=1e-7)     # the normal faces the ray
     np.testing.assert_allclose(out[2], out[1])                   # flat shading: ns = ng
     np.testing.assert_allclose(out[3], E + KA * IA, rtol=1e-6)   # emission + ambient
-    # Phong from the inverse-square point light: I/r² (k_d n·l + k_s (r·v)^n), unshadowed
+    # Phong from the inverse-square point light: I/r² (k_d n·l + k_s (r·v)^n)/π, unshadowed
     to = LIGHT - p
     r2 = to @ to
     l = to / np.sqrt(r2)
     nrm = np.array([0.0, 0.0, 1.0])
     refl = 2 * (nrm @ l) * nrm - l
-    phong = I / r2 * (KD * (nrm @ l) + KS * max(refl @ -d, 0.0) ** N)
+    phong = I / r2 * (KD * (nrm @ l) + KS * max(refl @ -d, 0.0) ** N) / np.pi
     np.testing.assert_allclose(out[4], E + KA * IA + phong, rtol=2e-5)
     assert n[1] == 1                                             # one shadow ray
     # the mirror ray: pushed with weight k_r, mirrored about the normal, off the surface on its side

@@ -183,9 +183,10 @@ def test_punctual_lights_convert_photometric_units(tmp_path):
         translation=[0, 2, 0])
     sc = load(g, tmp_path)
     point, sun, spot = sc.lights
-    np.testing.assert_allclose(point.intensity, [10, 5, 5])                 # candela / π
+    # candela → W/sr and lux → irradiance as they are: k_d/π × irradiance is glTF's Lambertian term
+    np.testing.assert_allclose(point.intensity, [10 * math.pi, 5 * math.pi, 5 * math.pi])
     np.testing.assert_allclose(point.position, [0, 0, 3])
-    np.testing.assert_allclose(sun.intensity, 1)                            # lux / π
+    np.testing.assert_allclose(sun.intensity, math.pi)                      # lux as it is
     np.testing.assert_allclose(sun.direction, [0, -1, 0], atol=1e-12)       # −z of the node
     assert spot.kind == "spot" and spot.outer_deg == pytest.approx(math.degrees(0.4))
     assert spot.inner_deg == pytest.approx(math.degrees(0.2))

@@ -58,7 +58,7 @@ material = "mine"
     assert kinds == [("area", "room/lamp"), ("point", None)]
     point = next(x for x in sc.lights if x.kind == "point")
     np.testing.assert_allclose(point.position, [10, 0, 2])
-    np.testing.assert_allclose(point.intensity, 1)
+    np.testing.assert_allclose(point.intensity, math.pi)   # candela → W/sr as it is
     assert sc.unit == ""
 
 
@@ -74,7 +74,7 @@ file = "room.glb"
     np.testing.assert_allclose(np.abs(sc.objects[0].vertices).max(), 1000)
     point = next(x for x in sc.lights if x.kind == "point")
     np.testing.assert_allclose(point.position, [0, 0, 2000])
-    np.testing.assert_allclose(point.intensity, 1e6)   # lit as in the file: I/d² unchanged
+    np.testing.assert_allclose(point.intensity, math.pi * 1e6)   # lit as in the file: I/d² unchanged
 
 
 @pytest.mark.parametrize("extra,match", [
@@ -140,12 +140,12 @@ def test_gltf_and_toml_render_the_same(tmp_path):
     g.node(mesh=g.mesh(v, QUAD_F, material=mat), name="quad")
     g.add("cameras", {"type": "perspective", "perspective": {"yfov": math.radians(40), "aspectRatio": 4 / 3, "znear": 0.1}})
     g.node(camera=0, translation=[0, 0, 6])
-    g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=20 * math.pi)}},
+    g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=20)}},
            translation=[1, 2, 3])
     metal = g.add("materials", {"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1], "roughnessFactor": 0}})
     g.node(mesh=g.mesh(np.asarray(QUAD_V, float) * 0.5, QUAD_F, material=metal), name="mirror", translation=[0, 0, 1])
     g.node(extensions={"KHR_lights_punctual": {"light": g.light(
-        type="spot", intensity=30 * math.pi, spot={"innerConeAngle": math.radians(10), "outerConeAngle": math.radians(20)})}},
+        type="spot", intensity=30, spot={"innerConeAngle": math.radians(10), "outerConeAngle": math.radians(20)})}},
         translation=[-1, 0, 4])
     sg = raytrace.load_scene(g.write(tmp_path / "quad.glb"))
     m = sg.materials[0]
