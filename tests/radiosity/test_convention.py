@@ -37,7 +37,8 @@ def test_every_shipped_scene_is_listed():
 @pytest.mark.parametrize("name", SCENES)
 def test_radiosity_adds_indirect_light_and_takes_none_away(name):
     """radiosity=on − (plain render without ambient) ≥ 0 over every 4×4-pixel block, within
-    0.5 % of the image's brightest block (the final gather's noise), and it adds light."""
+    0.5 % of the image's brightest block (the final gather's noise; measured: no block below 0 on
+    any shipped scene at 32×32, 16 spp), and it adds light."""
     scene = load_scene(shipped_scene(name))
     kw = dict(width=SIZE, height=SIZE, spp=SPP)
     plain = raytrace.render(replace(scene, ambient=np.zeros(3)), **kw).image
@@ -52,8 +53,9 @@ def test_radiosity_adds_indirect_light_and_takes_none_away(name):
 def test_bake_preview_matches_the_two_pass_render_without_gather(name, tmp_path):
     """The bake's preview (B/π at the patch corners, Gouraud; mirrors and glass traced) against
     the two-pass render with --gather 0 (direct light per pixel), both as the PNGs the commands
-    write at the scene's exposure: image means within 3 %, 8×8-pixel block means within 0.06 of
-    the display range on average (shadow edges are patch-sized in the bake)."""
+    write at the scene's exposure: image means within 3 % (measured 1.1 % and 0.4 %), 8×8-pixel
+    block means within 0.02 of the display range on average (measured 0.009 and 0.006; single
+    blocks at shadow edges, patch-sized in the bake, up to 0.08)."""
     scene = load_scene(shipped_scene(name))
     st = radiosity.bake(scene, tmp_path / "b.glb", preview=str(tmp_path / "p.png"), preview_size=64)
     assert st["exposure"] == scene.render["exposure"]
@@ -62,7 +64,7 @@ def test_bake_preview_matches_the_two_pass_render_without_gather(name, tmp_path)
     r = np.asarray(Image.open(tmp_path / "r.png").convert("RGB"), np.float64) / 255
     assert abs(p.mean() / r.mean() - 1) < 0.03, (p.mean(), r.mean())
     d = np.abs(blocks(p, 8) - blocks(r, 8))
-    assert d.mean() < 0.06, d.mean()
+    assert d.mean() < 0.02, d.mean()
 
 
 def test_default_scene_bakes_quickly_and_bleeds_colour():
