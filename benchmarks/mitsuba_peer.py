@@ -30,10 +30,11 @@ our image, and Mitsuba's own ``--spp`` images, against that less noisy reference
 includes diffuse interreflection, which a Whitted tracer does not compute: that difference is the
 models', not the renderers'.
 
-The unit convention that needs a factor: our Phong diffuse term is k_d·(n·l)·I/d² (a BRDF of k_d,
-not k_d/π), while Mitsuba's ``diffuse`` with reflectance k_d has the BRDF k_d/π. The point light's
-intensity is therefore given to Mitsuba as π·I, so that a diffuse surface shows the same radiance
-in both. Emitted radiance (the panel) needs no factor.
+Units need no factor: our diffuse term is k_d/π × irradiance (docs/scene-format.md "Units of
+light"), as Mitsuba's ``diffuse`` with reflectance k_d, and a point light's intensity is a radiant
+intensity in both. (Before that convention our BRDF was k_d and the script gave Mitsuba π·I; the
+numbers in docs/performance.md were measured then, on the scene's old intensities, which is the
+same image.) Emitted radiance (the panel) needs no factor either.
 
 Mitsuba is an optional benchmark extra (``pip install ".[peer]"``), never a runtime dependency:
 it is imported lazily here, and nothing in the package or the tests imports this script.
@@ -115,12 +116,11 @@ def _mesh(mi, name, obj, props):
     return mesh
 
 
-def to_mitsuba(mi, scene, width: int, height: int, spp: int, point_scale: float = math.pi,
+def to_mitsuba(mi, scene, width: int, height: int, spp: int, point_scale: float = 1.0,
                emitters: bool = True, point_lights: bool = True, area_emitters: bool = True):
     """Our :class:`raytrace.scene.model.Scene` as a loaded Mitsuba scene, and notes on the conversion.
 
-    ``point_scale`` multiplies point-light intensities (π: our diffuse BRDF is k_d, Mitsuba's k_d/π;
-    1 for a scene where our radiance is physical, e.g. radiosity). ``point_lights`` and
+    ``point_scale`` multiplies point-light intensities (1: our diffuse BRDF is k_d/π, as Mitsuba's). ``point_lights`` and
     ``area_emitters`` switch the two kinds of light off (for the checks).
     """
     cam = scene.camera

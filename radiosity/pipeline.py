@@ -343,7 +343,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     RadiositySolution
         With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
-        is closed), power_emitted, power_absorbed, objects (per object name: visible area and mean
+        is closed), power_emitted (of the unshot term E + ρ·H), power_absorbed, punctual_lights, objects (per object name: visible area and mean
         B), matrix, clusters, form_factor_mib, notes, buried_patches and partly_buried_patches
         (``radiosity.openness``: B is the radiosity of each patch's visible part), and warnings
         (:func:`balance_warnings`: an energy balance or row sums off by more than
@@ -352,8 +352,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     Raises
     ------
     ValueError
-        Before any form factor is computed: when nothing taking part emits
-        (:func:`check_emission`), or when the dense matrix would not fit in memory
+        Before any form factor is computed: when nothing taking part emits and the scene has no
+        point, spot or directional light (:func:`check_emission`), or when the dense matrix would not fit in memory
         (:func:`check_dense_memory`).
     """
     t_start = time.perf_counter()

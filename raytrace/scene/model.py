@@ -49,7 +49,10 @@ class Material:
 
 @dataclass
 class Light:
-    """A light. ``intensity`` is RGB; ``falloff`` is ``inverse_square`` (I/d²) or ``none``.
+    """A light. ``intensity`` is RGB: a radiant intensity I [W/sr] for point and spot lights
+    (``falloff`` ``inverse_square``: irradiance I·cos θ/d²), an irradiance for ``falloff = "none"``
+    and directional lights; a diffuse surface sends k_d/π × the irradiance (docs/scene-format.md
+    "Units of light").
 
     An ``area`` light is an emissive object (``object``, its material's emission the radiance)
     sampled with ``samples`` stratified shadow rays per shading point.
