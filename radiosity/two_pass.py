@@ -157,9 +157,10 @@ def with_radiosity(scene: Scene, device=None, progress=False, gather: int = 16, 
         stats["bake"] = (f"indirect reflected light, gathered per pixel ({gather} rays per camera sample); "
                          "emission, direct light and the gather's first bounce per pixel")
     elif split:
-        stats["bake"] = "emission + indirect light; direct light from the area lights per pixel"
+        stats["bake"] = "emission + indirect light; direct light from the area, point, spot and directional lights per pixel"
     else:
-        stats["bake"] = "all light of emitters (some emitter is not an area light)"
+        stats["bake"] = ("all light but the first bounce of point, spot and directional lights, drawn per pixel "
+                          "(some emitter is not an area light)")
     return baked_scene(scene, sol, split=split, gather=gathered), stats
 
 
