@@ -109,8 +109,9 @@ def area_light(bvh: Bvh, mesh: Mesh, lights: Lights, li: int, n_s: int, p: wp.ve
 def direct_light(bvh: Bvh, mesh: Mesh, lights: Lights, p: wp.vec3, p_shadow: wp.vec3, ng: wp.vec3, ns: wp.vec3,
                  view: wp.vec3, kd: wp.vec3, ks: wp.vec3, shininess: float, bake_mode: int, ps: PixelSample,
                  scale: float, shadows: bool, area: bool):
-    """Σ over lights of unshadowed Phong (:func:`raytrace.render.shading.phong`, k_d/π per unit irradiance) at surface point p (geometric normal ng facing the viewer,
-    shading normal ns), shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
+    """Σ over lights of unshadowed Phong (:func:`raytrace.render.shading.phong`: k_d/π per unit
+    irradiance) at surface point p (geometric normal ng facing the viewer, shading normal ns),
+    shadow rays leaving from p_shadow. Returns (RGB, shadow rays cast).
 
     ``bake_mode`` (``Mesh.tri_baked``): 0 plain surface; 1 a radiosity bake that already holds
     the diffuse light of emitters (area lights add their highlight only); 2 a bake of emission +
