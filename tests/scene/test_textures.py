@@ -43,14 +43,14 @@ def test_texel_at_its_centre(texture_file, i, j):
     u, v = (j + 0.5) / 4, (i + 0.5) / 4          # texel (row i from the bottom, column j)
     scene = textured_quad({"kd_texture": "tex.png"}, (u, v))
     scene["ambient"] = 0.0
-    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": np.pi}]  # irradiance π: radiance k_d
     np.testing.assert_allclose(pixel(scene, base), srgb_to_linear(px[3 - i, j]), rtol=1e-5, atol=1e-6)
 
 
 def test_bilinear_between_texels_and_wrap_modes(texture_file):
     base, px = texture_file
     lin = srgb_to_linear(px[::-1])           # row 0 = v = 0
-    light = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    light = [{"type": "directional", "direction": [0, 0, -1], "intensity": np.pi}]
     # halfway between texel (0, 0) and (0, 1) along u
     scene = textured_quad({"kd_texture": "tex.png"}, (0.25, 0.125))
     scene["lights"], scene["ambient"] = light, 0.0
@@ -66,14 +66,14 @@ def test_bilinear_between_texels_and_wrap_modes(texture_file):
 
 
 def test_checkerboard_alternates(tmp_path):
-    light = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    light = [{"type": "directional", "direction": [0, 0, -1], "intensity": np.pi}]
     mat = {"kd_texture": "checker", "checker_squares": 4, "checker_colors": [[1, 1, 1], [0, 0, 0]]}
     vals = []
     for u in (0.1, 0.35, 0.6, 0.85):
         s = textured_quad(mat, (u, 0.1))
         s["lights"], s["ambient"] = light, 0.0
         vals.append(pixel(s, tmp_path)[0])
-    assert vals == [1.0, 0.0, 1.0, 0.0]
+    assert vals == pytest.approx([1.0, 0.0, 1.0, 0.0], abs=1e-6)   # irradiance π: radiance k_d (k_d/π × π)
 
 
 def test_texture_errors(tmp_path):
@@ -102,7 +102,7 @@ def test_bumped_plane_tilts_as_the_height_gradient_says(tmp_path):
     s = 0.5
     scene = textured_quad({"kd": 0.8, "bump_texture": "ramp.png", "bump_scale": s}, (0.5, 0.5))
     scene["ambient"] = 0.0
-    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": np.pi}]
     got = pixel(scene, tmp_path)[0]
     slope = s * 256 / 255
     assert got == pytest.approx(0.8 / np.sqrt(1 + slope ** 2), rel=2e-3)
@@ -119,7 +119,7 @@ def test_normal_map_sets_the_shading_normal(tmp_path):
     Image.fromarray(np.tile(c, (2, 2, 1))).save(tmp_path / "n.png")
     scene = textured_quad({"kd": 1.0, "normal_texture": "n.png"}, (0.5, 0.5))
     scene["ambient"] = 0.0
-    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": 1.0}]
+    scene["lights"] = [{"type": "directional", "direction": [0, 0, -1], "intensity": np.pi}]
     n = 2 * c.astype(float) / 255.0 - 1
     n /= np.linalg.norm(n)
     assert pixel(scene, tmp_path)[0] == pytest.approx(n[2], rel=1e-3)
