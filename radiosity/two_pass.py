@@ -90,9 +90,10 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
                                [values[:, c:c + 3] for c in range(0, values.shape[1], 3)])
         objects.append(replace(o, bake=kind, bake_grid=k, bake_values=grids[0],
                                bake_direct=grids[1] if len(grids) > 1 else None))
-    return Scene(scene.source, scene.camera, scene.materials, scene.lights if direct else [], objects,
-                 scene.ambient, scene.background, scene.render,
-                 {k: v for k, v in scene.effects.items() if k != "radiosity"}, scene.environment)
+    # replace() keeps every other field (textures, unit, warnings, cameras): the materials index
+    # the scene's texture list, and a rebuilt Scene without it sent the kernel out of bounds
+    return replace(scene, lights=scene.lights if direct else [], objects=objects,
+                   effects={k: v for k, v in scene.effects.items() if k != "radiosity"})
 
 
 def patch_grids(o: Object, face, corners, vid, fields):

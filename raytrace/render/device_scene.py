@@ -27,6 +27,13 @@ def texture_table(textures: list[Texture], device) -> TextureTable:
 
 def materials_table(scene, device) -> Materials:
     """The scene's materials as the kernels' struct of per-material arrays."""
+    n_tex = len(scene.textures)
+    for i, x in enumerate(scene.materials):
+        for k in ("kd_tex", "ks_tex", "bump_tex", "normal_tex"):
+            # the kernels index the texture table unchecked: an index past it reads garbage widths
+            if not -1 <= getattr(x, k) < n_tex:
+                raise ValueError(f"material '{x.name}': {k} = {getattr(x, k)} is not an index into the "
+                                 f"scene's {n_tex} textures")
     m = Materials()
     for k in ("ka", "kd", "ks", "kr", "kt", "emission"):
         setattr(m, k, wp.array(np.array([getattr(x, k) for x in scene.materials], np.float32), dtype=wp.vec3, device=device))
