@@ -46,3 +46,8 @@ def mesh_scene(vertices, faces, camera=None, **extra):
 def pixel_camera(z=5.0, view=1e-3):
     """An orthographic camera on the +z axis looking at the origin through a tiny view."""
     return {"type": "orthographic", "position": [0, 0, z], "look_at": [0, 0, 0], "up": [0, 1, 0], "view_height": view}
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-cases", type=int, default=300,
+                     help="cases of the scene fuzz test (tests/scene/test_fuzz.py)")
