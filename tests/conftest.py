@@ -49,5 +49,5 @@ def pixel_camera(z=5.0, view=1e-3):
 
 
 def pytest_addoption(parser):
-    parser.addoption("--fuzz-cases", type=int, default=300,
+    parser.addoption("--fuzz-cases", type=int, default=500,
                      help="cases of the scene fuzz test (tests/scene/test_fuzz.py)")

@@ -27,6 +27,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from raytrace import limits
 from raytrace.numerics import srgb_decode
 from raytrace.scene import formats, shapes
 from raytrace.scene.effect_names import EFFECTS
@@ -60,7 +61,7 @@ def load_scene(scene, base_dir: str | None = None, camera: str | int | None = No
     if isinstance(scene, Scene):
         return scene
     if isinstance(scene, dict):
-        sc = _parse(scene, "<dict>", base_dir)
+        sc = _guarded(_parse, "<dict>", scene, "<dict>", base_dir)
         _print_warnings(sc)
         return sc
     if isinstance(scene, (trimesh.Trimesh, trimesh.Scene)):
@@ -74,16 +75,27 @@ def load_scene(scene, base_dir: str | None = None, camera: str | int | None = No
         raise SceneError(f"{path}: camera: only a glTF file's cameras can be chosen")
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            data = _guarded(tomllib.load, path, fh)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"{path}: not valid TOML: {e}") from None
-    sc = _parse(data, path, os.path.dirname(os.path.abspath(path)))
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{path}: not valid TOML: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    sc = _guarded(_parse, path, data, path, os.path.dirname(os.path.abspath(path)))
     _print_warnings(sc)
     return sc
 
 
+def _guarded(fn, source: str, *args):
+    """``fn(*args)``, with a nesting too deep for Python's recursion (a 5,000-deep array or table,
+    in TOML or a dict) a SceneError instead of a RecursionError."""
+    try:
+        return fn(*args)
+    except RecursionError:
+        raise SceneError(f"{source}: arrays or tables are nested too deeply") from None
+
+
 def _imported(imp, source: str, base_dir: str | None) -> Scene:
-    sc = _parse(imp.data, source, base_dir)
+    sc = _guarded(_parse, source, imp.data, source, base_dir)
     sc.warnings = list(imp.warnings) + sc.warnings
     sc.cameras = [(name, _camera(Table(source, f"cameras[{i}]", d))) for i, (name, d) in enumerate(imp.cameras)]
     _print_warnings(sc)
@@ -131,8 +143,16 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
             light.intensity = materials[objects[light.object_index].material].emission
             if not np.any(light.intensity > 0):
                 t.fail(f"object '{light.object}' is not emissive (its material has no emission)", "object")
+            o = objects[light.object_index]
+            tri = o.vertices[o.faces]
+            if not np.any(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) > 0):
+                t.fail(f"object '{light.object}' has zero area: an area light needs a surface to sample", "object")
     if not objects:
         top.fail("the scene has no objects", "objects")
+    n_tri = sum(len(o.faces) for o in objects)
+    msg = limits.triangles_message("objects", f"{len(objects)} objects", n_tri)
+    if msg:
+        top.fail(msg.split(": ", 1)[1], "objects")
     used = set()
     for o in objects:
         if o.name in used:
@@ -168,6 +188,15 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
     if not os.path.isfile(path):
         t.fail(f"no such file '{path}'", "environment")
     ext = os.path.splitext(path)[1].lower()
+    if ext not in (".npy", ".hdr"):
+        try:
+            with Image.open(path) as im:
+                size = im.size
+        except Exception as e:  # noqa: BLE001 - a broken file is one line for the user
+            t.fail(f"cannot read '{path}': {type(e).__name__}: {e}".splitlines()[0], "environment")
+        msg = limits.image_pixels_message(t.key("environment"), *size)
+        if msg:
+            t.fail(msg.split(": ", 1)[1], "environment")
     try:
         if ext == ".npy":
             img = np.load(path).astype(np.float64)
@@ -279,8 +308,17 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     m = shapes.transform_matrix(t)
-    vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
-    if not np.all(np.isfinite(vertices)):
-        t.fail("the transforms give non-finite vertices", "transforms")
+    lin = m[:3, :3]
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(lin) if np.all(np.isfinite(m)) else np.nan
+        cond = np.linalg.cond(lin) if np.isfinite(det) and det != 0 else np.inf
+    if not np.isfinite(det) or det == 0 or not cond < 1e15:
+        t.fail("the transforms are singular (they flatten the object or overflow)", "transforms")
+    with np.errstate(all="ignore"):
+        vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
+    if not np.all(np.abs(vertices) <= limits.MAX_COORDINATE):
+        t.fail(f"the transforms give vertices that are not finite or beyond ±{limits.MAX_COORDINATE:g}", "transforms")
+    if not np.all(np.isfinite(normals)):
+        t.fail("the transforms give non-finite normals", "transforms")
     t.finish()
     return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)

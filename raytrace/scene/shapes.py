@@ -32,12 +32,14 @@ Points map by the 4×4 matrix M; normals by the inverse transpose of its 3×3 pa
 from __future__ import annotations
 
 import os
+import zipfile
 
 import numpy as np
 import trimesh
 
+from raytrace import limits
 from raytrace.scene import bezier
-from raytrace.scene.schema import Table
+from raytrace.scene.schema import SceneError, Table, short
 
 PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
 SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
@@ -64,14 +66,9 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         elif t.has("file"):
             mesh = _load_mesh_file(t, base_dir)
         else:
-            v = np.asarray(t.raw("vertices", required=True), dtype=object)
-            f = t.raw("faces", required=True)
-            try:
-                v = np.asarray(v.tolist(), dtype=np.float64).reshape(-1, 3)
-                f = np.asarray(f, dtype=np.int64).reshape(-1, 3)
-            except (TypeError, ValueError):
-                t.fail("vertices must be a list of [x, y, z] and faces a list of [i, j, k]", "vertices")
-            if f.size and (f.min() < 0 or f.max() >= len(v)):
+            v = _inline_array(t, "vertices", integer=False)
+            f = _inline_array(t, "faces", integer=True)
+            if f.min() < 0 or f.max() >= len(v):
                 t.fail(f"face index out of range 0..{len(v) - 1}", "faces")
             mesh = trimesh.Trimesh(v, f, process=False)
     elif kind == "polygons":
@@ -84,29 +81,73 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         mesh = trimesh.creation.box(extents=t.vector("size", 3, [1.0, 1.0, 1.0], lo=0.0))
     elif kind == "uv_sphere":
         count = [t.number("rings", 32, lo=3, integer=True), t.number("segments", 64, lo=3, integer=True)]
+        _budget(t, "rings", f"{count[0]} rings × {count[1]} segments", 2 * count[0] * count[1])
         mesh = trimesh.creation.uv_sphere(radius=t.number("radius", 1.0, lo=0, lo_open=True), count=count)
     elif kind == "icosphere":
         mesh = trimesh.creation.icosphere(subdivisions=t.number("subdivisions", 3, lo=0, hi=8, integer=True),
                                           radius=t.number("radius", 1.0, lo=0, lo_open=True))
     elif kind in ("cylinder", "cone"):
         make = trimesh.creation.cylinder if kind == "cylinder" else trimesh.creation.cone
-        mesh = make(radius=t.number("radius", 1.0, lo=0, lo_open=True),
-                    height=t.number("height", 1.0, lo=0, lo_open=True),
-                    sections=t.number("sections", 32, lo=3, integer=True))
+        radius, height = t.number("radius", 1.0, lo=0, lo_open=True), t.number("height", 1.0, lo=0, lo_open=True)
+        sections = t.number("sections", 32, lo=3, integer=True)
+        _budget(t, "sections", f"{sections} sections × 4", 4 * sections)
+        mesh = make(radius=radius, height=height, sections=sections)
     elif kind == "torus":
-        mesh = trimesh.creation.torus(major_radius=t.number("major_radius", 1.0, lo=0, lo_open=True),
-                                      minor_radius=t.number("minor_radius", 0.25, lo=0, lo_open=True),
-                                      major_sections=t.number("major_sections", 48, lo=3, integer=True),
-                                      minor_sections=t.number("minor_sections", 24, lo=3, integer=True))
+        major, minor = t.number("major_radius", 1.0, lo=0, lo_open=True), t.number("minor_radius", 0.25, lo=0, lo_open=True)
+        n_major = t.number("major_sections", 48, lo=3, integer=True)
+        n_minor = t.number("minor_sections", 24, lo=3, integer=True)
+        _budget(t, "minor_sections", f"{n_major} major × {n_minor} minor sections", 2 * n_major * n_minor)
+        mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=n_major,
+                                      minor_sections=n_minor)
     else:  # pragma: no cover - checked by the caller
         raise AssertionError(kind)
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
-    if not np.all(np.isfinite(vertices)):
-        bad = int(np.argwhere(~np.isfinite(vertices))[0, 0])
-        t.fail(f"vertex {bad} is not finite ({vertices[bad].tolist()})", "file" if t.has("file") else "vertices")
+    where = "file" if t.has("file") else "vertices"
+    if not np.all(np.abs(vertices) <= limits.MAX_COORDINATE):   # also NaN
+        bad = int(np.argwhere(~(np.abs(vertices) <= limits.MAX_COORDINATE))[0, 0])
+        t.fail(f"vertex {bad} is not finite or beyond ±{limits.MAX_COORDINATE:g} ({vertices[bad].tolist()})", where)
+    if len(faces) == 0:
+        t.fail("the mesh has no faces", "file" if t.has("file") else "faces")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        t.fail(f"face index {int(faces.max() if faces.max() >= len(vertices) else faces.min())} is out of range "
+               f"0..{len(vertices) - 1}", "file" if t.has("file") else "faces")
     normals = _vertex_normals(mesh, vertices, faces)
     return vertices, faces, normals, _uvs(mesh, kind, vertices)
+
+
+def _budget(t: Table, key: str, detail: str, triangles: int):
+    """Refuse a tessellation beyond the machine's triangle budget before it is made."""
+    msg = limits.triangles_message(t.key(key), detail, triangles)
+    if msg:
+        t.fail(msg.split(": ", 1)[1], key)
+
+
+def _inline_array(t: Table, key: str, integer: bool) -> np.ndarray:
+    """An inline mesh's ``vertices`` ([x, y, z] numbers, finite) or ``faces`` ([i, j, k] integers)
+    as an (N, 3) array; anything else (2-D vertices, 2.7 or true as an index, none at all) fails."""
+    raw = t.raw(key, required=True)
+    what = "[i, j, k] integers" if integer else "[x, y, z] numbers"
+    try:
+        a = np.asarray(raw)
+    except (ValueError, TypeError, OverflowError, RecursionError):
+        a = None
+    if a is None or a.ndim != 2 or a.shape[1] != 3 or len(a) == 0:
+        shape = "no rows" if a is not None and a.size == 0 else short(raw)
+        t.fail(f"expected a list of {what}, got {shape}", key)
+    if a.dtype.kind not in ("iu" if integer else "iuf"):
+        ok = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+        flat = [x.item() if isinstance(x, np.generic) else x for row in raw for x in row]
+        bad = next((x for x in flat if isinstance(x, bool) or not isinstance(x, ok)
+                    or (integer and float(x) != x)), flat[0])
+        t.fail(f"expected a list of {what}, got {short(bad)} in it", key)
+    if integer:
+        return a.astype(np.int64)
+    a = a.astype(np.float64)
+    if not np.all(np.abs(a) <= limits.MAX_COORDINATE):
+        bad = int(np.argwhere(~(np.abs(a) <= limits.MAX_COORDINATE))[0, 0])
+        t.fail(f"vertex {bad} is not finite or beyond ±{limits.MAX_COORDINATE:g} ({a[bad].tolist()})", key)
+    return a
 
 
 def _uvs(mesh, kind: str, vertices: np.ndarray):
@@ -141,8 +182,11 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
         t.fail(f"no such file '{path}'", "file")
     try:
         mesh = trimesh.load(path, force="mesh", process=False)
+    except ImportError as e:  # trimesh falls back on optional decoders for files that are not UTF-8
+        t.fail(f"cannot read '{path}': not a readable {os.path.splitext(path)[1] or 'mesh'} file (trimesh needs "
+               f"the missing module '{e.name}' to go on with it)", "file")
     except Exception as e:  # trimesh raises many kinds; the user needs one line
-        t.fail(f"cannot read '{path}': {e}".splitlines()[0], "file")
+        t.fail(f"cannot read '{path}': {type(e).__name__}: {e}".splitlines()[0], "file")
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         t.fail(f"'{path}' holds no triangles", "file")
     return mesh
@@ -155,8 +199,15 @@ def baked_radiance(t: Table, base_dir: str | None, n_vertices: int) -> np.ndarra
     npz = os.path.splitext(path)[0] + ".npz"
     if not os.path.isfile(npz):
         t.fail(f"baked mesh needs its radiance file '{npz}' (written by 'radiosity bake')", "baked")
-    with np.load(npz) as z:
-        values = np.asarray(z["vertex_values"], np.float64)
+    try:
+        with np.load(npz) as z:
+            if "vertex_values" not in getattr(z, "files", ()):
+                t.fail(f"'{npz}' has no 'vertex_values' array (not written by 'radiosity bake')", "baked")
+            values = np.asarray(z["vertex_values"], np.float64)
+    except SceneError:
+        raise
+    except (OSError, EOFError, ValueError, TypeError, KeyError, AttributeError, zipfile.BadZipFile) as e:
+        t.fail(f"cannot read '{npz}': {type(e).__name__}: {e}".splitlines()[0], "baked")
     if values.shape != (n_vertices, 3) or not np.all(np.isfinite(values)):
         t.fail(f"'{npz}' does not match the mesh's {n_vertices} vertices", "baked")
     return np.maximum(values, 0.0)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from raytrace import limits
 from raytrace.numerics import srgb_decode
 WRAP_REPEAT = 0
 WRAP_CLAMP = 1
@@ -59,8 +60,13 @@ def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Textur
         t.fail(f"no such file '{path}'", key)
     try:
         from PIL import Image
-        c = np.asarray(Image.open(path).convert("RGB"), np.float64) / 255.0
+        im = Image.open(path)   # reads the header only: the size is checked before any decoding
+        msg = limits.image_pixels_message(t.key(key), *im.size)
+        if msg is None:
+            c = np.asarray(im.convert("RGB"), np.float64) / 255.0
     except Exception as e:  # a broken image is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
+    if msg:
+        t.fail(msg.split(": ", 1)[1], key)
     lin = srgb_decode(c) if srgb else c
     return Texture(lin[::-1].copy(), wrap, False, scale, os.path.basename(path))  # row 0 = v = 0

@@ -119,8 +119,12 @@ def mutate(rng: random.Random, data: dict, hostile: dict) -> tuple[dict, str]:
         what = rng.random()
         if what < 0.12 and hostile:
             name = rng.choice(sorted(hostile))
-            obj = dict(hostile[name], name=f"hostile_{name}", material=next(iter(d.get("materials", {"m": 0}))))
-            d.setdefault("objects", []).append(obj)
+            mats = d.get("materials")
+            obj = dict(hostile[name], name=f"hostile_{name}",
+                       material=next(iter(mats)) if isinstance(mats, dict) and mats else "m")
+            if not isinstance(d.get("objects"), list):
+                d["objects"] = []
+            d["objects"].append(obj)
             descr.append(f"add {name}")
             continue
         paths = key_paths(d)

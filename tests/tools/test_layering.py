@@ -3,8 +3,8 @@ the same layer or one below it, and no modules import each other in a cycle.
 
 Layers, lowest first (``docs/architecture.md``):
 
-0. ``raytrace.numerics``, ``raytrace.parallel``, ``raytrace.progress``, ``raytrace.fits``: constants,
-   launching, progress lines and curve fits;
+0. ``raytrace.numerics``, ``raytrace.parallel``, ``raytrace.progress``, ``raytrace.fits``,
+   ``raytrace.limits``: constants, launching, progress lines, curve fits and memory budgets;
 1. ``raytrace.scene``: the scene model and its loading;
 2. ``raytrace.accel``: the BVH and ray queries;
 3. ``raytrace.render``: the Whitted renderer; then ``raytrace`` itself, the API over 1–3;
@@ -20,6 +20,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 PACKAGES = ("raytrace", "radiosity")
 LAYERS = [  # (prefix, layer); the longest matching prefix wins
     ("raytrace.numerics", 0), ("raytrace.parallel", 0), ("raytrace.progress", 0), ("raytrace.fits", 0),
+    ("raytrace.limits", 0),
     ("raytrace.scene", 1), ("raytrace.accel", 2), ("raytrace.render", 3), ("raytrace", 3.5),
     ("radiosity", 4), ("raytrace.tools", 5), ("radiosity.tools", 5),
 ]
