@@ -34,6 +34,10 @@ BYTES_PER_PIXEL = 64
 #: pixel of a chunk (the whole image on a GPU) has max_depth + 2 of them.
 BYTES_PER_STACK_SLOT = 44
 
+#: The deepest ray tree a render may ask for (``max_depth``; also the cap of ``[render]`` in a
+#: scene file): past it the planned depth is the cut-off's anyway, or the render never ends.
+MAX_DEPTH = 1 << 15
+
 #: Bytes per texel of a texture or environment image: Pillow's decoded RGB, then float64 linear
 #: RGB, then the float32 device copy.
 BYTES_PER_TEXEL = 39
@@ -150,14 +154,20 @@ def image_pixels_message(key: str, width: int, height: int) -> str | None:
     return None
 
 
-def check_render(width: int, height: int, max_depth: int, stack_rows: int, device: str | None = None) -> None:
-    """The image and ray-stack budgets of a render (``stack_rows``: the pixels that hold a ray stack
-    at once: a chunk per worker on the CPU, the whole image on a GPU)."""
+def check_render(width: int, height: int, max_depth: int, stack_rows: int, device: str | None = None,
+                 planned_depth: int | None = None) -> None:
+    """The image and ray-stack budgets of a render: ``max_depth`` (as asked) at most ``MAX_DEPTH``;
+    the stack holds ``planned_depth`` (the depth the effect plan sizes the kernel for, default
+    ``max_depth``) + 2 slots for each of ``stack_rows`` pixels (those that hold a ray stack at
+    once: a chunk per worker on the CPU, the whole image on a GPU)."""
+    if max_depth > MAX_DEPTH:
+        raise LimitError(f"max_depth: {max_depth} is above the limit of {MAX_DEPTH} bounces")
     px = width * height
     check_memory(px * BYTES_PER_PIXEL, f"width × height: {width} × {height} = {count(px)} pixels", device)
-    slots = stack_rows * (max_depth + 2)
+    depth = max_depth if planned_depth is None else planned_depth
+    slots = stack_rows * (depth + 2)
     check_memory(slots * BYTES_PER_STACK_SLOT,
-                 f"max_depth: {max_depth} + 2 ray-stack slots × {count(stack_rows)} pixels in flight = "
+                 f"max_depth: {depth} + 2 ray-stack slots × {count(stack_rows)} pixels in flight = "
                  f"{count(slots)} slots", device)
 
 

@@ -17,7 +17,7 @@ import warp as wp
 
 from raytrace.render import effects as effects_mod
 from raytrace.render import quality as quality_mod
-from raytrace import numerics
+from raytrace import limits, numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
@@ -189,6 +189,9 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     if plan.decisions["radiosity"].on:
         raise ValueError("the radiosity effect is a two-pass render (a radiosity solve, then this render): "
                          "call radiosity.render(scene, ...), which `raytrace render --effect radiosity=on` uses")
+    _on_cpu = not device.startswith("cuda")   # the image and ray-stack budgets, before they are allocated
+    limits.check_render(width, height, max_depth, min(width * height, chunk_size(width * height, 16 * worker_count(), 64)
+                        * worker_count()) if _on_cpu else width * height, device, plan.depth)
     kernel = make_render_kernel(plan.effects())
 
     compile_s = load_kernel(kernel, device)

@@ -22,6 +22,7 @@ import math
 import os
 import sys
 import tomllib
+import warnings
 
 import numpy as np
 import trimesh
@@ -190,8 +191,10 @@ def _environment(t: Table, base_dir: str | None) -> np.ndarray:
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".npy", ".hdr"):
         try:
-            with Image.open(path) as im:
-                size = im.size
+            with warnings.catch_warnings():   # over Pillow's guard: our message below says so
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(path) as im:
+                    size = im.size
         except Exception as e:  # noqa: BLE001 - a broken file is one line for the user
             t.fail(f"cannot read '{path}': {type(e).__name__}: {e}".splitlines()[0], "environment")
         msg = limits.image_pixels_message(t.key("environment"), *size)

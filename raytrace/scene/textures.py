@@ -19,6 +19,7 @@ flipped convention that trimesh loads.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,7 +61,9 @@ def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Textur
         t.fail(f"no such file '{path}'", key)
     try:
         from PIL import Image
-        im = Image.open(path)   # reads the header only: the size is checked before any decoding
+        with warnings.catch_warnings():   # over Pillow's guard: our message below says so
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(path)   # reads the header only: the size is checked before any decoding
         msg = limits.image_pixels_message(t.key(key), *im.size)
         if msg is None:
             c = np.asarray(im.convert("RGB"), np.float64) / 255.0

@@ -154,8 +154,10 @@ def test_render_and_radiosity_budgets(monkeypatch):
     monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "16")
     with pytest.raises(limits.LimitError, match=r"width × height: 32768 × 32768 = 1.07 G pixels, about 64.0 GiB"):
         limits.check_render(32768, 32768, 5, 1024)
-    with pytest.raises(limits.LimitError, match=r"max_depth: 1000000 \+ 2 ray-stack slots × 4.1 k pixels"):
+    with pytest.raises(limits.LimitError, match=r"max_depth: 1000000 is above the limit of 32768 bounces"):
         limits.check_render(64, 64, 1_000_000, 4096)
+    with pytest.raises(limits.LimitError, match=r"max_depth: 30000 \+ 2 ray-stack slots × 65.5 k pixels"):
+        limits.check_render(256, 256, 30000, 256 * 256)
     limits.check_render(512, 512, 6, 512 * 512)
     with pytest.raises(limits.LimitError, match=r"samples: 1000000000 × 2 k patches"):
         limits.check_radiosity(2000, 1_000_000_000)
