@@ -190,3 +190,20 @@ def check_radiosity(patches: float, samples: int, dense: bool = False, device: s
     if dense:
         check_memory(patches * patches * 8, f"max_patch_area: a dense form-factor matrix of {count(patches)}² entries",
                      device)
+
+
+def scene_patch_estimate(scene, max_patch_area: float | None, objects=None) -> float:
+    """:func:`estimate_patches` for the objects (indices; default all) of a loaded scene.
+    ``max_patch_area`` None is the default of ``radiosity.patches.default_max_area``,
+    (diag / 16)² / 2 of the whole scene."""
+    objs = [scene.objects[i] for i in objects] if objects is not None else scene.objects
+    if max_patch_area is None:
+        v = np.concatenate([o.vertices for o in scene.objects])
+        diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        max_patch_area = (diag / 16.0) ** 2 / 2.0 if diag > 0 else float("inf")
+    area, n = 0.0, 0
+    for o in objs:
+        t = o.vertices[o.faces]
+        area += float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+        n += len(o.faces)
+    return estimate_patches(area, n, max_patch_area) if max_patch_area != float("inf") else float(n)

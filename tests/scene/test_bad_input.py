@@ -167,3 +167,15 @@ def test_render_and_radiosity_budgets(monkeypatch):
         limits.check_radiosity(limits.estimate_patches(1.0, 12, 1e-6), 4, dense=True)
     limits.check_radiosity(limits.estimate_patches(1.0, 12, 1e-3), 4, dense=True)
     assert issubclass(limits.LimitError, ValueError) and not math.isinf(limits.memory_limit())
+
+
+def test_scene_patch_estimate_matches_the_cut(monkeypatch):
+    from radiosity.form_factors import scene_patches
+    from raytrace.scene.model import shipped_scene
+    sc = raytrace.load_scene(shipped_scene("cornell_box.toml"))
+    for area in (None, 2000.0):
+        est, real = limits.scene_patch_estimate(sc, area), scene_patches(sc, area).count
+        assert 0.5 * real <= est <= 2.5 * real, (area, est, real)
+    monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "16")
+    with pytest.raises(limits.LimitError, match="max_patch_area: about"):
+        limits.check_radiosity(limits.scene_patch_estimate(sc, 1e-6), 4)
