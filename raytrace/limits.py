@@ -26,6 +26,10 @@ MEMORY_SHARE = 0.25
 #: device copy.
 BYTES_PER_TRIANGLE = 176
 
+#: Bytes per triangle of a mesh file, to estimate its triangles from its size before it is read
+#: (binary STL: 50; binary PLY: about 25; OBJ and ASCII formats: 40 and more).
+BYTES_PER_FILE_TRIANGLE = 24
+
 #: Bytes per pixel of a render: the accumulated image, the per-kind ray counts, the host copy and
 #: the written file.
 BYTES_PER_PIXEL = 64

@@ -58,7 +58,9 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
             t.fail(f"cannot read '{path}': {e}", "file")
         if not np.all(np.isfinite(patches)):
             t.fail(f"'{path}' has non-finite control points", "file")
-        v, f, n = bezier.tessellate(patches, t.number("resolution", 8, lo=1, hi=256, integer=True))
+        res = t.number("resolution", 8, lo=1, hi=256, integer=True)
+        _budget(t, "resolution", f"{len(patches)} patches × {res}² × 2", 2 * len(patches) * res * res)
+        v, f, n = bezier.tessellate(patches, res)
         return v, f, n, None
     if kind == "mesh":
         if t.has("mesh"):
@@ -180,6 +182,9 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
     if not os.path.isfile(path):
         t.fail(f"no such file '{path}'", "file")
+    size = os.path.getsize(path)
+    _budget(t, "file", f"'{path}' of {limits.gib(size)} (about {limits.BYTES_PER_FILE_TRIANGLE} bytes a triangle)",
+            size / limits.BYTES_PER_FILE_TRIANGLE)
     try:
         mesh = trimesh.load(path, force="mesh", process=False)
     except ImportError as e:  # trimesh falls back on optional decoders for files that are not UTF-8

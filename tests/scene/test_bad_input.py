@@ -179,3 +179,11 @@ def test_scene_patch_estimate_matches_the_cut(monkeypatch):
     monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "16")
     with pytest.raises(limits.LimitError, match="max_patch_area: about"):
         limits.check_radiosity(limits.scene_patch_estimate(sc, 1e-6), 4)
+
+
+def test_mesh_file_too_large_for_the_machine_is_refused_unread(tmp_path, monkeypatch):
+    monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "0.001")   # 256 KiB: 1,489 triangles
+    p = tmp_path / "big.stl"
+    p.write_bytes(b"\0" * 80 + (10 ** 4).to_bytes(4, "little") + b"\0" * 50 * 10 ** 4)
+    with pytest.raises(SceneError, match=r"objects\[0\].file: '.*big.stl' of 0.5 MiB \(about 24 bytes a triangle\) = 20.8 k triangles"):
+        raytrace.load_scene(scene({"type": "mesh", "material": "m", "file": str(p)}))
