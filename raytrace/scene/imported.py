@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from raytrace.limits import MAX_COORDINATE
+
 #: the default camera's vertical field of view, degrees
 FRAMING_FOV = 40.0
 #: a shape's default material where the file names none: light grey clay
@@ -54,6 +56,11 @@ def mesh_arrays(mesh: trimesh.Trimesh):
 def bounds(objects: list[dict]) -> np.ndarray:
     """(2, 3) min/max corner over the objects' meshes."""
     v = np.concatenate([np.asarray(o["mesh"].vertices) for o in objects])
+    # over the vertices a scene may hold: a file's bad vertex is named where its object is parsed,
+    # not as a non-finite framing camera
+    v = v[np.all(np.abs(v) <= MAX_COORDINATE, axis=1)] if len(v) else v
+    if not len(v):
+        return np.zeros((2, 3))
     return np.stack([v.min(axis=0), v.max(axis=0)])
 
 

@@ -8,7 +8,9 @@ Each case takes a shipped scene (``scenes/*.toml``, as a dict) and applies one o
 a key deleted, its value retyped (string, bool, list, table, None), set to NaN, ±inf, a huge
 finite float, a 401-digit integer, a negative number, zero, a deeply nested array or table, a
 2-million-character key; or a mesh object pointing at a hostile file (garbage OBJ/STL/PLY, a PLY
-with an index out of range, an empty or broken baked ``.npz``). Fixed seed; ``--fuzz-cases N``
+with an index out of range, an empty or broken baked ``.npz``); or (one case in five) the scene's
+TOML text edited byte-wise (spans deleted, tokens such as ``nan``, a 401-digit number, 3,000 ``[``
+or a NUL inserted, lines repeated) and loaded as a file. Fixed seed; ``--fuzz-cases N``
 runs more (``pytest tests/scene/test_fuzz.py --fuzz-cases 5000``).
 """
 from __future__ import annotations
@@ -179,17 +181,55 @@ def finite32(scene) -> list[str]:
     return bad
 
 
+TOKENS = ["nan", "inf", "-inf", "1e308", "1" * 401, "[", "]", "{", "}", "=", '"', "'", ",", "\n[[objects]]\n",
+          "\n[materials.x]\n", "-", "0", "true", "\\u0000", "\x00", "\xff", "#", "[" * 3000]
+
+
+def mutate_text(rng: random.Random, text: str) -> tuple[str, str]:
+    """The TOML text with one to three byte-level edits: a span deleted, a token inserted, a line
+    repeated."""
+    descr = []
+    for _ in range(rng.randint(1, 3)):
+        i = rng.randrange(len(text))
+        what = rng.random()
+        if what < 0.3:
+            j = min(len(text), i + rng.randint(1, 40))
+            descr.append(f"del {text[i:j]!r}"[:60])
+            text = text[:i] + text[j:]
+        elif what < 0.8:
+            tok = rng.choice(TOKENS)
+            descr.append(f"insert {tok!r}"[:60])
+            text = text[:i] + tok + text[i:]
+        else:
+            lines = text.splitlines(keepends=True)
+            k = rng.randrange(len(lines))
+            descr.append(f"repeat {lines[k]!r}"[:60])
+            lines.insert(k, lines[k])
+            text = "".join(lines)
+    return text, "text: " + "; ".join(descr)
+
+
 def run_cases(n: int, tmp: pathlib.Path, seed: int = SEED):
     """(counts by outcome, examples of each failure kind)."""
     rng = random.Random(seed)
     hostile = hostile_files(tmp)
     bases = [(p, tomllib.loads(p.read_text())) for p in SCENES]
+    for p in (ROOT / "scenes").iterdir():
+        if p.suffix not in (".toml", ".py"):
+            (tmp / p.name).write_bytes(p.read_bytes())   # what the scenes refer to (teapot.bpt)
     counts, examples = {}, {}
     for _ in range(n):
         path, data = rng.choice(bases)
-        case, descr = mutate(rng, data, hostile)
+        if rng.random() < 0.2:   # a hostile scene file: the shipped text, edited byte-wise
+            text, descr = mutate_text(rng, path.read_text())
+            case = tmp / "case.toml"
+            case.write_text(text, encoding="utf-8", errors="surrogateescape")
+            case = str(case)
+        else:
+            case, descr = mutate(rng, data, hostile)
         try:
-            sc = raytrace.load_scene(case, base_dir=str(path.parent))
+            sc = raytrace.load_scene(case, base_dir=str(path.parent)) if not isinstance(case, str) \
+                else raytrace.load_scene(case)
         except SceneError as e:
             kind = "SceneError" if "\n" not in str(e) and len(str(e)) < 1000 else "SceneError (not one short line)"
         except Exception as e:  # noqa: BLE001 - the rule under test
