@@ -1,8 +1,8 @@
 """The budgets every large allocation is checked against before it is made, in one place.
 
 Going over one is a one-line error naming the key and the estimate, e.g.
-``objects[6].rings: 100000 rings × 64 segments = 12.8 M triangles, about 2.1 GiB; the limit on
-this machine is 5.8 GiB (a quarter of its 23.4 GiB)``: a scene, an image or a solve that cannot
+``objects[6].rings: 100000 rings × 64 segments = 25.6 M triangles, about 24.4 GiB; the limit on
+this machine is 11.8 GiB (1/2 of its 23.5 GiB)``: a scene, an image or a solve that cannot
 fit is refused at once instead of swapping, being killed by the kernel, or running for days.
 
 The memory limits are a share (``MEMORY_SHARE``) of the memory of the machine (the smaller of
@@ -19,16 +19,17 @@ import os
 import numpy as np
 
 #: The share of the machine's memory that one scene, image or solve may take.
-MEMORY_SHARE = 0.25
+MEMORY_SHARE = 0.5
 
 #: Bytes per triangle of a loaded and rendered scene: the object's float64 vertices, normals and
 #: UVs and int64 faces (also during tessellation, by trimesh), the flattened copies, the BVH and its
-#: device copy.
-BYTES_PER_TRIANGLE = 176
+#: device copy. Measured: peak RSS 254 bytes a triangle after load_scene, 992 after the BVH build
+#: (a uv_sphere of 1.28 M triangles, CPU).
+BYTES_PER_TRIANGLE = 1024
 
 #: Bytes per triangle of a mesh file, to estimate its triangles from its size before it is read
 #: (binary STL: 50; binary PLY: about 25; OBJ and ASCII formats: 40 and more).
-BYTES_PER_FILE_TRIANGLE = 24
+BYTES_PER_FILE_TRIANGLE = 32
 
 #: Bytes per pixel of a render: the accumulated image, the per-kind ray counts, the host copy and
 #: the written file.

@@ -83,7 +83,8 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         mesh = trimesh.creation.box(extents=t.vector("size", 3, [1.0, 1.0, 1.0], lo=0.0))
     elif kind == "uv_sphere":
         count = [t.number("rings", 32, lo=3, integer=True), t.number("segments", 64, lo=3, integer=True)]
-        _budget(t, "rings", f"{count[0]} rings × {count[1]} segments", 2 * count[0] * count[1])
+        # trimesh cuts 2·rings − 2 bands of 2·segments triangles
+        _budget(t, "rings", f"{count[0]} rings × {count[1]} segments", 4 * count[1] * (count[0] - 2))
         mesh = trimesh.creation.uv_sphere(radius=t.number("radius", 1.0, lo=0, lo_open=True), count=count)
     elif kind == "icosphere":
         mesh = trimesh.creation.icosphere(subdivisions=t.number("subdivisions", 3, lo=0, hi=8, integer=True),
@@ -92,7 +93,8 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         make = trimesh.creation.cylinder if kind == "cylinder" else trimesh.creation.cone
         radius, height = t.number("radius", 1.0, lo=0, lo_open=True), t.number("height", 1.0, lo=0, lo_open=True)
         sections = t.number("sections", 32, lo=3, integer=True)
-        _budget(t, "sections", f"{sections} sections × 4", 4 * sections)
+        per = 4 if kind == "cylinder" else 2
+        _budget(t, "sections", f"{sections} sections × {per}", per * sections)
         mesh = make(radius=radius, height=height, sections=sections)
     elif kind == "torus":
         major, minor = t.number("major_radius", 1.0, lo=0, lo_open=True), t.number("minor_radius", 0.25, lo=0, lo_open=True)

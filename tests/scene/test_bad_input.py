@@ -76,15 +76,17 @@ def test_bad_dicts_are_one_line_scene_errors(data, message):
 
 
 @pytest.mark.parametrize("key, value, detail", [
-    ("uv_sphere", {"rings": 100000}, "objects[0].rings: 100000 rings × 64 segments = 12.8 M triangles, about 2.1 GiB"),
+    ("uv_sphere", {"rings": 100000}, "objects[0].rings: 100000 rings × 64 segments = 25.6 M triangles, about 24.4 GiB"),
     ("torus", {"minor_sections": 100000}, "objects[0].minor_sections: 48 major × 100000 minor sections = 9.6 M"),
     ("cylinder", {"sections": 10 ** 7}, "objects[0].sections: 10000000 sections × 4 = 40 M triangles"),
 ])
 def test_tessellation_beyond_the_budget_is_refused_before_it_is_made(monkeypatch, key, value, detail):
+    import trimesh
+    assert len(trimesh.creation.uv_sphere(count=[100, 64]).faces) == 4 * 64 * (100 - 2)   # the estimate
     monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "4")
     with pytest.raises(SceneError) as e:
         raytrace.load_scene(scene(dict({"type": key, "material": "m"}, **value)))
-    assert detail in str(e.value) and "the limit on this machine is 1.0 GiB (1/4 of its 4.0 GiB)" in str(e.value)
+    assert detail in str(e.value) and "the limit on this machine is 2.0 GiB (1/2 of its 4.0 GiB)" in str(e.value)
 
 
 def test_texture_beyond_pillows_bomb_guard_is_refused_unread(tmp_path):
@@ -185,5 +187,5 @@ def test_mesh_file_too_large_for_the_machine_is_refused_unread(tmp_path, monkeyp
     monkeypatch.setenv("WARPLIGHT_MEMORY_GIB", "0.001")   # 256 KiB: 1,489 triangles
     p = tmp_path / "big.stl"
     p.write_bytes(b"\0" * 80 + (10 ** 4).to_bytes(4, "little") + b"\0" * 50 * 10 ** 4)
-    with pytest.raises(SceneError, match=r"objects\[0\].file: '.*big.stl' of 0.5 MiB \(about 24 bytes a triangle\) = 20.8 k triangles"):
+    with pytest.raises(SceneError, match=r"objects\[0\].file: '.*big.stl' of 0.5 MiB \(about 32 bytes a triangle\) = 15.6 k triangles"):
         raytrace.load_scene(scene({"type": "mesh", "material": "m", "file": str(p)}))
