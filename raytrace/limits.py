@@ -113,6 +113,9 @@ def memory_limit(device: str | None = None) -> int:
 
 
 def gib(n: float) -> str:
+    """Bytes in MiB, GiB or TiB."""
+    if n >= 2 ** 40:
+        return f"{n / 2 ** 40:.3g} TiB"
     return f"{n / 2 ** 30:.1f} GiB" if n >= 2 ** 27 else f"{n / 2 ** 20:.1f} MiB"
 
 
