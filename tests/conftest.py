@@ -86,3 +86,8 @@ def assert_valid_gltf(path) -> dict:
 def valid_gltf():
     """``valid_gltf(path)``: assert the glTF-Validator finds 0 errors and 0 warnings in ``path``."""
     return assert_valid_gltf
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-cases", type=int, default=500,
+                     help="cases of the scene fuzz test (tests/scene/test_fuzz.py)")

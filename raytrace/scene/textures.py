@@ -19,10 +19,13 @@ flipped convention that trimesh loads.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from PIL import Image
 
+from raytrace import limits
 from raytrace.numerics import srgb_decode
 from raytrace.scene.image_files import read_image
 
@@ -60,8 +63,15 @@ def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Textur
     if not os.path.isfile(path):
         t.fail(f"no such file '{path}'", key)
     try:
-        c = read_image(path)  # 0..1 at the file's precision (16-bit PNGs keep 16 bits)
+        with warnings.catch_warnings():   # over Pillow's guard: our message below says so
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(path)   # reads the header only: the size is checked before any decoding
+        msg = limits.image_pixels_message(t.key(key), *im.size)
+        if msg is None:
+            c = read_image(path)  # 0..1 at the file's precision (16-bit PNGs keep 16 bits)
     except Exception as e:  # a broken image is one line for the user
         t.fail(f"cannot read '{path}': {e}".splitlines()[0], key)
+    if msg:
+        t.fail(msg.split(": ", 1)[1], key)
     lin = srgb_decode(c) if srgb else c
     return Texture(lin[::-1].copy(), wrap, False, scale, os.path.basename(path))  # row 0 = v = 0
