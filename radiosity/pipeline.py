@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from raytrace import limits
 from raytrace.accel.accel import Accel, occluded, trace
 from raytrace.numerics import SHADOW_END_REL, offset_points, radiosity_offset_points
 from raytrace.scene.loading import load_scene
@@ -78,18 +79,21 @@ def form_factors(scene, max_patch_area=None, method="analytic", samples=4, devic
     Returns ``(patches, F, seconds)``.
     """
     scene = load_scene(scene)
-    pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
+    pt, kind = _plan(scene, max_patch_area, method, objects, matrix, samples)
     accel = accel or Accel(scene, device)
     F, seconds = _compute(scene, pt, kind, method, samples, accel, progress, seed)
     return pt, F, seconds
 
 
-def _plan(scene, max_patch_area, method, objects, matrix):
+def _plan(scene, max_patch_area, method, objects, matrix, samples):
     """Cut the patches and choose the matrix ("dense" or "clustered"); refuse what cannot work
-    (:func:`check_dense_memory`) before any form factor is computed. Returns ``(patches, kind)``,
-    the patches with their clusters for "clustered"."""
+    (the patch and sample budgets of :func:`raytrace.limits.check_radiosity` before cutting,
+    :func:`check_dense_memory` after) before any form factor is computed. Returns
+    ``(patches, kind)``, the patches with their clusters for "clustered"."""
     if matrix not in MATRICES:
         raise ValueError(f"unknown matrix '{matrix}' (use {', '.join(MATRICES)})")
+    limits.check_radiosity(limits.scene_patch_estimate(scene, max_patch_area, objects), samples,
+                           dense=matrix == "dense")
     pt = scene_patches(scene, max_patch_area, objects)
     kind, nested = matrix, None
     if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic":
@@ -380,7 +384,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     scene = load_scene(scene)
     # refuse what cannot work before any work: a dark scene, a matrix that does not fit
     check_emission(scene, objects)
-    pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
+    pt, kind = _plan(scene, max_patch_area, method, objects, matrix, samples)
     accel = Accel(scene, device)
     # solve for the visible part of each patch (radiosity.openness): area o·A, and form factors
     # from sample points on that part only (buried points are replaced by open ones)
