@@ -188,3 +188,26 @@ def launch_claimed(kernel, n: int, inputs_for, device: str, block: int = CLAIM_B
         for f in futures:
             f.cancel()
         raise
+
+
+#: the distributed engine's factory, ``cluster spec → engine`` (:func:`register_engine`); set by
+#: :mod:`raytrace.tools.cluster` when it is imported, so that the render layer can take ``cluster=``
+#: without importing the tools layer above it
+_engine_factory = None
+
+
+def register_engine(factory):
+    """Make ``factory(spec)`` (a spec such as "local:2" or "tcp://host:8786" → an engine with
+    ``map(fn, shared, items) -> list`` and ``info() -> dict``) the engine behind ``cluster=``."""
+    global _engine_factory
+    _engine_factory = factory
+
+
+def engine_for(cluster):
+    """The engine ``cluster=`` names: an engine object as it is, a spec through the registered factory."""
+    if hasattr(cluster, "map") and hasattr(cluster, "info"):
+        return cluster
+    if _engine_factory is None:
+        raise ValueError(f"cluster={cluster!r}: the distributed engine is raytrace.tools.cluster (pip install "
+                         "'warplight[cluster]'); import it first, or use `raytrace render --cluster`")
+    return _engine_factory(cluster)

@@ -27,10 +27,16 @@ class CameraParams:
     aspect: float        # width / height
     width: int
     height: int
+    crop_x0: int         # the pixels rendered: the crop [x0, x0 + crop_width) × [y0, y0 + crop_height)
+    crop_y0: int
+    crop_width: int
+    crop_height: int
 
 
-def camera_params(cam, width: int, height: int, center: np.ndarray) -> CameraParams:
-    """Build the kernel struct from a :class:`raytrace.scene.model.Camera` and the scene's centre."""
+def camera_params(cam, width: int, height: int, center: np.ndarray, crop=None) -> CameraParams:
+    """Build the kernel struct from a :class:`raytrace.scene.model.Camera` and the scene's centre;
+    ``crop`` (x0, y0, x1, y1), x1 and y1 exclusive, is the part of the image rendered (default: all)."""
+    x0, y0, x1, y1 = (0, 0, width, height) if crop is None else (int(c) for c in crop)
     f = cam.look_at - cam.position
     f = f / np.linalg.norm(f)
     r = np.cross(f, cam.up)
@@ -43,6 +49,7 @@ def camera_params(cam, width: int, height: int, center: np.ndarray) -> CameraPar
     p.half_height = float(np.tan(np.radians(cam.fov_deg) / 2) if cam.kind == "perspective" else cam.view_height / 2)
     p.aspect = width / height
     p.width, p.height = width, height
+    p.crop_x0, p.crop_y0, p.crop_width, p.crop_height = x0, y0, x1 - x0, y1 - y0
     return p
 
 

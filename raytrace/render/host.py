@@ -24,6 +24,7 @@ from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make
 from raytrace.parallel import chunk_size, launch_chunked, load_kernel, using_threads, worker_count
 from raytrace.progress import Progress
 from raytrace.render.device_scene import lights_table, materials_table, texture_table
+from raytrace.render.split import check_crop, render_split
 from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, write_json
 from raytrace.scene.loading import load_scene
 from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
@@ -42,7 +43,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
            target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
            max_patch_area: float | None = None, form_factors: str | None = None,
-           samples: int | None = None) -> RenderResult:
+           samples: int | None = None, crop=None, frames=None, cluster=None,
+           tile: int | None = None) -> RenderResult:
     """Render ``scene`` with the Whitted integrator; what ``raytrace render`` does (its options are
     these keywords, by the same names).
 
@@ -90,6 +92,15 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     max_patch_area, form_factors, samples : optional
         The radiosity pass's settings (:func:`radiosity.render`, which takes the same keywords);
         here, where there is no radiosity pass, giving one is a ValueError.
+    crop, frames, cluster, tile : optional
+        Splitting a render (:mod:`raytrace.render.split`): ``crop=(x0, y0, x1, y1)`` renders those
+        pixels only (x1, y1 exclusive) with the samples they get in the whole image, and writes a
+        crop-sized image with a ``OUT.crop.json`` sidecar that ``raytrace merge`` reads;
+        ``frames="A:B"`` (or a range) renders frames A…B−1 of the scene's camera path (frame i at
+        time i / the camera's fps) to ``out.format(i)``; ``cluster`` ("local", "local:N",
+        "tcp://HOST:PORT" or an engine object) runs the render's tiles (``tile`` pixels square,
+        default 64; the whole frame per task with ``frames``) on a Dask cluster
+        (:mod:`raytrace.tools.cluster`, which must be imported to accept a string).
 
     Returns
     -------
@@ -107,9 +118,14 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
                              hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
                              progress=progress, light_samples=light_samples)
-        result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
-                             progress, accel, gather)
-        return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
+        if crop is None and frames is None and cluster is None and tile is None:
+            result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
+                                 progress, accel, gather)
+            return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
+        pass_kwargs = dict(width=width, height=height, spp=req.spp, max_depth=req.max_depth, device=device,
+                           cutoff=cutoff, seed=seed, effects=effects, gather=gather)
+        return render_split(req, pass_kwargs, render_pass, finish_render, crop=crop, frames=frames, cluster=cluster,
+                            tile=tile, accel=accel, progress=progress, out=out, hdr=hdr, stats=stats, exposure=exposure)
 
 
 @dataclass
@@ -198,9 +214,9 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
 def render_pass(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
                 max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
                 seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
-                gather: int | None = None) -> RenderResult:
+                gather: int | None = None, crop=None) -> RenderResult:
     """One Whitted render of ``scene`` (:func:`render` without the choice and the files): the
-    parameters are :func:`render`'s."""
+    parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels."""
     t_start = time.perf_counter()
     init_warp()
     scene = load_scene(scene)
@@ -243,9 +259,10 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     mats = materials_table(scene, device)
     tex = texture_table(scene.textures, device)
     lights = lights_table(scene, accel.center, device, plan.occludable)
-    cam = camera_params(scene.camera, width, height, accel.center)
+    x0, y0, x1, y1 = check_crop(crop, width, height)
+    cam = camera_params(scene.camera, width, height, accel.center, (x0, y0, x1, y1))
 
-    npix = width * height
+    npix = (x1 - x0) * (y1 - y0)
     image = wp.zeros(npix, dtype=wp.vec3, device=device)
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
     depth_slots = plan.depth + 2
@@ -264,7 +281,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     trace_s = time.perf_counter() - t0
     bar.close()
 
-    img = image.numpy().reshape(height, width, 3)
+    img = image.numpy().reshape(y1 - y0, x1 - x0, 3)
     rays = counts.numpy().sum(axis=0, dtype=np.int64)
     ray_counts = {k: int(rays[i]) for i, k in enumerate(RAY_KINDS)}
     total = sum(ray_counts.values())
@@ -283,7 +300,10 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
         "effects": plan.to_json(),
         "warnings": plan.warnings,
     }
+    if crop is not None:
+        stats["crop"] = [x0, y0, x1, y1]
     return RenderResult(img, stats)
+
 
 
 def gather_near_distance(scene) -> float:

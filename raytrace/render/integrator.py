@@ -78,11 +78,12 @@ def make_render_kernel(effects: Effects):
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
                       counts: wp.array2d(dtype=wp.int32)):
         tid = wp.tid()
-        pix = offset + tid
-        if pix >= cam.width * cam.height:
+        i = offset + tid   # the pixel's index in the crop (the whole image without one)
+        if i >= cam.crop_width * cam.crop_height:
             return
-        px = pix % cam.width
-        py = pix / cam.width
+        px = cam.crop_x0 + i % cam.crop_width
+        py = cam.crop_y0 + i / cam.crop_width
+        pix = py * cam.width + px   # its index in the whole image: its samples' seed
         state = wp.rand_init(st.seed, pix)
         total = wp.vec3(0.0)
         n_primary = int(0)
@@ -158,12 +159,12 @@ def make_render_kernel(effects: Effects):
         c = total / float(st.spp)
         if not (wp.isfinite(c[0]) and wp.isfinite(c[1]) and wp.isfinite(c[2])):
             c = wp.vec3(0.0)  # NaN/Inf guard before the film
-        image[pix] = c
-        counts[pix, RAY_PRIMARY] = n_primary
-        counts[pix, RAY_SHADOW] = n_shadow
-        counts[pix, RAY_REFLECTION] = n_reflect
-        counts[pix, RAY_REFRACTION] = n_refract
-        counts[pix, RAY_GATHER] = n_gather
+        image[i] = c
+        counts[i, RAY_PRIMARY] = n_primary
+        counts[i, RAY_SHADOW] = n_shadow
+        counts[i, RAY_REFLECTION] = n_reflect
+        counts[i, RAY_REFRACTION] = n_refract
+        counts[i, RAY_GATHER] = n_gather
 
     name = "render_" + "".join(str(int(x)) for x in key)
     kernel = wp.kernel(render_kernel, name=name, enable_backward=False, module="unique")

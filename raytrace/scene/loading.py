@@ -27,7 +27,7 @@ import numpy as np
 import trimesh
 
 from raytrace.numerics import srgb_decode
-from raytrace.scene import formats, shapes
+from raytrace.scene import camera_path, formats, shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
@@ -197,6 +197,7 @@ def _camera(t: Table) -> Camera:
         t.fail("look_at equals position", "look_at")
     if np.linalg.norm(np.cross(forward, cam.up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(cam.up):
         t.fail("up is parallel to the viewing direction", "up")
+    cam.fps, cam.keys = camera_path.parse_keys(t, cam)
     t.finish()
     return cam
 

@@ -74,6 +74,8 @@ class Camera:
     up: np.ndarray
     fov_deg: float = 40.0       # vertical field of view (perspective)
     view_height: float = 2.0    # height of the view in scene units (orthographic)
+    fps: float = 24.0           # frame i of an animation is at time i / fps (raytrace.scene.camera_path)
+    keys: tuple = ()            # camera_path.CameraKey path, increasing times; () = a still camera
 
 
 @dataclass
