@@ -31,7 +31,9 @@ from radiosity import vertex_bake
 from radiosity.pipeline import solve
 from raytrace.accel.accel import Accel, default_device
 from raytrace.parallel import using_threads
+from raytrace.render.film import write_json
 from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
+from raytrace.render.split import render_split
 from raytrace.scene.model import DEFAULT_RENDER, Object, Scene
 
 
@@ -164,7 +166,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            exposure: float | None = None, quality: str | None = None, time_budget: float | None = None,
            target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
            max_patch_area: float | None = None, form_factors: str | None = None,
-           samples: int | None = None) -> RenderResult:
+           samples: int | None = None, crop=None, frames=None, cluster=None,
+           tile: int | None = None) -> RenderResult:
     """Render ``scene`` with indirect diffuse light: solve its radiosity, then render the bake.
 
     Takes :func:`raytrace.render`'s keywords, with the same meaning (``effects`` may name
@@ -175,7 +178,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     ``max_patch_area``, ``form_factors`` and ``samples`` are the solve's (:func:`radiosity.solve`;
     ``radiosity bake``'s options of the same names; default: its default patch size, "analytic",
     and 4 sample points per patch, 2 when the render gathers the bake). ``light_samples`` (shadow
-    rays per area light) is the render's, as in :func:`raytrace.render`.
+    rays per area light) is the render's, as in :func:`raytrace.render`; so are ``crop``,
+    ``frames``, ``cluster`` and ``tile`` (the solve runs here, once; the render of its bake is split).
     """
     t_start = time.perf_counter()
     if samples is not None and (isinstance(samples, bool) or int(samples) != samples or samples < 1):
@@ -193,6 +197,18 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather,
                                             max_patch_area=max_patch_area, form_factors=form_factors, samples=samples)
         forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
+        if crop is not None or frames is not None or cluster is not None or tile is not None:
+            kw = dict(width=width, height=height, spp=req.spp, max_depth=req.max_depth, device=device, cutoff=cutoff,
+                      seed=seed, effects=forced, gather=gather)
+            result = render_split(replace(req, scene=baked), kw, render_pass, finish_render, crop=crop,
+                                  frames=frames, cluster=cluster, tile=tile, accel=accel, progress=progress, out=out,
+                                  hdr=hdr, stats=None, exposure=exposure)
+            result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested",
+                                                    "forced": True}
+            result.stats["radiosity"] = solve_stats
+            if stats:
+                write_json(stats, result.stats)
+            return result
         result = render_pass(baked, width, height, req.spp, req.max_depth, device, cutoff, seed, forced, progress,
                              accel, gather)
         result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested",

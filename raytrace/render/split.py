@@ -141,9 +141,13 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
     else:
         engine = parallel.engine_for(cluster)
         shared["threads"] = 1  # one kernel thread per worker process (the engine's workers use one each)
-        t0 = time.perf_counter()
-        results = engine.map(render_task, shared, items)
-        engine_info = {**engine.info(), "tasks": len(items), "tile": tile, "map_s": time.perf_counter() - t0}
+        try:
+            t0 = time.perf_counter()
+            results = engine.map(render_task, shared, items)
+            engine_info = {**engine.info(), "tasks": len(items), "tile": tile, "map_s": time.perf_counter() - t0}
+        finally:
+            if engine is not cluster:   # made here from a spec: this render's own
+                engine.close()
     x0, y0, x1, y1 = bounds
     frame_stats, last = [], None
     for fi in range(len(cams)):

@@ -1,0 +1,132 @@
+"""Renders on a Dask cluster: ``raytrace render --cluster local[:N] | tcp://HOST:PORT``.
+
+Importing this module makes it the engine behind ``raytrace.render(..., cluster=...)``
+(:func:`raytrace.parallel.register_engine`); it needs the optional extra ``warplight[cluster]``
+(``dask[distributed]``), imported only when an engine is made.
+
+* ``local`` / ``local:N``: a :class:`distributed.LocalCluster` of N worker processes (default: the
+  cores this process may use), one thread each, started for the render and closed after it.
+  The workers inherit this process's environment (PYTHONPATH included), so they import the same
+  warplight.
+* ``tcp://HOST:PORT``: an existing scheduler (``dask scheduler``, with ``dask worker tcp://HOST:PORT
+  --nthreads 1`` on each machine; the workers need warplight installed and the scene's files are
+  not needed there: the loaded scene is sent).
+
+A render's tasks (:mod:`raytrace.render.split`: tiles, or frames) go to the workers with the
+render's description scattered once to every worker (the scene, the cameras, the settings), so
+each worker receives the scene once and, caching its BVH and the compiled kernel in its process,
+builds and compiles once. A task whose worker dies is run again on another (the scheduler's
+``allowed-failures``, default 3), and one that raises is retried ``RETRIES`` times; results are
+gathered on the client, which assembles the image and writes it atomically.
+"""
+from __future__ import annotations
+
+import os
+
+from raytrace.parallel import register_engine
+
+#: times a task that raised is run again (a worker that dies is the scheduler's business)
+RETRIES = 2
+#: seconds to wait for a scheduler given as tcp://HOST:PORT
+CONNECT_TIMEOUT_S = 10
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise ValueError("--cluster needs Dask: pip install 'warplight[cluster]' (dask[distributed])") from None
+    return distributed
+
+
+def parse_spec(spec: str) -> tuple[str, object]:
+    """("local", N or None) or ("tcp", address) for a ``--cluster`` spec; a ValueError otherwise."""
+    spec = str(spec).strip()
+    if spec == "local":
+        return "local", None
+    if spec.startswith("local:"):
+        n = spec.split(":", 1)[1]
+        if not n.isdigit() or int(n) < 1:
+            raise ValueError(f"--cluster {spec}: expected local:N with N ≥ 1 worker processes")
+        return "local", int(n)
+    if spec.startswith(("tcp://", "tls://", "inproc://")) or ("://" not in spec and ":" in spec):
+        return "tcp", spec if "://" in spec else "tcp://" + spec
+    raise ValueError(f"--cluster {spec}: expected local, local:N or tcp://HOST:PORT")
+
+
+class DaskEngine:
+    """A Dask client (and, for ``local``, its cluster) that runs a render's tasks."""
+
+    def __init__(self, spec: str, workers: int | None = None):
+        kind, arg = parse_spec(spec)
+        d = _distributed()
+        self.spec, self.cluster = spec, None
+        if kind == "local":
+            n = arg or workers or max(1, len(os.sched_getaffinity(0)))
+            self.cluster = d.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                          silence_logs=40)  # logging.ERROR
+            self.client = d.Client(self.cluster)
+        else:
+            try:
+                self.client = d.Client(arg, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, TimeoutError) as e:
+                raise ValueError(f"--cluster {spec}: cannot reach the scheduler ({type(e).__name__}: "
+                                 f"{str(e).splitlines()[0] if str(e) else 'no answer'})") from None
+
+    def map(self, fn, shared, items) -> list:
+        """``[fn(shared, item) for item in items]`` on the workers, ``shared`` sent once to each."""
+        [ref] = self.client.scatter([shared], broadcast=True, hash=False)
+        futures = self.client.map(fn, [ref] * len(items), list(items), retries=RETRIES, pure=False)
+        try:
+            return self.client.gather(futures)
+        finally:
+            del futures
+            self.client.cancel([ref])
+
+    def info(self) -> dict:
+        return {"engine": "dask", "scheduler": self.client.scheduler.address,
+                "workers": len(self.client.scheduler_info().get("workers", {}))}
+
+    def worker_pids(self) -> dict:
+        return self.client.run(os.getpid)
+
+    def close(self):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _KillOnce:
+    """Fault injection for the tests: ``engine``, except that the first task run kills its worker
+    process (``os._exit``), once per ``marker`` file."""
+
+    def __init__(self, engine, marker: str):
+        self.engine, self.marker = engine, os.fspath(marker)
+
+    def map(self, fn, shared, items):
+        import functools
+        return self.engine.map(functools.partial(_die_once, fn, self.marker), shared, items)
+
+    def info(self):
+        return self.engine.info()
+
+    def close(self):
+        pass
+
+
+def _die_once(fn, marker, shared, item):
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return fn(shared, item)
+    os.close(fd)
+    os._exit(1)
+
+
+register_engine(DaskEngine)
