@@ -161,6 +161,7 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
                   trace_s=sum(m[2]["trace_s"] for m in mine), compile_s=max(m[2]["compile_s"] for m in mine),
                   build_s=max(m[2]["build_s"] for m in mine), time_s=time.perf_counter() - t_start)
         st["rays_per_s"] = st["rays_total"] / st["trace_s"] if st["trace_s"] > 0 else None
+        render_s = sum(m[2].get("task_s", 0.0) for m in mine)
         st.pop("task_s", None)
         st.pop("crop", None)
         if crop is not None:
@@ -172,7 +173,7 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
         result = type(results[0][1])(image, st)   # host's RenderResult, which this module cannot import
         frame = None if frame_list is None else frame_list[fi]
         if frame is not None:
-            st["frame"], st["time"] = frame, frame / scene.camera.fps
+            st["frame"], st["time"], st["render_s"] = frame, frame / scene.camera.fps, render_s
         f_out = None if out is None else os.fspath(out).format(frame) if frame is not None else out
         f_hdr = None if hdr is None else os.fspath(hdr).format(frame) if frame is not None else hdr
         finish(result, req, out=f_out, hdr=f_hdr, stats=stats if frame_list is None else None, exposure=exposure)
@@ -180,7 +181,7 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
             for target in filter(None, (f_out, f_hdr)):
                 write_json(sidecar_path(target), {"crop": list(bounds), "width": width, "height": height,
                                                   "exposure": result.stats["exposure"]})
-        frame_stats.append({k: st[k] for k in ("frame", "time", "output", "time_s", "rays_total") if k in st})
+        frame_stats.append({k: st[k] for k in ("frame", "time", "output", "render_s", "rays_total") if k in st})
         last = result
     if frame_list is not None:
         last.stats["frames"] = frame_stats

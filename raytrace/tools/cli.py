@@ -1,4 +1,4 @@
-"""The ``raytrace`` command: ``render``, ``info``, ``verify``, ``bench`` and ``study`` (a thin layer over the API).
+"""The ``raytrace`` command: ``render``, ``merge``, ``info``, ``verify``, ``bench`` and ``study`` (a thin layer over the API).
 
 ``main(argv)`` can be called in-process; it returns the exit status instead of exiting:
 0 success, 1 verification disagreement, 2 a bad scene or bad arguments, 130 interrupted (Ctrl-C).
@@ -16,7 +16,7 @@ from raytrace.render import effects
 from raytrace.render.effects import radiosity_requested
 from raytrace.render.host import check_device
 from raytrace.scene.model import shipped_scene
-from raytrace.tools import bench, cli_args, study
+from raytrace.tools import bench, cli_args, cluster, merge, study  # noqa: F401 (cluster: the --cluster engine)
 from raytrace.tools.verify import camera_and_random_rays, verify
 
 DEFAULT_SCENE = "cornell_box.toml"
@@ -54,6 +54,19 @@ def _parser() -> argparse.ArgumentParser:
     cli_args.add_effect(r)
     cli_args.add_quiet(r)
     cli_args.add_quality_args(r)
+    sp = r.add_argument_group("splitting", "render a part, frames of the camera path, or on a Dask cluster "
+                                           "(docs/guide.md, Running on a cluster)")
+    sp.add_argument("--crop", metavar="X0,Y0,X1,Y1",
+                    help="render only these pixels (X1, Y1 exclusive) with the samples they get in the whole image; "
+                         "writes the crop's pixels and OUTPUT.crop.json for raytrace merge (default: the whole image)")
+    sp.add_argument("--frames", metavar="A:B",
+                    help="render frames A to B-1 of the scene's camera path ([[camera.keys]]; frame i at time "
+                         "i / [camera] fps) to OUTPUT.format(i), e.g. -o frame_{:04d}.png (default: one still)")
+    sp.add_argument("--cluster", metavar="SPEC",
+                    help="run the render's tiles (or frames) on Dask: local (a worker process per core), local:N, "
+                         "or tcp://HOST:PORT (a running scheduler); needs warplight[cluster] (default: this process)")
+    sp.add_argument("--tile", type=int, metavar="N",
+                    help="tile side in pixels of a split render (default: 64 with --cluster; frames are one task each)")
     g = r.add_argument_group("radiosity pass", "the bake's own settings, with --effect radiosity=on (or a scene "
                                                "whose [effects] turn radiosity on): radiosity bake's options")
     g.add_argument("--max-patch-area", type=float, metavar="AREA", help="largest patch, scene units² (default: (diagonal/16)²/2)")
@@ -80,6 +93,14 @@ def _parser() -> argparse.ArgumentParser:
     cli_args.add_threads(v)
     cli_args.add_quiet(v, "print nothing: the exit status says whether they agree")
 
+    m = sub.add_parser("merge", help="put crops of a render (render --crop) back together",
+                       description="Assemble the parts that `raytrace render --crop` wrote (each image with its "
+                                   "PART.crop.json) into the whole image, bit-identical to the whole render in the "
+                                   "same format (.npy to .npy, .png to .png); written atomically.")
+    m.add_argument("parts", nargs="+", metavar="PART", help="the crops' images (.npy or .png)")
+    m.add_argument("-o", "--output", dest="out", metavar="OUTPUT", required=True, help="the whole image")
+    cli_args.add_quiet(m)
+
     bench.add_bench_parser(sub)
     study.add_study_parser(sub)
     return cli_args.finish(p, {"verify": {1: "our BVH and Embree disagree on some ray"}})
@@ -88,7 +109,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     commands = {"render": _render, "info": _info, "verify": _verify, "bench": bench.run_bench,
-                "study": study.run_study}
+                "study": study.run_study, "merge": _merge}
     return cli_args.run_guarded("raytrace", commands[args.command], args)
 
 
@@ -99,7 +120,8 @@ def _scene_path(args) -> str:
 def _render(args) -> int:
     path = _scene_path(args)
     kw = cli_args.api_kwargs(args, skip=("scene",))
-    kw["out"] = args.out or os.path.splitext(os.path.basename(path))[0] + ".png"
+    stem = os.path.splitext(os.path.basename(path))[0]
+    kw["out"] = args.out or (stem + ("_{:04d}" if args.frames is not None else "") + ".png")
     scene = raytrace.load_scene(path)
     # radiosity.render is the layer above raytrace.render: the command picks it, the renderer cannot
     render = radiosity.render if radiosity_requested(scene, kw["effects"]) else raytrace.render
@@ -107,9 +129,17 @@ def _render(args) -> int:
     if not args.quiet:
         on = [k for k, v in s["effects"].items() if isinstance(v, dict) and v.get("on")]
         mrays = (s["rays_per_s"] or 0) / 1e6
-        print(f"wrote {s['output']}: {s['width']}x{s['height']}, {s['spp']} spp, {s['triangles']} triangles, "
+        what = s["output"] if "frames" not in s else f"{len(s['frames'])} frames (the last {s['output']})"
+        print(f"wrote {what}: {s['width']}x{s['height']}, {s['spp']} spp, {s['triangles']} triangles, "
               f"{s['time_s']:.2f} s (trace {s['trace_s']:.2f} s, {mrays:.2f} Mrays/s on {s['device']}); "
               f"effects on: {', '.join(on) or 'none'}", file=sys.stderr)
+    return 0
+
+
+def _merge(args) -> int:
+    s = merge.merge(args.parts, args.out)
+    if not args.quiet:
+        print(f"wrote {s['output']}: {s['width']}x{s['height']} from {s['parts']} parts", file=sys.stderr)
     return 0
 
 

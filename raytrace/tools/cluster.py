@@ -28,7 +28,7 @@ from raytrace.parallel import register_engine
 #: times a task that raised is run again (a worker that dies is the scheduler's business)
 RETRIES = 2
 #: seconds to wait for a scheduler given as tcp://HOST:PORT
-CONNECT_TIMEOUT_S = 10
+CONNECT_TIMEOUT_S = 5
 
 
 def _distributed():
