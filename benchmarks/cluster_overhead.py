@@ -1,0 +1,98 @@
+"""What a Dask cluster costs against the threaded render in one process, on the same cores.
+
+    PYTHONPATH=. python benchmarks/cluster_overhead.py [--workers 2] [--size 512] [--spp 16] [--tile 128]
+                                                      [--frames 4 --frame-size 128 --frame-spp 4] [--json OUT.json]
+
+Tiles: the default scene (cornell_box.toml) at SIZE², SPP spp, cut into TILE-pixel tiles (512 / 128:
+16 tiles) on a LocalCluster of WORKERS worker processes (one thread each), against
+``raytrace.render`` in this process with WORKERS threads; both after a warm-up (kernels compiled,
+the cluster started), so the figures are the steady state: tiles per second, the overhead in %
+of the threaded render's time, and the overhead per tile in ms. Frames: FRAMES frames of
+FRAME_SIZE², one task each, the same way. The cluster's start-up (seconds: worker processes,
+their imports and kernel loads) is reported apart. Both images are checked bit-identical.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--size", type=int, default=512)
+    p.add_argument("--spp", type=int, default=16)
+    p.add_argument("--tile", type=int, default=128)
+    p.add_argument("--frames", type=int, default=4)
+    p.add_argument("--frame-size", type=int, default=128)
+    p.add_argument("--frame-spp", type=int, default=4)
+    p.add_argument("--repeat", type=int, default=2, help="timed runs of each (the best is kept)")
+    p.add_argument("--json", help="also write the figures here")
+    a = p.parse_args(argv)
+
+    import raytrace
+    from raytrace.scene.model import shipped_scene
+    from raytrace.tools.cluster import DaskEngine
+
+    scene = raytrace.load_scene(shipped_scene("cornell_box.toml"))
+    img = dict(width=a.size, height=a.size, spp=a.spp)
+
+    def best(fn):
+        times, out = [], None
+        for _ in range(a.repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        return min(times), out
+
+    raytrace.render(scene, width=32, height=32, spp=1, threads=a.workers)  # compile here
+    local_s, local = best(lambda: raytrace.render(scene, **img, threads=a.workers))
+    local_tiles_s, tiled = best(lambda: raytrace.render(scene, **img, tile=a.tile, threads=a.workers))
+    lf_s, _ = best(lambda: [raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
+                                            threads=a.workers) for _ in range(a.frames)])
+    t0 = time.perf_counter()
+    with DaskEngine(f"local:{a.workers}") as eng:
+        start_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        raytrace.render(scene, width=32, height=32, spp=1, cluster=eng, tile=16)  # warm: workers load kernels
+        warm_s = time.perf_counter() - t0
+        cl_s, cl = best(lambda: raytrace.render(scene, **img, cluster=eng, tile=a.tile))
+        cf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
+                                               frames=f"0:{a.frames}", cluster=eng))
+    n_tiles = cl.stats["cluster"]["tasks"]
+    assert np.array_equal(local.image, cl.image) and np.array_equal(local.image, tiled.image), "not bit-identical"
+    res = {
+        "cpu_cores": len(os.sched_getaffinity(0)), "workers": a.workers,
+        "tiles": {"image": f"{a.size}x{a.size}", "spp": a.spp, "tile": a.tile, "tiles": n_tiles,
+                  "local_threaded_s": local_s, "local_tiled_s": local_tiles_s, "cluster_s": cl_s,
+                  "tiles_per_s_cluster": n_tiles / cl_s, "tiles_per_s_local": n_tiles / local_s,
+                  "overhead_pct": 100 * (cl_s - local_s) / local_s,
+                  "overhead_per_tile_ms": 1000 * (cl_s - local_s) / n_tiles, "bit_identical": True},
+        "frames": {"image": f"{a.frame_size}x{a.frame_size}", "spp": a.frame_spp, "frames": a.frames,
+                   "local_threaded_s": lf_s, "cluster_s": cf_s, "frames_per_s_cluster": a.frames / cf_s,
+                   "frames_per_s_local": a.frames / lf_s, "overhead_pct": 100 * (cf_s - lf_s) / lf_s,
+                   "overhead_per_frame_ms": 1000 * (cf_s - lf_s) / a.frames},
+        "cluster_start_s": start_s, "cluster_warm_up_s": warm_s,
+    }
+    t, f = res["tiles"], res["frames"]
+    print(f"tiles : {n_tiles} of {a.tile}px at {a.size}², {a.spp} spp: local threaded {local_s:.2f} s "
+          f"(tile by tile {local_tiles_s:.2f} s), cluster {cl_s:.2f} s = {t['tiles_per_s_cluster']:.2f} tiles/s; "
+          f"overhead {t['overhead_pct']:+.1f}% ({t['overhead_per_tile_ms']:+.0f} ms/tile)")
+    print(f"frames: {a.frames} of {a.frame_size}², {a.frame_spp} spp: local {lf_s:.2f} s, cluster {cf_s:.2f} s = "
+          f"{f['frames_per_s_cluster']:.2f} frames/s; overhead {f['overhead_pct']:+.1f}% "
+          f"({f['overhead_per_frame_ms']:+.0f} ms/frame)")
+    print(f"cluster start {start_s:.2f} s, first render (workers load the kernel) {warm_s:.2f} s; "
+          f"{a.workers} workers on {res['cpu_cores']} cores")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
