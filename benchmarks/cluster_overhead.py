@@ -53,8 +53,8 @@ def main(argv=None):
     raytrace.render(scene, width=32, height=32, spp=1, threads=a.workers)  # compile here
     local_s, local = best(lambda: raytrace.render(scene, **img, threads=a.workers))
     local_tiles_s, tiled = best(lambda: raytrace.render(scene, **img, tile=a.tile, threads=a.workers))
-    lf_s, _ = best(lambda: [raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
-                                            threads=a.workers) for _ in range(a.frames)])
+    lf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
+                                           frames=f"0:{a.frames}", threads=a.workers))
     t0 = time.perf_counter()
     with DaskEngine(f"local:{a.workers}") as eng:
         start_s = time.perf_counter() - t0
