@@ -64,6 +64,11 @@ def main(argv=None):
         cl_s, cl = best(lambda: raytrace.render(scene, **img, cluster=eng, tile=a.tile))
         cf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
                                                frames=f"0:{a.frames}", cluster=eng))
+        # the fixed cost of a task: 64 tiles of 4x4 pixels at 1 spp (next to no tracing)
+        tiny = dict(width=32, height=32, spp=1, tile=4)
+        tiny_s, tr = best(lambda: raytrace.render(scene, **tiny, cluster=eng))
+        tiny_local_s, _ = best(lambda: raytrace.render(scene, **tiny, threads=1))
+    n_tiny = tr.stats["cluster"]["tasks"]
     n_tiles = cl.stats["cluster"]["tasks"]
     assert np.array_equal(local.image, cl.image) and np.array_equal(local.image, tiled.image), "not bit-identical"
     res = {
@@ -77,6 +82,8 @@ def main(argv=None):
                    "local_threaded_s": lf_s, "cluster_s": cf_s, "frames_per_s_cluster": a.frames / cf_s,
                    "frames_per_s_local": a.frames / lf_s, "overhead_pct": 100 * (cf_s - lf_s) / lf_s,
                    "overhead_per_frame_ms": 1000 * (cf_s - lf_s) / a.frames},
+        "per_task": {"tasks": n_tiny, "cluster_s": tiny_s, "local_s": tiny_local_s,
+                     "cluster_ms_per_task": 1000 * tiny_s / n_tiny, "local_ms_per_task": 1000 * tiny_local_s / n_tiny},
         "cluster_start_s": start_s, "cluster_warm_up_s": warm_s,
     }
     t, f = res["tiles"], res["frames"]
@@ -86,6 +93,8 @@ def main(argv=None):
     print(f"frames: {a.frames} of {a.frame_size}², {a.frame_spp} spp: local {lf_s:.2f} s, cluster {cf_s:.2f} s = "
           f"{f['frames_per_s_cluster']:.2f} frames/s; overhead {f['overhead_pct']:+.1f}% "
           f"({f['overhead_per_frame_ms']:+.0f} ms/frame)")
+    print(f"per task: {n_tiny} tasks of 4x4 px at 1 spp: cluster {1000 * tiny_s / n_tiny:.1f} ms/task, "
+          f"in process {1000 * tiny_local_s / n_tiny:.1f} ms/task")
     print(f"cluster start {start_s:.2f} s, first render (workers load the kernel) {warm_s:.2f} s; "
           f"{a.workers} workers on {res['cpu_cores']} cores")
     if a.json:
