@@ -31,7 +31,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
          matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
          preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
          target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
-         progress: bool = False, threads: int | None = None) -> dict:
+         progress: bool = False, threads: int | None = None, cluster=None) -> dict:
     """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
 
     Parameters
@@ -68,6 +68,10 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     threads : int, optional
         CPU threads for this call (default: WARPLIGHT_THREADS, else every core;
         :func:`raytrace.parallel.worker_count`).
+    cluster : optional
+        Compute the form factors on a Dask cluster ("local:N", "tcp://HOST:PORT" with
+        :mod:`raytrace.tools.cluster` imported, or an engine); the solve runs here
+        (:func:`radiosity.solve`).
 
     Returns
     -------
@@ -79,11 +83,13 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     """
     with using_threads(threads):
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
-                     tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress)
+                     tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
+                     cluster)
 
 
 def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure, tonemap,
-          preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress) -> dict:
+          preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
+          cluster=None) -> dict:
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene)
     out = os.fspath(out)
@@ -107,7 +113,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         raise ValueError("--samples, --max-iters and --preview-size must be ≥ 1 and --tol > 0")
     exposure = scene.render["exposure"] if exposure is None else float(exposure)
     sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
-                matrix=matrix, seed=seed, **settings)
+                matrix=matrix, seed=seed, cluster=cluster, **settings)
     pt, st = sol.patches, sol.stats
     if progress:
         for note in st["notes"]:

@@ -8,6 +8,7 @@ F[i, j] is the fraction of the energy leaving patch i that arrives at patch j.
 """
 from __future__ import annotations
 
+import uuid
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,7 +92,7 @@ def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
 
 def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samples: int = 4,
                          accel: Accel | None = None, visibility: bool = True, progress: bool = False,
-                         seed: int = 0) -> np.ndarray:
+                         seed: int = 0, engine=None) -> np.ndarray:
     """Dense (P, P) float64 form factors between the patches of ``scene``.
 
     Parameters
@@ -102,12 +103,49 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         Sample points per patch (and visibility rays per pair).
     visibility : bool
         Trace shadow rays between the sample points (off: the unoccluded form factor).
+    engine : optional
+        A distributed engine (:func:`raytrace.parallel.engine_for`): the pairs are computed on its
+        workers in blocks of rows (:func:`form_factor_block`) and put together here, identical to
+        computing them here (each entry is written by one pair, the same kernel).
     """
     if method not in METHODS:
         raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
     if samples < 1:
         raise ValueError("samples must be at least 1")
+    if engine is not None:
+        n = pt.count
+        rows = max(1, -(-n // (4 * max(1, engine.info().get("workers", 1)))))
+        blocks = [(r * n, min(r + rows, n) * n) for r in range(0, n, rows)]
+        shared = {"key": uuid.uuid4().hex, "scene": scene, "pt": pt, "method": method, "samples": samples,
+                  "visibility": visibility, "seed": seed, "device": accel.device if accel is not None else None}
+        F = np.zeros(n * n, np.float32)
+        for part in engine.map(form_factor_block, shared, blocks):
+            F += part   # each entry is written by one block, the others hold 0 there
+        return reciprocal_completion(F.astype(np.float64).reshape(n, n), pt.area)
     accel = accel or Accel(scene)
+    F = _pairs(scene, pt, method, samples, accel, visibility, seed, 0, pt.count ** 2, progress)
+    return reciprocal_completion(F.numpy().astype(np.float64).reshape(pt.count, pt.count), pt.area)
+
+
+#: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
+_block_cache: dict = {}
+
+
+def form_factor_block(shared: dict, block) -> np.ndarray:
+    """The (P·P,) float32 form factors written by pairs ``block`` = [start, stop) of the bake
+    ``shared`` describes (0 elsewhere); runs on a worker, which builds its BVH once per bake."""
+    key = shared["key"]
+    if key not in _block_cache:
+        _block_cache.clear()
+        _block_cache[key] = Accel(shared["scene"], shared["device"])
+    start, stop = block
+    F = _pairs(shared["scene"], shared["pt"], shared["method"], shared["samples"], _block_cache[key],
+               shared["visibility"], shared["seed"], start, stop, False)
+    return F.numpy()
+
+
+def _pairs(scene, pt, method, samples, accel, visibility, seed, start, stop, progress):
+    """The kernel's (P·P,) float32 form factors of pairs [start, stop) (0 where none of them wrote)."""
     dev = accel.device
     n = pt.count
     pts = sample_points(pt, samples, seed)
@@ -118,18 +156,18 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     areas = wp.array(pt.area.astype(np.float32), dtype=float, device=dev)
     F = wp.zeros(n * n, dtype=float, device=dev)
     vis = int(visibility)
-    bar = Progress("form factors", n * n, enabled=progress, unit=" pairs")
+    bar = Progress("form factors", stop - start, enabled=progress, unit=" pairs")
     if method == "analytic":
         def inputs(off, cnt):
-            return [accel.bvh, corners, normals, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, corners, normals, points, accel.extent, n, start + off, vis, F]
         kernel = analytic_kernel
     else:
         def inputs(off, cnt):
-            return [accel.bvh, normals, areas, points, accel.extent, n, off, vis, F]
+            return [accel.bvh, normals, areas, points, accel.extent, n, start + off, vis, F]
         kernel = montecarlo_kernel
-    launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
+    launch_chunked(kernel, stop - start, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
     bar.close()
-    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area)
+    return F
 
 
 def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO):

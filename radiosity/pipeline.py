@@ -18,6 +18,7 @@ from raytrace.scene.loading import load_scene
 
 from radiosity import solver as solver_mod
 from radiosity import clustered
+from raytrace.parallel import engine_for
 from radiosity.form_factors import ScenePatches, compute_form_factors, sample_points, scene_patches
 from radiosity.openness import openness
 
@@ -90,14 +91,15 @@ def _plan(scene, max_patch_area, method, objects, matrix):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed):
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, engine=None):
     """The form factors of :func:`_plan`'s patches; returns ``(F, seconds)``."""
     t0 = time.perf_counter()
     if kind == "clustered":
         F = clustered.compute(pt, sample_points(pt, samples, seed), sample_points(pt.clusters, samples, seed + 1),
                               accel, progress=progress, scene=scene)
     else:
-        F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed)
+        F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
+                                 engine=engine)
     return F, time.perf_counter() - t0
 
 
@@ -240,7 +242,7 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
           tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None,
-          matrix="auto") -> RadiositySolution:
+          matrix="auto", cluster=None) -> RadiositySolution:
     """Solve the radiosity of ``scene``.
 
     Parameters
@@ -260,6 +262,10 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         How form factors are stored (:func:`form_factors`). The clustered operator is solved with
         Jacobi whatever ``solver`` says (the others need the dense matrix); ``stats["notes"]``
         says so.
+    cluster : optional
+        A distributed engine or its spec (``raytrace render --cluster``'s; :mod:`raytrace.tools.cluster`):
+        the dense form factors are computed on its workers in blocks of rows and the solve runs
+        here (the same matrix as computed here). The clustered operator is computed here.
 
     Returns
     -------
@@ -288,7 +294,12 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     check_emission(scene, objects)
     pt, kind = _plan(scene, max_patch_area, method, objects, matrix)
     accel = Accel(scene, device)
-    F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed)
+    engine = None if cluster is None or kind != "dense" else engine_for(cluster)
+    try:
+        F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, engine)
+    finally:
+        if engine is not None and engine is not cluster:
+            engine.close()
     dense = isinstance(F, np.ndarray)
     # solve for the visible part of each patch (radiosity.openness): area o·A, form factors F/o
     share = openness(scene, accel, sample_points(pt, samples, seed), pt.normal)

@@ -14,7 +14,7 @@ import sys
 import radiosity
 from radiosity.tools import bench, study, viewer
 from raytrace.scene.model import shipped_scene
-from raytrace.tools import cli_args
+from raytrace.tools import cli_args, cluster  # noqa: F401 (cluster: the --cluster engine)
 
 DEFAULT_SCENE = "cornell_box_classic.toml"
 EXIT_NOT_CONVERGED = 3
@@ -50,6 +50,7 @@ def _parser():
     cli_args.add_seed(b, "random seed of the form-factor sample points (default 0)")
     cli_args.add_device(b)
     cli_args.add_threads(b)
+    cli_args.add_cluster(b, "compute the form factors on Dask, in blocks of rows (the solve runs here)")
     cli_args.add_stats(b, "write timings, residuals and energy figures as JSON")
     cli_args.add_quiet(b)
     cli_args.add_quality_args(b)

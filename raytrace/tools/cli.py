@@ -62,9 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--frames", metavar="A:B",
                     help="render frames A to B-1 of the scene's camera path ([[camera.keys]]; frame i at time "
                          "i / [camera] fps) to OUTPUT.format(i), e.g. -o frame_{:04d}.png (default: one still)")
-    sp.add_argument("--cluster", metavar="SPEC",
-                    help="run the render's tiles (or frames) on Dask: local (a worker process per core), local:N, "
-                         "or tcp://HOST:PORT (a running scheduler); needs warplight[cluster] (default: this process)")
+    cli_args.add_cluster(sp, "run the render's tiles (or frames) on Dask")
     sp.add_argument("--tile", type=int, metavar="N",
                     help="tile side in pixels of a split render (default: 64 with --cluster; frames are one task each)")
     g = r.add_argument_group("radiosity pass", "the bake's own settings, with --effect radiosity=on (or a scene "

@@ -117,6 +117,12 @@ def add_threads(parser):
                              "else every core this process may use; no effect on CUDA)")
 
 
+def add_cluster(parser, help: str):
+    parser.add_argument("--cluster", metavar="SPEC", help=help + "; SPEC: local (a worker process per core), "
+                        "local:N, or tcp://HOST:PORT (a running scheduler); needs warplight[cluster] "
+                        "(default: this process)")
+
+
 def printer(quiet: bool):
     """``print``, or a function that prints nothing with ``-q``."""
     return (lambda *a, **k: None) if quiet else print

@@ -130,3 +130,14 @@ def test_an_unreachable_scheduler_is_one_line_and_status_2(monkeypatch, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot reach the scheduler" in err[0]
     assert not list(tmp_path.iterdir())
+
+
+def test_a_bake_with_its_form_factors_on_the_cluster_equals_the_local_bake(engine, tmp_path):
+    import radiosity
+    scene = shipped_scene("cornell_box_classic.toml")
+    a = radiosity.solve(scene, max_patch_area=20000, matrix="dense")
+    b = radiosity.solve(scene, max_patch_area=20000, matrix="dense", cluster=engine)
+    assert np.abs(np.asarray(a.B) - np.asarray(b.B)).max() <= 1e-12
+    radiosity.bake(scene, tmp_path / "local.ply", max_patch_area=20000)
+    radiosity.bake(scene, tmp_path / "cluster.ply", max_patch_area=20000, cluster=engine)
+    assert (tmp_path / "local.ply").read_bytes() == (tmp_path / "cluster.ply").read_bytes()
