@@ -214,9 +214,10 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
 def render_pass(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
                 max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
                 seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
-                gather: int | None = None, crop=None) -> RenderResult:
+                gather: int | None = None, crop=None, plan=None) -> RenderResult:
     """One Whitted render of ``scene`` (:func:`render` without the choice and the files): the
-    parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels."""
+    parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels;
+    ``plan``, the effect plan of these settings when the caller has it (a split render's pieces share one)."""
     t_start = time.perf_counter()
     init_warp()
     scene = load_scene(scene)
@@ -236,9 +237,10 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     device = accel.device
     build_s = time.perf_counter() - t0
 
-    plan = effects_mod.plan(scene, spp, max_depth, cutoff, effects)
-    for w in plan.warnings:
-        print(f"warning: {w}", file=sys.stderr)
+    if plan is None:
+        plan = effects_mod.plan(scene, spp, max_depth, cutoff, effects)
+        for w in plan.warnings:
+            print(f"warning: {w}", file=sys.stderr)
     if plan.decisions["radiosity"].on:
         raise ValueError("the radiosity effect is a two-pass render (a radiosity solve, then this render): "
                          "call radiosity.render(scene, ...), which `raytrace render --effect radiosity=on` uses")
@@ -302,7 +304,9 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     }
     if crop is not None:
         stats["crop"] = [x0, y0, x1, y1]
-    return RenderResult(img, stats)
+    result = RenderResult(img, stats)
+    result.plan = plan   # not a field: for a split render's next pieces (raytrace.render.split)
+    return result
 
 
 

@@ -95,14 +95,18 @@ def render_task(shared: dict, item):
     if key not in _worker_cache:
         _worker_cache.clear()
         scene = shared["scene"]
-        _worker_cache[key] = (scene, shared.get("accel") or Accel(scene, shared["kwargs"]["device"]))
-    scene, accel = _worker_cache[key]
+        _worker_cache[key] = (scene, shared.get("accel") or Accel(scene, shared["kwargs"]["device"]), None)
+    scene, accel, plan = _worker_cache[key]
     cam = shared["cameras"][frame]
     if cam is not scene.camera:
         scene = dataclasses.replace(scene, camera=cam)
     t0 = time.perf_counter()
     with parallel.using_threads(shared.get("threads")):
-        res = shared["render_pass"](scene, **shared["kwargs"], accel=accel, crop=crop)
+        # the effect plan (tens of ms on a large scene, camera-independent) is made by the first piece
+        res = shared["render_pass"](scene, **shared["kwargs"], accel=accel, crop=crop, plan=plan)
+    if plan is None:
+        _worker_cache[key] = (_worker_cache[key][0], accel, res.plan)
+    res.__dict__.pop("plan", None)   # not sent back
     res.stats["task_s"] = time.perf_counter() - t0
     return item, res
 
