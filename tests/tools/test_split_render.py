@@ -112,6 +112,17 @@ def test_tiles_on_a_local_cluster_are_bit_identical(engine, whole, tmp_path):
     assert r.stats["cluster"]["workers"] == 2 and r.stats["cluster"]["tasks"] == 6
 
 
+def test_frames_on_a_local_cluster_equal_the_frames_here(engine, tmp_path):
+    text = open(shipped_scene("spheres.toml")).read().replace("fov = 40\n", "fov = 40\nfps = 4\n", 1) + ANIM
+    (tmp_path / "anim.toml").write_text(text)
+    sc = raytrace.load_scene(str(tmp_path / "anim.toml"))
+    here = raytrace.render(sc, width=16, height=12, spp=1, frames="1:4:2", out=tmp_path / "h_{}.npy")
+    there = raytrace.render(sc, width=16, height=12, spp=1, frames="1:4:2", out=tmp_path / "c_{}.npy", cluster=engine)
+    assert there.stats["cluster"]["tasks"] == 2 and np.array_equal(here.image, there.image)
+    for f in (1, 3):
+        assert np.array_equal(np.load(tmp_path / f"h_{f}.npy"), np.load(tmp_path / f"c_{f}.npy"))
+
+
 def test_a_killed_worker_has_its_tile_run_elsewhere(engine, whole, tmp_path):
     from raytrace.tools.cluster import _KillOnce
     marker = tmp_path / "killed"
