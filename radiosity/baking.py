@@ -32,7 +32,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
          matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
          preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
          target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
-         progress: bool = False, threads: int | None = None) -> dict:
+         progress: bool = False, threads: int | None = None, cluster=None) -> dict:
     """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
 
     Parameters
@@ -69,6 +69,10 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     threads : int, optional
         CPU threads for this call (default: WARPLIGHT_THREADS, else every core;
         :func:`raytrace.parallel.worker_count`).
+    cluster : optional
+        Compute the form factors on a Dask cluster ("local:N", "tcp://HOST:PORT" with
+        :mod:`raytrace.tools.cluster` imported, or an engine); the solve runs here
+        (:func:`radiosity.solve`).
 
     Returns
     -------
@@ -80,11 +84,13 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     """
     with using_threads(threads):
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
-                     tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress)
+                     tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
+                     cluster)
 
 
 def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure, tonemap,
-          preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress) -> dict:
+          preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
+          cluster=None) -> dict:
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene)
     out = os.fspath(out)
@@ -109,7 +115,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     exposure = scene.render["exposure"] if exposure is None else float(exposure)
     # mirrors and glass block light but take no part in the diffuse exchange (as in the two-pass render)
     sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
-                matrix=matrix, seed=seed, objects=diffuse_objects(scene), **settings)
+                matrix=matrix, seed=seed, objects=diffuse_objects(scene), cluster=cluster, **settings)
     pt, st = sol.patches, sol.stats
     if progress:
         for note in st["notes"]:

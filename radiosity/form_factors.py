@@ -8,6 +8,7 @@ F[i, j] is the fraction of the energy leaving patch i that arrives at patch j.
 """
 from __future__ import annotations
 
+import uuid
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,7 +93,8 @@ def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
 def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samples: int = 4,
                          accel: Accel | None = None, visibility: bool = True, progress: bool = False,
                          seed: int = 0, points: np.ndarray | None = None,
-                         targets: np.ndarray | None = None, areas: np.ndarray | None = None) -> np.ndarray:
+                         targets: np.ndarray | None = None, areas: np.ndarray | None = None,
+                         engine=None) -> np.ndarray:
     """Dense (P, P) float64 form factors between the patches of ``scene``.
 
     Parameters
@@ -118,33 +120,75 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         o·A of :func:`radiosity.openness.open_points` measured worse on a cube standing in a
         closed room: rows 0.951 … 1.037 against 0.993 … 1.004). Analytic only: Monte Carlo rows
         are kept as shot, so they sum to 1 in a closed scene.
+    engine : optional
+        A distributed engine (:func:`raytrace.parallel.engine_for`): the analytic pairs are
+        computed on its workers in blocks of rows (:func:`form_factor_block`) and put together
+        here, identical to computing them here (each entry is written by one pair, the same
+        kernel). Monte Carlo shooting runs here.
     """
     if method not in METHODS:
         raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
     if samples < 1:
         raise ValueError("samples must be at least 1")
+    pts = sample_points(pt, samples, seed) if points is None else np.asarray(points, np.float64)
+    tgts = pts if targets is None else np.asarray(targets, np.float64)
+    weights = pt.area if areas is None else areas
+    n = pt.count
+    if method == "montecarlo" and visibility:
+        return shoot_form_factors(scene, pt, pts, accel or Accel(scene), seed, progress)
+    # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
+    if engine is not None:
+        rows = max(1, -(-n // (4 * max(1, engine.info().get("workers", 1)))))
+        blocks = [(r * n, min(r + rows, n) * n) for r in range(0, n, rows)]
+        shared = {"key": uuid.uuid4().hex, "scene": scene, "pt": pt, "points": pts, "targets": tgts,
+                  "visibility": visibility, "device": accel.device if accel is not None else None}
+        F = np.zeros(n * n, np.float32)
+        for part in engine.map(form_factor_block, shared, blocks):
+            F += part   # each entry is written by one block, the others hold 0 there
+        return reciprocal_completion(F.astype(np.float64).reshape(n, n), weights)
     accel = accel or Accel(scene)
+    F = _pairs(pt, pts, tgts, accel, visibility, 0, n * n, progress)
+    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights)
+
+
+#: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
+_block_cache: dict = {}
+
+
+def form_factor_block(shared: dict, block) -> np.ndarray:
+    """The (P·P,) float32 form factors written by pairs ``block`` = [start, stop) of the bake
+    ``shared`` describes (0 elsewhere); runs on a worker, which builds its BVH once per bake."""
+    key = shared["key"]
+    if key not in _block_cache:
+        _block_cache.clear()
+        _block_cache[key] = Accel(shared["scene"], shared["device"])
+    start, stop = block
+    F = _pairs(shared["pt"], shared["points"], shared["targets"], _block_cache[key], shared["visibility"],
+               start, stop, False)
+    return F.numpy()
+
+
+def _pairs(pt, pts, targets, accel, visibility, start, stop, progress):
+    """The analytic kernel's (P·P,) float32 form factors of pairs [start, stop) (0 where none of
+    them wrote): from sample points ``pts``, visibility rays aimed at ``targets``."""
     dev = accel.device
     n = pt.count
-    pts = sample_points(pt, samples, seed) if points is None else np.asarray(points, np.float64)
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     corners = local(pt.corners)
     normals = wp.array(pt.normal.astype(np.float32), dtype=wp.vec3, device=dev)
     points = local(pts)
-    tgts = points if targets is None else local(targets)
+    tgts = local(targets)
+    sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
     F = wp.zeros(n * n, dtype=float, device=dev)
     vis = int(visibility)
-    bar = Progress("form factors", n * n, enabled=progress, unit=" pairs")
-    if method == "montecarlo" and visibility:
-        return shoot_form_factors(scene, pt, pts, accel, seed, progress)
-    sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
-    # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
+    bar = Progress("form factors", stop - start, enabled=progress, unit=" pairs")
+
     def inputs(off, cnt):
-        return [accel.bvh, corners, normals, points, tgts, sizes, n, off, vis, F]
-    kernel = analytic_kernel
-    launch_chunked(kernel, n * n, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20), on_done=bar.update)
+        return [accel.bvh, corners, normals, points, tgts, sizes, n, start + off, vis, F]
+    launch_chunked(analytic_kernel, stop - start, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20),
+                   on_done=bar.update)
     bar.close()
-    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), pt.area if areas is None else areas)
+    return F
 
 
 def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO):

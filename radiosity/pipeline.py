@@ -30,6 +30,7 @@ from raytrace.scene.loading import load_scene
 
 from radiosity import solver as solver_mod
 from radiosity import clustered
+from raytrace.parallel import engine_for
 from radiosity.form_factors import ScenePatches, compute_form_factors, patch_sizes, sample_points, scene_patches
 from radiosity.openness import in_contact, open_points
 
@@ -111,10 +112,10 @@ def _plan(scene, max_patch_area, method, objects, matrix, samples):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None):
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None, engine=None):
     """The form factors of :func:`_plan`'s patches (rays from the sample ``points``, default
-    ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``); returns
-    ``(F, seconds)``."""
+    ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``; the dense pairs on
+    a distributed ``engine`` when one is given); returns ``(F, seconds)``."""
     t0 = time.perf_counter()
     if kind == "clustered":
         F = clustered.compute(pt, sample_points(pt, samples, seed) if points is None else points,
@@ -122,7 +123,7 @@ def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=Non
                               targets=targets)
     else:
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
-                                 points=points, targets=targets)
+                                 points=points, targets=targets, engine=engine)
     return F, time.perf_counter() - t0
 
 
@@ -336,7 +337,7 @@ def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, se
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
           tol=1e-4, max_iters=10000, device=None, progress=False, seed=0, objects=None,
-          matrix="auto") -> RadiositySolution:
+          matrix="auto", cluster=None) -> RadiositySolution:
     """Solve the radiosity of ``scene``.
 
     Parameters
@@ -356,6 +357,10 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         How form factors are stored (:func:`form_factors`). The clustered operator is solved with
         Jacobi whatever ``solver`` says (the others need the dense matrix); ``stats["notes"]``
         says so.
+    cluster : optional
+        A distributed engine or its spec (``raytrace render --cluster``'s; :mod:`raytrace.tools.cluster`):
+        the dense form factors are computed on its workers in blocks of rows and the solve runs
+        here (the same matrix as computed here). The clustered operator is computed here.
 
     Returns
     -------
@@ -391,7 +396,12 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     spread = sample_points(pt, samples, seed)
     share, points = open_points(scene, accel, pt, spread, patch_sizes(pt), seed)
     area = np.where(share > 0, share, 1.0) * pt.area
-    F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread)
+    engine = None if cluster is None or kind != "dense" else engine_for(cluster)
+    try:
+        F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread, engine)
+    finally:
+        if engine is not None and engine is not cluster:
+            engine.close()
     dense = isinstance(F, np.ndarray)
     scale = (share > 0).astype(np.float64)
     if dense:

@@ -25,11 +25,12 @@ import tomllib
 import warnings
 
 import numpy as np
+from PIL import Image
 import trimesh
 
 from raytrace import limits
 from raytrace.numerics import srgb_decode
-from raytrace.scene import formats, shapes
+from raytrace.scene import camera_path, formats, shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
@@ -229,6 +230,7 @@ def _camera(t: Table) -> Camera:
         t.fail("look_at equals position", "look_at")
     if np.linalg.norm(np.cross(forward, cam.up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(cam.up):
         t.fail("up is parallel to the viewing direction", "up")
+    cam.fps, cam.keys = camera_path.parse_keys(t, cam)
     t.finish()
     return cam
 

@@ -139,3 +139,16 @@ def test_8_bit_textures_read_as_before(tmp_path):
     px = np.random.default_rng(3).integers(0, 256, (4, 4, 3)).astype(np.uint8)
     Image.fromarray(px).save(tmp_path / "t8.png")
     assert np.array_equal(read_image(tmp_path / "t8.png"), px / 255.0)
+
+
+def test_png_environment_map_loads_sRGB_decoded(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    import raytrace
+    Image.fromarray(np.full((8, 16, 3), 188, np.uint8)).save(tmp_path / "env.png")
+    sc = raytrace.load_scene({"environment": "env.png", "camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
+                              "materials": {"m": {"kd": 0.5}}, "objects": [{"type": "quad", "material": "m"}]},
+                             base_dir=str(tmp_path))
+    assert sc.environment.shape == (8, 16, 3)
+    assert np.allclose(sc.environment, ((188 / 255 + 0.055) / 1.055) ** 2.4, rtol=1e-6)
