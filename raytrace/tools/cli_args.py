@@ -88,7 +88,7 @@ def finish(parser: argparse.ArgumentParser, exits: dict[str, dict[int, str]] | N
 
 
 def add_scene(parser, default: str):
-    parser.add_argument("scene", nargs="?", help=f"scene file (.toml); default: the shipped {default}")
+    parser.add_argument("scene", nargs="?", help=f"scene file (.toml, .glb, .gltf or .obj); default: the shipped {default}")
 
 
 def add_output(parser, help: str):
