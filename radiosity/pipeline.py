@@ -4,7 +4,7 @@ Units: a material's ``emission`` is radiance L; a Lambertian emitter's exitance 
 radiosity B (exitance, per RGB channel) is what the solver returns. The radiance a camera sees on a
 Lambertian patch is B/π. Reflectance ρ is the material's diffuse colour ``kd``.
 
-Point, spot and directional lights feed the exchange too (:func:`punctual_irradiance`): H_i is a
+Point, spot and directional lights feed the exchange too (:func:`radiosity.punctual.punctual_irradiance`): H_i is a
 patch's direct irradiance from them (point and spot ``intensity`` a radiant intensity I, irradiance
 I·cos θ/d²; directional an irradiance), averaged over its sample points with a shadow ray from
 each, and a patch lit by H reflects ρ·H. The system solved is
@@ -24,15 +24,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from raytrace import limits
-from raytrace.accel.accel import Accel, occluded, trace
-from raytrace.numerics import SHADOW_END_REL, offset_points, radiosity_offset_points
+from raytrace.accel.accel import Accel
+from raytrace.parallel import engine_for
 from raytrace.scene.loading import load_scene
 
-from radiosity import solver as solver_mod
 from radiosity import clustered
-from raytrace.parallel import engine_for
+from radiosity import solver as solver_mod
+from radiosity.balance import balance_warnings, escape_fraction, reciprocity_total
 from radiosity.form_factors import ScenePatches, compute_form_factors, patch_sizes, sample_points, scene_patches
-from radiosity.openness import in_contact, open_points
+from radiosity.openness import open_points
+from radiosity.punctual import punctual_irradiance
 
 SOLVERS = ("direct", "jacobi", "gauss-seidel", "progressive")
 
@@ -197,142 +198,12 @@ def check_emission(scene, objects=None) -> None:
                      "light: radiosity needs a surface whose material has emission > 0 (an area light) or a light")
 
 
-def punctual_irradiance(scene, accel: Accel, points: np.ndarray, normals: np.ndarray,
-                        share: np.ndarray | None = None) -> np.ndarray:
-    """(P, 3) direct irradiance of each patch from the scene's point, spot and directional lights.
-
-    ``points`` (P, s, 3) are the patches' sample points (:func:`radiosity.form_factors.sample_points`),
-    ``normals`` (P, 3) their (one-sided) normals. At each point: I·cos θ/d² for a point or spot light
-    (I/1 with ``falloff = "none"``; a spot weighted by the renderer's smoothstep between its cones),
-    I·cos θ for a directional one, 0 where cos θ ≤ 0 or a shadow ray (``raytrace.occluded``, from the
-    point lifted off the patch as the renderer lifts its shadow rays, to just short of the light)
-    finds geometry. The mean is over the patch's visible sample points (``share``: its openness,
-    :mod:`radiosity.openness`; buried points are in shadow anyway), as B is the visible part's.
-    """
-    P, s = points.shape[:2]
-    H = np.zeros((P, 3))
-    lights = [lt for lt in scene.lights if lt.kind != "area" and np.any(np.asarray(lt.intensity) > 0)]
-    if not lights or P == 0:
-        return H
-    nrm = np.repeat(normals / np.linalg.norm(normals, axis=1, keepdims=True), s, axis=0)
-    p = points.reshape(-1, 3)
-    o = offset_points(p - accel.center, nrm, accel.extent) + accel.center
-    for lt in lights:
-        inten = np.asarray(lt.intensity, np.float64).reshape(-1)
-        inten = np.broadcast_to(inten, (3,)) if inten.size == 1 else inten
-        if lt.kind == "directional":
-            d = -np.asarray(lt.direction, np.float64)
-            d = np.broadcast_to(d / np.linalg.norm(d), p.shape)
-            dist = np.full(len(p), np.inf)
-            scale = np.ones(len(p))
-        else:
-            to = np.asarray(lt.position, np.float64) - p
-            dist = np.linalg.norm(to, axis=1)
-            d = to / np.maximum(dist, 1e-30)[:, None]
-            scale = 1.0 / np.maximum(dist ** 2, 1e-30) if lt.falloff == "inverse_square" else np.ones(len(p))
-            if lt.kind == "spot":
-                axis = np.asarray(lt.direction, np.float64)
-                c = -(d @ (axis / np.linalg.norm(axis)))
-                lo, hi = np.cos(np.radians(lt.outer_deg)), np.cos(np.radians(lt.inner_deg))
-                if hi - lo > 1e-6:
-                    t = np.clip((c - lo) / (hi - lo), 0.0, 1.0)
-                    scale = scale * t * t * (3.0 - 2.0 * t)
-                else:
-                    scale = np.where(c < lo, 0.0, scale)
-        cos = np.einsum("ij,ij->i", nrm, d)
-        lit = (cos > 0) & (scale > 0)
-        idx = np.flatnonzero(lit)
-        if idx.size:
-            tmax = dist[idx] * (1.0 - SHADOW_END_REL)
-            blocked = occluded(scene, o[idx], np.ascontiguousarray(d[idx]), tmax, accel=accel)
-            lit[idx[blocked]] = False
-        e = np.where(lit, cos * scale, 0.0)
-        H += e.reshape(P, s).sum(axis=1)[:, None] * inten[None, :]
-    seen = s * (np.ones(P) if share is None else share)
-    return np.where(seen[:, None] > 0, H / np.maximum(seen, 1e-300)[:, None], 0.0)
-
-
-#: a solve whose energy balance (``stats["energy_relative_error"]``) is off by more than this
-#: share of the emitted power, or, in a closed scene, a form-factor row sum differs from 1 by more,
-#: says so in ``stats["warnings"]`` and one line on stderr. Sound bakes stay well inside: the
-#: default Cornell box 0.4 %, its coarsest settings (136 patches, 1 sample) 2.7 %; a closed box with
-#: a block inside at 204 patches and 1 sample 1.5 % (rows 3.4 %). (Single rows of an open scene
-#: are not judged: Monte Carlo form factors with 1 sample reach 1.09 on the Cornell box while its
-#: balance is within 0.12 %.)
-BALANCE_TOLERANCE = 0.05
-
-
-def balance_warnings(stats: dict, rows: np.ndarray, share: np.ndarray) -> list[str]:
-    """The warnings for an energy balance or form-factor row sums off by more than
-    :data:`BALANCE_TOLERANCE` (see there); at most one line."""
-    tol = BALANCE_TOLERANCE
-    seen = rows[share > 0]          # buried patches take no part (their rows are 0)
-    problems = []
-    emitted = np.asarray(stats["power_emitted"])
-    kept = np.asarray(stats["power_absorbed"]) + np.asarray(stats["power_escaped"])
-    if stats["energy_relative_error"] > tol:
-        c = int(np.argmax(np.abs(emitted - kept) / np.maximum(emitted, 1e-300)))
-        off = kept[c] / max(emitted[c], 1e-300) - 1
-        problems.append(f"absorbed + escaped power differs from the emitted by {off:+.1%} (channel {'RGB'[c]})")
-    if stats["closed"] and seen.size and np.abs(seen - 1).max() > tol:
-        problems.append(f"the scene is closed but its form-factor rows sum to {seen.min():.3f} … {seen.max():.3f}")
-    if not problems:
-        return []
-    hint = "" if stats["converged"] else "the solve did not converge; "
-    return [f"energy balance off beyond {tol:.0%}: {'; '.join(problems)} ({hint}more --samples or a smaller "
-            "--max-patch-area give more accurate form factors)"]
-
-
 def physical_memory() -> int:
     """Bytes of RAM (inf where the system does not say)."""
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
         return 1 << 62
-
-
-def reciprocity_total(F, areas) -> float:
-    """Σ|A_i·F_ij − A_j·F_ji| / Σ A_i·F_ij: the share of exchanged energy that violates reciprocity."""
-    G = areas[:, None] * F
-    return float(np.abs(G - G.T).sum() / max(G.sum(), 1e-300))
-
-
-def escape_fraction(scene, accel: Accel, pt: ScenePatches, rays: int = 20000, seed: int = 1,
-                    share: np.ndarray | None = None) -> float:
-    """Share of the power a uniformly emitting scene sends out of it (0: closed).
-
-    Monte Carlo estimate of ``Σ_i A_i (1 − Σ_j F_ij) / Σ_i A_i`` with ``rays`` rays: each starts at a
-    point uniform over the patches' area (a patch with probability ∝ area, then a uniform point on
-    the triangle) and leaves in a cosine-distributed direction about the normal (Lambertian
-    emission: ``n`` plus a uniform unit vector, normalised), and counts if it hits nothing.
-    Its standard error is ``sqrt(f (1 − f) / rays)``. With ``share`` (each patch's openness) the
-    patches are drawn ∝ share·A, and a ray that misses does not count when its start is covered
-    (:func:`radiosity.openness.in_contact`: a cube's bottom on the floor, whose rays start below it).
-    Rays start off the surface by the radiosity offset (``numerics.RADIOSITY_OFFSET_REL``).
-    """
-    rng = np.random.default_rng(seed)
-    weight = pt.area if share is None else pt.area * share
-    if weight.sum() <= 0:
-        return 0.0
-    cum = np.cumsum(weight)
-    idx = np.minimum(np.searchsorted(cum, rng.random(rays) * cum[-1], side="right"), pt.count - 1)
-    # a uniform point on each chosen triangle
-    r1, r2 = np.sqrt(rng.random(rays))[:, None], rng.random(rays)[:, None]
-    c = pt.corners[idx]
-    p = (1 - r1) * c[:, 0] + r1 * (1 - r2) * c[:, 1] + r1 * r2 * c[:, 2]
-    # cosine-distributed about the normal: n + (uniform on the unit sphere), normalised
-    n = pt.normal[idx]
-    u = rng.normal(size=(rays, 3))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    d = n + u
-    length = np.linalg.norm(d, axis=1, keepdims=True)
-    d = np.where(length > 1e-6, d / np.maximum(length, 1e-300), n)
-    size = patch_sizes(pt)[idx]
-    o = radiosity_offset_points(p - accel.center, n, size) + accel.center
-    miss = trace(scene, o, d, accel=accel)["triangle"] < 0
-    if share is not None and miss.any():
-        miss[miss] = ~in_contact(accel, p[miss], n[miss], size[miss])
-    return float(miss.mean())
 
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
@@ -372,7 +243,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         punctual_lights, objects (per object name: visible area and mean
         B), matrix, clusters, form_factor_mib, notes, buried_patches and partly_buried_patches
         (``radiosity.openness``: B is the radiosity of each patch's visible part), and warnings
-        (:func:`balance_warnings`: an energy balance or row sums off by more than
+        (:func:`radiosity.balance.balance_warnings`: an energy balance or row sums off by more than
         :data:`BALANCE_TOLERANCE`; each is also printed to stderr as one line).
 
     Raises

@@ -13,7 +13,7 @@ import trimesh
 import radiosity
 from radiosity import analytic
 from radiosity.form_factors import sample_points
-from radiosity.pipeline import reciprocity_total
+from radiosity.balance import reciprocity_total
 from raytrace.scene.model import shipped_scene
 from raytrace.scene.loading import load_scene
 

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 import radiosity
-from radiosity import analytic, pipeline
+from radiosity import analytic, balance, pipeline
 from radiosity.form_factors import scene_patches
 from radiosity.tools.cli import main
 from raytrace.accel.accel import Accel
@@ -127,7 +127,7 @@ def test_too_many_triangles_asks_for_a_coarser_mesh(monkeypatch, no_work, subdiv
 
 def escape(scene, area, rays, seed=1):
     scene = load_scene(scene)
-    return pipeline.escape_fraction(scene, Accel(scene, "cpu"), scene_patches(scene, area, None), rays=rays, seed=seed)
+    return balance.escape_fraction(scene, Accel(scene, "cpu"), scene_patches(scene, area, None), rays=rays, seed=seed)
 
 
 def test_escape_fraction_of_facing_squares_is_one_minus_the_form_factor():
@@ -154,7 +154,7 @@ def test_energy_balance_off_is_one_warning_line(monkeypatch, capsys):
     monkeypatch.setattr(pipeline, "compute_form_factors", lambda *a, **k: 1.1 * real(*a, **k))
     sol = radiosity.solve(inward_box(kd=0.5, emission=1.0), max_patch_area=0.1)
     w = sol.stats["warnings"]
-    assert sol.stats["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
+    assert sol.stats["energy_relative_error"] > balance.BALANCE_TOLERANCE
     assert len(w) == 1 and "energy balance off beyond 5%" in w[0] and "rows sum to 1.100 … 1.100" in w[0]
     err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
     assert err == [f"radiosity: warning: {w[0]}"]
@@ -164,7 +164,7 @@ def test_energy_balance_off_is_one_warning_line(monkeypatch, capsys):
                                       (shipped_scene("cornell_box_classic.toml"), {"max_patch_area": 20000})])
 def test_sound_bakes_have_no_warning(scene, kw, capsys):
     sol = radiosity.solve(scene, **kw)
-    assert sol.stats["warnings"] == [] and sol.stats["energy_relative_error"] < pipeline.BALANCE_TOLERANCE
+    assert sol.stats["warnings"] == [] and sol.stats["energy_relative_error"] < balance.BALANCE_TOLERANCE
     assert "warning" not in capsys.readouterr().err
 
 
@@ -174,6 +174,6 @@ def test_open_scene_energy_off_is_one_warning_line(monkeypatch):
     monkeypatch.setattr(pipeline, "compute_form_factors", lambda *a, **k: 1.3 * real(*a, **k))
     sol = radiosity.solve(shipped_scene("cornell_box_classic.toml"), max_patch_area=20000)
     s = sol.stats
-    assert not s["closed"] and s["energy_relative_error"] > pipeline.BALANCE_TOLERANCE
+    assert not s["closed"] and s["energy_relative_error"] > balance.BALANCE_TOLERANCE
     assert len(s["warnings"]) == 1 and "absorbed + escaped power differs from the emitted by +" in s["warnings"][0]
     assert "rows" not in s["warnings"][0]

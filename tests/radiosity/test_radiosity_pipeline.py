@@ -90,7 +90,7 @@ def test_white_furnace(rho):
 
 
 def test_reciprocity_improves_with_samples():
-    from radiosity.pipeline import reciprocity_total
+    from radiosity.balance import reciprocity_total
     from radiosity.solver import reciprocity_error
     errs = []
     for samples in (1, 16):
