@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from PIL import Image
 import warp as wp
 
 from raytrace.render import effects as effects_mod
@@ -25,7 +26,7 @@ from raytrace.parallel import chunk_size, launch_chunked, load_kernel, using_thr
 from raytrace.progress import Progress
 from raytrace.render.device_scene import lights_table, materials_table, texture_table
 from raytrace.render.split import check_crop, render_split
-from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, write_json
+from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, to_8bit, write_json
 from raytrace.scene.loading import load_scene
 from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
 
@@ -34,6 +35,23 @@ from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
 class RenderResult:
     image: np.ndarray                 # (height, width, 3) float32 linear radiance
     stats: dict = field(default_factory=dict)
+
+    def _exposure(self, exposure):
+        return float(self.stats.get("exposure", 0.0) if exposure is None else exposure)
+
+    def save(self, path, exposure: float | None = None) -> None:
+        """Write the image as ``raytrace render -o PATH`` does for that extension (``.png`` 8-bit
+        sRGB after ``exposure`` stops, default the render's; ``.hdr``, ``.npy``, ``.exr`` linear),
+        atomically."""
+        missing = missing_writer(os.path.splitext(os.fspath(path))[1])
+        if missing:
+            raise ValueError(missing)
+        save_image(os.fspath(path), self.image, self._exposure(exposure))
+
+    def to_pil(self, exposure: float | None = None):
+        """The display image (8-bit sRGB after ``exposure`` stops, default the render's) as a
+        ``PIL.Image``."""
+        return Image.fromarray(to_8bit(self.image, self._exposure(exposure)))
 
 
 def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
