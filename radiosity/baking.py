@@ -32,7 +32,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
          matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
          preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
          target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
-         progress: bool = False, threads: int | None = None, cluster=None) -> dict:
+         progress: bool = False, threads: int | None = None, cluster=None, camera: str | int | None = None) -> dict:
     """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
 
     Parameters
@@ -85,14 +85,14 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     with using_threads(threads):
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
                      tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
-                     cluster)
+                     cluster, camera)
 
 
 def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure, tonemap,
           preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
-          cluster=None) -> dict:
+          cluster=None, camera=None) -> dict:
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
-    scene = load_scene(scene)
+    scene = load_scene(scene, camera=camera)
     out = os.fspath(out)
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")

@@ -175,7 +175,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
            max_patch_area: float | None = None, form_factors: str | None = None,
            samples: int | None = None, crop=None, frames=None, cluster=None,
-           tile: int | None = None) -> RenderResult:
+           tile: int | None = None, camera: str | int | None = None) -> RenderResult:
     """Render ``scene`` with indirect diffuse light: solve its radiosity, then render the bake.
 
     Takes :func:`raytrace.render`'s keywords, with the same meaning (``effects`` may name
@@ -199,7 +199,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     with using_threads(threads):
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
                              hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                             progress=progress, light_samples=light_samples)
+                             progress=progress, light_samples=light_samples, camera=camera)
         device = device or default_device()
         n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
         baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather,

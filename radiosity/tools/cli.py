@@ -28,6 +28,7 @@ def _parser():
                                    "BVH), solve B = E + ρ·H + ρ·F·B per RGB channel (H: direct irradiance from point, spot and directional lights) and write a mesh with vertex colours: "
                                    "radiosity.bake(scene, out, ...), each option its keyword of the same name.")
     cli_args.add_scene(b, DEFAULT_SCENE)
+    cli_args.add_camera(b)
     cli_args.add_output(b, "baked mesh: .glb, .gltf (metres, linear COLOR_0) or .ply (an .npz with the radiance "
                            "goes beside it); default: SCENE_NAME_radiosity.glb")
     b.add_argument("--max-patch-area", type=float, help="largest patch, scene units² (default: (diagonal/16)²/2)")

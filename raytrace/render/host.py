@@ -62,7 +62,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
            target_error: float | None = None, threads: int | None = None, light_samples: int | None = None,
            max_patch_area: float | None = None, form_factors: str | None = None,
            samples: int | None = None, crop=None, frames=None, cluster=None,
-           tile: int | None = None) -> RenderResult:
+           tile: int | None = None, camera: str | int | None = None) -> RenderResult:
     """Render ``scene`` with the Whitted integrator; what ``raytrace render`` does (its options are
     these keywords, by the same names).
 
@@ -120,6 +120,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         default 64; the whole frame per task with ``frames``) on a Dask cluster
         (:mod:`raytrace.tools.cluster`, which must be imported to accept a string).
 
+    camera : str | int, optional
+        A glTF scene's camera by name or index (default: its first; :func:`raytrace.load_scene`).
     Returns
     -------
     RenderResult
@@ -135,7 +137,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     with using_threads(threads):
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
                              hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                             progress=progress, light_samples=light_samples)
+                             progress=progress, light_samples=light_samples, camera=camera)
         if crop is None and frames is None and cluster is None and tile is None:
             result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
                                  progress, accel, gather)
@@ -189,11 +191,11 @@ def check_sizes(**values):
 
 def prepare_render(scene, width=None, height=None, spp=None, max_depth=None, device=None, out=None, hdr=None,
                    quality=None, time_budget=None, target_error=None, progress=False,
-                   light_samples=None) -> RenderRequest:
+                   light_samples=None, camera=None) -> RenderRequest:
     """Check a render's arguments and make its quality choice (before any kernel runs)."""
     check_sizes(width=width, height=height, spp=spp, light_samples=light_samples)
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
-    scene = load_scene(scene)
+    scene = load_scene(scene, camera=camera)
     check_image_paths(out, hdr)
     check_device(device)
     choice = None

@@ -31,6 +31,7 @@ def _parser() -> argparse.ArgumentParser:
                                    "raytrace.render(scene, ...), or radiosity.render with --effect radiosity=on; "
                                    "each option is the function's keyword of the same name.")
     cli_args.add_scene(r, DEFAULT_SCENE)
+    cli_args.add_camera(r)
     cli_args.add_output(r, "output image: .png (8-bit sRGB), .hdr, .npy or .exr (linear); "
                            "default: SCENE_NAME.png in the current folder")
     r.add_argument("--hdr", metavar="OUT.hdr", help="also write the linear radiance to this .hdr/.npy/.exr file")
@@ -75,6 +76,7 @@ def _parser() -> argparse.ArgumentParser:
 
     i = sub.add_parser("info", help="describe a scene: objects, triangles, materials, lights, bounds")
     cli_args.add_scene(i, DEFAULT_SCENE)
+    cli_args.add_camera(i)
     i.add_argument("--explain", action="store_true", help="also list every effect the renderer turns on or off, and why")
     i.add_argument("--spp", type=int, help="samples per pixel to plan for (default: the scene's)")
     i.add_argument("--max-depth", type=int, help="bounce depth to plan for (default: the scene's)")
@@ -120,7 +122,7 @@ def _render(args) -> int:
     kw = cli_args.api_kwargs(args, skip=("scene",))
     stem = os.path.splitext(os.path.basename(path))[0]
     kw["out"] = args.out or (stem + ("_{:04d}" if args.frames is not None else "") + ".png")
-    scene = raytrace.load_scene(path)
+    scene = raytrace.load_scene(path, camera=kw.pop("camera"))
     # radiosity.render is the layer above raytrace.render: the command picks it, the renderer cannot
     render = radiosity.render if radiosity_requested(scene, kw["effects"]) else raytrace.render
     s = render(scene, **kw).stats
@@ -143,7 +145,7 @@ def _merge(args) -> int:
 
 def _info(args) -> int:
     path = _scene_path(args)
-    sc = raytrace.load_scene(path)
+    sc = raytrace.load_scene(path, camera=args.camera)
     print(f"scene: {path}")
     lo, hi = sc.bounds
     print(f"bounds: min {_fmt(lo)}  max {_fmt(hi)}  (diagonal {float(((hi - lo) ** 2).sum() ** 0.5):.6g})")

@@ -91,6 +91,16 @@ def add_scene(parser, default: str):
     parser.add_argument("scene", nargs="?", help=f"scene file (.toml, .glb, .gltf or .obj); default: the shipped {default}")
 
 
+def add_camera(parser):
+    parser.add_argument("--camera", type=camera_choice, metavar="NAME|INDEX",
+                        help="a glTF scene's camera, by name or index (default: its first)")
+
+
+def camera_choice(text: str) -> str | int:
+    """``--camera``: a camera's index (digits) or its name."""
+    return int(text) if text.isdigit() else text
+
+
 def add_output(parser, help: str):
     parser.add_argument("-o", "--output", dest="out", metavar="OUTPUT", help=help)
 

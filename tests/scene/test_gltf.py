@@ -172,6 +172,32 @@ def test_perspective_and_orthographic_cameras(tmp_path):
         load(g, tmp_path, camera="nope")
 
 
+def test_camera_flag_picks_the_files_camera(tmp_path, capsys):
+    from radiosity.tools.cli import main as radiosity_main
+    from raytrace.tools.cli import main
+    g = quad_file(tmp_path)
+    g.add("cameras", {"name": "wide", "type": "perspective", "perspective": {"yfov": math.radians(60), "znear": 0.01}})
+    g.add("cameras", {"name": "plan", "type": "orthographic", "orthographic": {"xmag": 3, "ymag": 1.5, "znear": 0}})
+    g.node(camera=0, translation=[0, 0, 5])
+    g.node(camera=1, translation=[0, 0, 10])
+    path = str(g.write(tmp_path / "q.glb"))
+    assert main(["info", path, "--camera", "plan"]) == 0 and "orthographic" in capsys.readouterr().out
+    images = {}
+    for which in ("wide", "1"):
+        out = tmp_path / f"{which}.npy"
+        assert main(["render", path, "--camera", which, "-o", str(out), "--width", "16", "--height", "16",
+                     "--spp", "1", "-q"]) == 0
+        images[which] = np.load(out)
+    assert not np.array_equal(images["wide"], images["1"])   # two cameras, two views
+    assert main(["info", path, "--camera", "nope"]) == 2
+    assert "no camera named 'nope'" in capsys.readouterr().err
+    emissive = quad_file(tmp_path, material={"emissiveFactor": [1, 1, 1]})
+    emissive.add("cameras", {"name": "top", "type": "perspective", "perspective": {"yfov": 1.0, "znear": 0.01}})
+    emissive.node(camera=0, translation=[0, 0, 3])
+    p2 = str(emissive.write(tmp_path / "e.glb"))
+    assert radiosity_main(["bake", p2, "--camera", "top", "-o", str(tmp_path / "e_bake.ply"), "-q"]) == 0
+
+
 def test_punctual_lights_convert_photometric_units(tmp_path):
     g = quad_file(tmp_path)
     g.node(extensions={"KHR_lights_punctual": {"light": g.light(type="point", intensity=10 * math.pi, color=[1, 0.5, 0.5])}},
