@@ -16,22 +16,7 @@ from radiosity.form_factors import sample_points
 from radiosity.balance import reciprocity_total
 from raytrace.scene.model import shipped_scene
 from raytrace.scene.loading import load_scene
-
-CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
-
-
-def plates(*objs):
-    return {"camera": CAM, "materials": {"m": {"kd": 0.5}}, "objects": list(objs)}
-
-
-def quad(name, transforms, size=(1, 1)):
-    return {"name": name, "type": "quad", "material": "m", "size": list(size), "transforms": transforms}
-
-
-def object_ff(pt, F, a, b):
-    """Area-weighted form factor from object a to object b."""
-    ia, ib = pt.object == a, pt.object == b
-    return (pt.area[ia, None] * F[np.ix_(ia, ib)]).sum() / pt.area[ia].sum()
+from radiosity_scenes import CAM, object_ff, plates, quad
 
 
 def exchange(pt, F, a, b):

@@ -23,21 +23,7 @@ import trimesh
 import radiosity
 from radiosity import analytic
 from radiosity.form_factors import compute_form_factors, scene_patches
-
-CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
-
-
-def plates(*objs):
-    return {"camera": CAM, "materials": {"m": {"kd": 0.5}}, "objects": list(objs)}
-
-
-def quad(name, transforms, size=(1, 1)):
-    return {"name": name, "type": "quad", "material": "m", "size": list(size), "transforms": transforms}
-
-
-def object_ff(pt, F, a, b):
-    ia, ib = pt.object == a, pt.object == b
-    return (pt.area[ia, None] * F[np.ix_(ia, ib)]).sum() / pt.area[ia].sum()
+from radiosity_scenes import CAM, object_ff, plates, quad
 
 
 def mesh(name, m, material, inward=False):

@@ -11,6 +11,7 @@ import trimesh
 import radiosity
 from radiosity.analytic import furnace_radiosity
 from radiosity.solver import solve
+from radiosity_scenes import closed_reciprocal_F
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 
@@ -66,16 +67,6 @@ def test_few_emitters_high_reflectance_match_direct(box_F, rho_max):
     direct = solve(F, rho, E, method="direct").B
     q = float((rho * F.sum(axis=1)[:, None]).max())
     assert np.abs(sol.B - direct).max() <= sol.residual * E.max() / (1 - q) * (1 + 1e-6)
-
-
-def closed_reciprocal_F(n, seed=0):
-    """Closed, reciprocal F with unequal areas: F_ij = K_ij / A_i, A_i = sum_j K_ij."""
-    rng = np.random.default_rng(seed)
-    K = rng.random((n, n)) ** 4
-    K = K + K.T
-    np.fill_diagonal(K, 0.0)
-    A = K.sum(axis=1)
-    return K / A[:, None], A
 
 
 def test_row_provider_high_reflectance():

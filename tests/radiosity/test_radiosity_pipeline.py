@@ -9,25 +9,10 @@ import radiosity
 from radiosity import analytic, gltf
 from radiosity.tools.cli import main
 from raytrace.scene.model import shipped_scene
-
-CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
-
-
-def plates(*objs, mats=None):
-    return {"camera": CAM, "materials": mats or {"m": {"kd": 0.5}}, "objects": list(objs)}
-
-
-def quad(name, transforms, size=(1, 1)):
-    return {"name": name, "type": "quad", "material": "m", "size": list(size), "transforms": transforms}
+from radiosity_scenes import CAM, object_ff, plates, quad
 
 
 FACING = [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1]}]   # faces −z, 1 above
-
-
-def object_ff(pt, F, a, b):
-    """Area-weighted form factor from object a to object b."""
-    ia, ib = pt.object == a, pt.object == b
-    return (pt.area[ia, None] * F[np.ix_(ia, ib)]).sum() / pt.area[ia].sum()
 
 
 def test_parallel_plates_converge_to_closed_form():

@@ -5,6 +5,7 @@ import pytest
 
 from radiosity.analytic import furnace_radiosity, parallel_rectangles, perpendicular_rectangles
 from radiosity.solver import energy_balance, reciprocity_error, row_sum_error, solve
+from radiosity_scenes import closed_reciprocal_F
 
 METHODS = ["direct", "jacobi", "gauss-seidel", "progressive"]
 
@@ -18,16 +19,6 @@ def cube_F(normalise=True):
     if normalise:
         F /= F.sum(axis=1, keepdims=True)
     return F
-
-
-def random_closed_F(n, seed=0):
-    """Closed, reciprocal F with unequal areas: F_ij = K_ij / A_i, A_i = sum_j K_ij."""
-    rng = np.random.default_rng(seed)
-    K = rng.random((n, n)) ** 4
-    K = K + K.T
-    np.fill_diagonal(K, 0.0)
-    A = K.sum(axis=1)
-    return K / A[:, None], A
 
 
 def test_cube_form_factors_are_nearly_closed():
@@ -57,7 +48,7 @@ def test_white_furnace(method, r):
 def test_not_converged_is_reported(method):
     # 120 patches, one emitter: progressive needs more than 50 shots even with its ambient correction
     # (on the 6-face cube it converges to 1e-8 in 9)
-    F, A = random_closed_F(120, seed=1)
+    F, A = closed_reciprocal_F(120, seed=1)
     rho = np.full((120, 3), 0.999)
     E = np.zeros((120, 3))
     E[0] = 1.0
@@ -70,7 +61,7 @@ def test_not_converged_is_reported(method):
 
 @pytest.mark.parametrize("method", ["jacobi", "gauss-seidel", "progressive"])
 def test_iterative_equals_direct_and_energy_balances(method):
-    F, A = random_closed_F(120, seed=3)
+    F, A = closed_reciprocal_F(120, seed=3)
     rng = np.random.default_rng(4)
     rho = rng.uniform(0.2, 0.9, (120, 3))
     E = np.zeros((120, 3))
@@ -86,7 +77,7 @@ def test_iterative_equals_direct_and_energy_balances(method):
 
 
 def test_energy_balance_detects_wrong_solution():
-    F, A = random_closed_F(40, seed=5)
+    F, A = closed_reciprocal_F(40, seed=5)
     rho = np.full((40, 3), 0.5)
     E = np.zeros((40, 3))
     E[0] = 1.0
@@ -95,7 +86,7 @@ def test_energy_balance_detects_wrong_solution():
 
 
 def test_progressive_with_row_provider_and_no_F():
-    F, A = random_closed_F(80, seed=7)
+    F, A = closed_reciprocal_F(80, seed=7)
     rho = np.full((80, 3), 0.7)
     E = np.zeros((80, 3))
     E[3] = [5.0, 4.0, 3.0]
