@@ -133,7 +133,8 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     written = vertex_bake.write_baked_mesh(
         out, verts, faces, values, colors, vertex_bake.display_linear(values, exposure, tonemap), unit=unit,
         camera=scene.camera, aspect=scene.render["width"] / scene.render["height"], name=name,
-        extras=_gltf_extras(st, tonemap))
+        extras=_gltf_extras(st, tonemap), nodes=getattr(scene, "nodes", None), face_object=pt.object,
+        object_names=[o.name for o in scene.objects])
     st["output"] = [str(w) for w in written]
     if preview:
         res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,

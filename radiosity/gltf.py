@@ -102,7 +102,7 @@ def camera(cam, aspect: float, scale: float, vertices: np.ndarray) -> tuple[dict
     return c, node
 
 
-class _Buffer:
+class Buffer:
     """One binary buffer of 4-byte-aligned views and their accessors."""
 
     def __init__(self):
@@ -125,17 +125,14 @@ class _Buffer:
         return b"".join(self.chunks)
 
 
-def document(vertices, faces, colors_linear, radiance, normals=None, scale: float = 1.0, cam=None,
-             aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> tuple[dict, bytes]:
-    """The glTF JSON and its binary buffer (see the module's docstring). ``vertices`` in scene
-    units (written times ``scale``), ``faces`` (F, 3), ``colors_linear`` and ``radiance`` (V, 3),
-    ``normals`` (V, 3) or None (computed), ``cam`` a scene camera or None."""
-    v = np.asarray(vertices, np.float64).reshape(-1, 3) * float(scale)
-    f = np.asarray(faces, np.int64).reshape(-1, 3)
-    n = vertex_normals(v, f) if normals is None else np.asarray(normals, np.float64).reshape(-1, 3)
-    buf = _Buffer()
+def primitive(buf: Buffer, v, f, n, colors_linear, radiance) -> dict:
+    """The triangle primitive (material 0) of vertices ``v`` (V, 3) as written, faces ``f``,
+    normals ``n`` (None: computed), ``COLOR_0`` and ``_RADIANCE``, its arrays added to ``buf``."""
+    v = np.asarray(v, np.float64).reshape(-1, 3)
+    f = np.asarray(f, np.int64).reshape(-1, 3)
+    n = vertex_normals(v, f) if n is None else np.asarray(n, np.float64).reshape(-1, 3)
     index_type = (np.uint16, _UINT16) if len(v) < 65535 else (np.uint32, _UINT32)
-    prim = {
+    return {
         "attributes": {
             "POSITION": buf.add(v.astype(np.float32), _FLOAT, "VEC3", _ARRAY_BUFFER, minmax=True),
             "NORMAL": buf.add(n.astype(np.float32), _FLOAT, "VEC3", _ARRAY_BUFFER),
@@ -148,14 +145,18 @@ def document(vertices, faces, colors_linear, radiance, normals=None, scale: floa
         "material": 0,
         "mode": 4,
     }
-    nodes = [{"name": str(name), "children": [1]}, {"name": "bake", "mesh": 0}]
-    doc = {
+
+
+def skeleton(name: str, roots: list, nodes: list, meshes: list, buf: Buffer, extras: dict | None) -> dict:
+    """A glTF document around ``nodes`` and ``meshes``: the unlit white material ``baked``, one
+    scene ``name`` with the root nodes ``roots`` and the bake's ``extras``, ``buf``'s views."""
+    return {
         "asset": {"version": "2.0", "generator": "warplight radiosity bake"},
         "extensionsUsed": ["KHR_materials_unlit"],
         "scene": 0,
-        "scenes": [{"name": str(name), "nodes": [0], "extras": {"warplight": dict(extras or {})}}],
+        "scenes": [{"name": str(name), "nodes": list(roots), "extras": {"warplight": dict(extras or {})}}],
         "nodes": nodes,
-        "meshes": [{"name": "bake", "primitives": [prim]}],
+        "meshes": meshes,
         "materials": [{"name": "baked", "extensions": {"KHR_materials_unlit": {}},
                        "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0],
                                                 "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
@@ -163,6 +164,18 @@ def document(vertices, faces, colors_linear, radiance, normals=None, scale: floa
         "bufferViews": buf.views,
         "buffers": [{"byteLength": buf.length}],
     }
+
+
+def document(vertices, faces, colors_linear, radiance, normals=None, scale: float = 1.0, cam=None,
+             aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> tuple[dict, bytes]:
+    """The glTF JSON and its binary buffer (see the module's docstring). ``vertices`` in scene
+    units (written times ``scale``), ``faces`` (F, 3), ``colors_linear`` and ``radiance`` (V, 3),
+    ``normals`` (V, 3) or None (computed), ``cam`` a scene camera or None."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3) * float(scale)
+    buf = Buffer()
+    prim = primitive(buf, v, faces, normals, colors_linear, radiance)
+    nodes = [{"name": str(name), "children": [1]}, {"name": "bake", "mesh": 0}]
+    doc = skeleton(name, [0], nodes, [{"name": "bake", "primitives": [prim]}], buf, extras)
     if cam is not None:
         c, node = camera(cam, aspect, scale, v)
         doc["cameras"] = [c]

@@ -24,7 +24,7 @@ import numpy as np
 import trimesh
 
 from radiosity.solver import row_sums
-from radiosity import gltf
+from radiosity import gltf, gltf_nodes
 from raytrace.numerics import srgb_decode, srgb_encode
 from raytrace.render.film import atomic_write
 
@@ -156,7 +156,8 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_linear=None, unit: str = "m",
-                     camera=None, aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> list:
+                     camera=None, aspect: float = 1.0, name: str = "bake", extras: dict | None = None,
+                     nodes=None, face_object=None, object_names=None) -> list:
     """Write the baked mesh; returns the list of written paths.
 
     ``.glb`` / ``.gltf`` (buffer embedded; :mod:`radiosity.gltf`): positions in metres (the
@@ -164,7 +165,10 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
     (``colors_linear``, the display colour before its sRGB encoding; default: ``colors_u8``
     decoded), ``NORMAL``, the radiometric values as the custom attribute ``_RADIANCE``, an unlit
     white material, ``camera`` (a scene camera, optional) as a camera node with ``aspect``, and
-    ``extras`` (the bake's statistics) in ``scenes[0].extras.warplight``.
+    ``extras`` (the bake's statistics) in ``scenes[0].extras.warplight``. With ``nodes`` (the
+    scene's :class:`~raytrace.scene.node_tree.NodeTree`: it was a glTF file), ``face_object`` (F,)
+    (each face's object, an index into ``object_names``) the glTF keeps the file's node hierarchy,
+    each baked object in its node's local frame (:mod:`radiosity.gltf_nodes`).
     ``.ply`` (scene units, as the scene): ``red, green, blue, alpha`` are the 8-bit **sRGB**
     display colours ``colors_u8``; the float32 vertex properties ``B_r, B_g, B_b`` are the
     linear radiometric values; header comments say so (with ``extras``' exposure and tone map).
@@ -201,8 +205,13 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
         _atomic_write(path, _ply_with_comments(mesh.export(file_type="ply"), unit, extras or {}))
         written.append(path)
     elif ext in (".glb", ".gltf"):
-        doc, binary = gltf.document(vertices, faces, colors_linear, vals, scale=metres, cam=camera, aspect=aspect,
-                                    name=name, extras=dict(extras or {}, unit=str(unit), metres_per_unit=metres))
+        ex = dict(extras or {}, unit=str(unit), metres_per_unit=metres)
+        if nodes is not None and face_object is not None:
+            doc, binary = gltf_nodes.document(nodes, vertices, faces, face_object, object_names, colors_linear, vals,
+                                              scale=metres, cam=camera, aspect=aspect, name=name, extras=ex)
+        else:
+            doc, binary = gltf.document(vertices, faces, colors_linear, vals, scale=metres, cam=camera,
+                                        aspect=aspect, name=name, extras=ex)
         _atomic_write(path, (gltf.glb_bytes if ext == ".glb" else gltf.gltf_bytes)(doc, binary))
         written.append(path)
 

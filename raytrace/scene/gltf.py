@@ -17,6 +17,7 @@ import math
 import numpy as np
 from PIL import Image
 
+from raytrace.scene import node_tree
 from raytrace.scene.gltf_data import Container
 from raytrace.scene.imported import DEFAULT_MATERIAL, DEFAULT_WIDTH, Imported, finish_standalone, make_mesh
 from raytrace.scene.schema import SceneError
@@ -209,14 +210,13 @@ class _Reader(Container):
         else:
             children = {c for nd in doc.get("nodes", []) for c in nd.get("children", [])}
             roots = [i for i in range(len(doc.get("nodes", []))) if i not in children]
-        stack, seen = [(r, np.eye(4)) for r in reversed(roots)], set()
+        stack, worlds, obj_nodes, cam_nodes = [(r, np.eye(4)) for r in reversed(roots)], {}, {}, []
         while stack:
             ni, parent = stack.pop()
             node = self.get("nodes", ni, "scenes")
-            if ni in seen:
+            if ni in worlds:
                 self.fail(f"nodes[{ni}]", "the node appears twice in the hierarchy (a cycle or a shared child)")
-            seen.add(ni)
-            world = parent @ self.local(node, ni)
+            worlds[ni] = world = parent @ self.local(node, ni)
             stack += [(c, world) for c in reversed(node.get("children", []))]
             label = str(node.get("name") or f"node{ni}")
             if "mesh" in node:
@@ -244,11 +244,13 @@ class _Reader(Container):
                     name = _unique(base, obj_names)
                     data["objects"].append({"name": name, "type": "mesh", "material": mname,
                                             "mesh": make_mesh(v, f, nrm, uvs), "smooth": normals is not None})
+                    obj_nodes[name] = ni
                     if np.any(np.asarray(data["materials"][mname].get("emission", 0)) > 0):
                         data["lights"].append({"type": "area", "object": name})
             if "camera" in node:
                 ci = node["camera"]
                 imp.cameras.append(self.camera(self.get("cameras", ci, f"nodes[{ni}].camera"), ci, world))
+                cam_nodes.append(ni)
             light = node.get("extensions", {}).get("KHR_lights_punctual")
             if light is not None:
                 li = light.get("light")
@@ -258,6 +260,7 @@ class _Reader(Container):
         if not data["objects"]:
             self.fail("meshes", "the file has no triangles")
         chosen, render = self.pick(imp.cameras, camera)
+        imp.nodes = node_tree.from_gltf(doc, roots, worlds, obj_nodes, cam_nodes[self.picked] if cam_nodes else None)
         if chosen is not None and chosen.pop("_znear", 0.0) > 0:
             near = min(float(np.min(np.linalg.norm(o["mesh"].vertices - chosen["position"], axis=1)))
                        for o in data["objects"])
@@ -329,7 +332,7 @@ class _Reader(Container):
             k = names.index(which)
         else:
             self.fail("cameras", f"no camera named '{which}' (cameras: {', '.join(names)})")
-        cam = dict(cameras[k][1])
+        cam, self.picked = dict(cameras[k][1]), k
         self.znear = cam.get("_znear", 0.0)
         for _, c in cameras:
             c.pop("_znear", None)

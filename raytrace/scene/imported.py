@@ -34,6 +34,7 @@ class Imported:
     warnings: list[str] = field(default_factory=list)   # one line each, without the file name
     cameras: list = field(default_factory=list)     # (name, camera dict) of every camera, file order
     materials: list[str] = field(default_factory=list)  # the file's material names (for overrides)
+    nodes: object = None                            # a glTF's raytrace.scene.node_tree.NodeTree
 
 
 def make_mesh(vertices, faces, normals=None, uvs=None) -> trimesh.Trimesh:

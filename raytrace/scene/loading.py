@@ -99,6 +99,7 @@ def _imported(imp, source: str, base_dir: str | None) -> Scene:
     sc = _guarded(_parse, source, imp.data, source, base_dir)
     sc.warnings = list(imp.warnings) + sc.warnings
     sc.cameras = [(name, _camera(Table(source, f"cameras[{i}]", d))) for i, (name, d) in enumerate(imp.cameras)]
+    sc.nodes = imp.nodes
     _print_warnings(sc)
     return sc
 

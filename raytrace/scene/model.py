@@ -136,6 +136,7 @@ class Scene:
     unit: str = ""        # the length unit ("m", "mm", …; "" when the scene does not say)
     warnings: list = field(default_factory=list)  # one-line notes of the load (unmapped features, defaults)
     cameras: list = field(default_factory=list)   # (name, Camera) of every camera in an imported file
+    nodes: object = None  # a glTF file's node hierarchy (raytrace.scene.node_tree.NodeTree), for its bake
 
     # -- flattened triangle list (object order), the one every kernel and query indexes ---------
     def flat(self):

@@ -1,0 +1,86 @@
+"""A bake written back into the node hierarchy of the glTF it came from.
+
+When the scene was a glTF file read on its own (``Scene.nodes``, a
+:class:`raytrace.scene.node_tree.NodeTree`), the bake keeps the file's scene: every node the scene
+holds, by the same index when the scene holds them all, with its name, children, transform
+(``matrix`` or TRS, as the file wrote it), camera and ``extras``. A node whose mesh was baked
+gets a new mesh of its own (one per node, so two nodes that shared a mesh each carry their own
+light), one primitive per baked primitive, in the node's **local** frame: the baked world-space
+vertices times the inverse of the node's world matrix, the winding reversed back under a
+mirroring matrix (glTF reverses it there itself). The primitives are what :mod:`radiosity.gltf`
+writes (``COLOR_0``, ``NORMAL``, ``_RADIANCE``, the unlit material ``baked``); lights and other
+extensions of the nodes are left out (their light is in the colours), and so are mirrors and
+glass, which take no part in the bake (their nodes stay, without a mesh).
+
+The file's cameras are kept on their nodes; ``scenes[0].extras.warplight.camera`` is the index of
+the scene's camera among them (the viewer's first view). A file with no camera gets the bake's
+``camera`` node (:func:`radiosity.gltf.camera`) as one more root.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from radiosity import gltf
+
+
+def document(tree, vertices, faces, face_object, object_names, colors_linear, radiance, scale: float = 1.0,
+             cam=None, aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> tuple[dict, bytes]:
+    """The glTF JSON and binary buffer of a bake in ``tree``'s hierarchy. ``vertices`` (V, 3) in
+    scene units (times ``scale``: the file's units), ``faces`` (F, 3), ``face_object`` (F,) the
+    index into ``object_names`` of each face's object; no vertex is shared by two objects (the
+    vertex bake groups by object). Faces of an object ``tree`` does not know go to a root node
+    ``bake`` in world space."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3) * float(scale)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    face_object = np.asarray(face_object, np.int64).reshape(-1)
+    cl = np.asarray(colors_linear, np.float64).reshape(-1, 3)
+    rad = np.asarray(radiance, np.float64).reshape(-1, 3)
+    buf = gltf.Buffer()
+    nodes = [copy.deepcopy(n) for n in tree.nodes]
+    roots = list(tree.roots)
+    parts: dict = {}   # node index (None: unknown) → its primitives
+    for k, obj in enumerate(object_names):
+        mask = face_object == k
+        if not mask.any():
+            continue
+        ni = tree.objects.get(obj)
+        if ni is not None and abs(np.linalg.det(np.asarray(tree.world[ni])[:3, :3])) < 1e-300:
+            ni = None   # a node scaled to nothing has no local frame: its faces stay in world space
+        used, local_f = np.unique(f[mask], return_inverse=True)
+        local_f = local_f.reshape(-1, 3)
+        pv = v[used]
+        if ni is not None:
+            m = np.asarray(tree.world[ni], np.float64)
+            pv = (pv - m[:3, 3]) @ np.linalg.inv(m[:3, :3]).T
+            if np.linalg.det(m[:3, :3]) < 0:
+                local_f = local_f[:, ::-1]
+        parts.setdefault(ni, []).append(gltf.primitive(buf, pv, local_f, None, cl[used], rad[used]))
+    meshes = []
+    for ni, prims in parts.items():
+        if ni is None:
+            nodes.append({"name": "bake", "mesh": len(meshes)})
+            roots.append(len(nodes) - 1)
+            mesh_name = "bake"
+        else:
+            nodes[ni]["mesh"] = len(meshes)
+            mesh_name = str(nodes[ni].get("name", f"node{ni}"))
+        meshes.append({"name": mesh_name, "primitives": prims})
+    ex = dict(extras or {})
+    cams = [copy.deepcopy(c) for c in tree.cameras] if any("camera" in n for n in nodes) else []
+    if cams:
+        ex["camera"] = tree.camera if tree.camera is not None else 0
+    elif cam is not None:
+        c, node = gltf.camera(cam, aspect, scale, v)
+        cams = [c]
+        nodes.append(node)
+        roots.append(len(nodes) - 1)
+        ex["camera"] = 0
+    for n in nodes:
+        if "camera" in n and not cams:
+            del n["camera"]
+    doc = gltf.skeleton(tree.name or name, roots, nodes, meshes, buf, ex)
+    if cams:
+        doc["cameras"] = cams
+    return doc, buf.bytes()
