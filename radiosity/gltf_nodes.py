@@ -12,6 +12,11 @@ writes (``COLOR_0``, ``NORMAL``, ``_RADIANCE``, the unlit material ``baked``); l
 extensions of the nodes are left out (their light is in the colours), and so are mirrors and
 glass, which take no part in the bake (their nodes stay, without a mesh).
 
+The vertices are written in the order a reader meets them (:func:`vertex_order`: the nodes depth
+first from the roots, as :mod:`raytrace.scene.gltf` walks them, and a node's primitives in order);
+the ``.npz`` beside the bake holds them in that order too, so that a ``baked = true`` object
+matches the file's vertices with their radiance.
+
 The file's cameras are kept on their nodes; ``scenes[0].extras.warplight.camera`` is the index of
 the scene's camera among them (the viewer's first view). A file with no camera gets the bake's
 ``camera`` node (:func:`radiosity.gltf.camera`) as one more root.
@@ -27,7 +32,8 @@ from radiosity import gltf
 
 def document(tree, vertices, faces, face_object, object_names, colors_linear, radiance, scale: float = 1.0,
              cam=None, aspect: float = 1.0, name: str = "bake", extras: dict | None = None) -> tuple[dict, bytes]:
-    """The glTF JSON and binary buffer of a bake in ``tree``'s hierarchy. ``vertices`` (V, 3) in
+    """The glTF JSON and binary buffer of a bake in ``tree``'s hierarchy, its vertices in the
+    order :func:`vertex_order` gives (permute them with it first). ``vertices`` (V, 3) in
     scene units (times ``scale``: the file's units), ``faces`` (F, 3), ``face_object`` (F,) the
     index into ``object_names`` of each face's object; no vertex is shared by two objects (the
     vertex bake groups by object). Faces of an object ``tree`` does not know go to a root node
@@ -41,13 +47,7 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
     nodes = [copy.deepcopy(n) for n in tree.nodes]
     roots = list(tree.roots)
     parts: dict = {}   # node index (None: unknown) → its primitives
-    for k, obj in enumerate(object_names):
-        mask = face_object == k
-        if not mask.any():
-            continue
-        ni = tree.objects.get(obj)
-        if ni is not None and abs(np.linalg.det(np.asarray(tree.world[ni])[:3, :3])) < 1e-300:
-            ni = None   # a node scaled to nothing has no local frame: its faces stay in world space
+    for ni, mask in _pieces(tree, face_object, object_names):
         used, local_f = np.unique(f[mask], return_inverse=True)
         local_f = local_f.reshape(-1, 3)
         pv = v[used]
@@ -58,7 +58,7 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
                 local_f = local_f[:, ::-1]
         parts.setdefault(ni, []).append(gltf.primitive(buf, pv, local_f, None, cl[used], rad[used]))
     meshes = []
-    for ni, prims in parts.items():
+    for ni, prims in sorted(parts.items(), key=lambda kv: _rank(tree, kv[0])):
         if ni is None:
             nodes.append({"name": "bake", "mesh": len(meshes)})
             roots.append(len(nodes) - 1)
@@ -84,3 +84,41 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
     if cams:
         doc["cameras"] = cams
     return doc, buf.bytes()
+
+
+def _pieces(tree, face_object, object_names):
+    """(node index or None, face mask) of each object with faces, in object order."""
+    for k, obj in enumerate(object_names):
+        mask = face_object == k
+        if not mask.any():
+            continue
+        ni = tree.objects.get(obj)
+        if ni is not None and abs(np.linalg.det(np.asarray(tree.world[ni])[:3, :3])) < 1e-300:
+            ni = None   # a node scaled to nothing has no local frame: its faces stay in world space
+        yield ni, mask
+
+
+def _depth_first(tree) -> list:
+    """The node indices depth first from the roots, children in order (raytrace.scene.gltf's walk)."""
+    out, stack = [], list(reversed(tree.roots))
+    while stack:
+        ni = stack.pop()
+        out.append(ni)
+        stack += list(reversed(tree.nodes[ni].get("children", [])))
+    return out
+
+
+def _rank(tree, ni) -> int:
+    order = _depth_first(tree)
+    return order.index(ni) if ni in order else len(order)   # the world-space "bake" node: last
+
+
+def vertex_order(tree, faces, face_object, object_names) -> np.ndarray:
+    """The vertex indices in the order :func:`document` writes them: its nodes depth first, a
+    node's objects in object order, an object's vertices ascending (the vertex bake gives every
+    object vertices of its own)."""
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    face_object = np.asarray(face_object, np.int64).reshape(-1)
+    pieces = sorted(enumerate(_pieces(tree, face_object, object_names)), key=lambda p: (_rank(tree, p[1][0]), p[0]))
+    parts = [np.unique(f[mask]) for _, (_, mask) in pieces]
+    return np.concatenate(parts) if parts else np.zeros(0, np.int64)

@@ -196,6 +196,16 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
         colors_linear = srgb_decode(cols[:, :3] / 255.0)
     metres = gltf.metres_per_unit(unit)
     mesh_scale = metres if ext in (".glb", ".gltf") else 1.0
+    hierarchy = nodes is not None and face_object is not None and ext in (".glb", ".gltf")
+    if hierarchy:   # the vertices in the order the file's nodes hold them (radiosity.gltf_nodes)
+        order = gltf_nodes.vertex_order(nodes, faces, face_object, object_names)
+        if len(order) == len(vertices):
+            inverse = np.empty(len(order), np.int64)
+            inverse[order] = np.arange(len(order))
+            vertices, vals, cols, faces = vertices[order], vals[order], cols[order], inverse[faces]
+            colors_linear = np.asarray(colors_linear).reshape(-1, 3)[order]
+        else:
+            hierarchy = False   # some vertex belongs to no face: the flat file
 
     written = []
     if ext == ".ply":
@@ -206,7 +216,7 @@ def write_baked_mesh(path, vertices, faces, vertex_values, colors_u8, colors_lin
         written.append(path)
     elif ext in (".glb", ".gltf"):
         ex = dict(extras or {}, unit=str(unit), metres_per_unit=metres)
-        if nodes is not None and face_object is not None:
+        if hierarchy:
             doc, binary = gltf_nodes.document(nodes, vertices, faces, face_object, object_names, colors_linear, vals,
                                               scale=metres, cam=camera, aspect=aspect, name=name, extras=ex)
         else:

@@ -38,7 +38,8 @@ import numpy as np
 import trimesh
 
 from raytrace import limits
-from raytrace.scene import bezier
+from raytrace.scene import bezier, gltf
+from raytrace.scene.imported import make_mesh, mesh_arrays
 from raytrace.scene.schema import SceneError, Table, short
 
 PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
@@ -187,6 +188,8 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     size = os.path.getsize(path)
     _budget(t, "file", f"'{path}' of {limits.gib(size)} (about {limits.BYTES_PER_FILE_TRIANGLE} bytes a triangle)",
             size / limits.BYTES_PER_FILE_TRIANGLE)
+    if t.boolean("baked", False) and path.lower().endswith((".glb", ".gltf")):
+        return _baked_gltf(path)
     try:
         mesh = trimesh.load(path, force="mesh", process=False)
     except ImportError as e:  # trimesh falls back on optional decoders for files that are not UTF-8
@@ -197,6 +200,17 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         t.fail(f"'{path}' holds no triangles", "file")
     return mesh
+
+
+def _baked_gltf(path: str) -> trimesh.Trimesh:
+    """A bake's glTF as one mesh in the file's units, by our own reader: its primitives node by
+    node, depth first, which is the order of the radiance in the bake's ``.npz``
+    (:mod:`radiosity.gltf_nodes`); trimesh's loader concatenates them in another order."""
+    parts = [mesh_arrays(o["mesh"]) for o in gltf.read(path, standalone=False).data["objects"]]
+    base = np.cumsum([0] + [len(p[0]) for p in parts])[:-1]
+    normals = None if any(p[2] is None for p in parts) else np.concatenate([p[2] for p in parts])
+    return make_mesh(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] + b for p, b in zip(parts, base)]),
+                     normals)
 
 
 def baked_radiance(t: Table, base_dir: str | None, n_vertices: int) -> np.ndarray:

@@ -1,12 +1,16 @@
 """A glTF scene's bake goes back into its node hierarchy (radiosity.gltf_nodes): the same nodes,
 names, children and transforms, each baked mesh in its node's local frame, valid glTF."""
 import math
+from dataclasses import replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import trimesh
 
 import radiosity
+import raytrace
+import raytrace
 from radiosity import gltf
 from scene.gltf_files import QUAD_F, QUAD_V, Gltf
 
@@ -179,3 +183,27 @@ def test_a_file_without_a_camera_gets_the_bakes_camera_node(tmp_path, valid_gltf
     doc, _ = gltf.read(tmp_path / "two_baked.gltf")
     assert [n["name"] for n in doc["nodes"]] == ["floor", "sky", "camera"]
     assert doc["scenes"][0]["nodes"] == [0, 1, 2] and len(doc["cameras"]) == 1
+
+
+def test_a_baked_object_of_the_file_matches_each_vertex_with_its_radiance(baked):
+    """``baked = true`` reads the bake's glTF node by node, depth first: the order of the .npz."""
+    d, _, _ = baked
+    sc = raytrace.load_scene({"camera": {"position": [0, 1.5, 6], "look_at": [0, 1, 0]},
+                              "materials": {"b": {"kd": 0.0}},
+                              "objects": [{"name": "bake", "type": "mesh", "file": str(d / "room_baked.glb"),
+                                           "material": "b", "baked": True}]})
+    z = np.load(d / "room_baked.npz")
+    np.testing.assert_allclose(sc.objects[0].vertices, z["vertices"], atol=1e-5)
+    np.testing.assert_array_equal(sc.objects[0].vertex_emission, z["vertex_values"].astype(np.float64))
+
+
+def test_the_preview_of_the_hierarchy_bake_is_the_flat_bakes(tmp_path):
+    two_level_file(tmp_path / "room.glb")
+    sc = raytrace.load_scene(str(tmp_path / "room.glb"))
+    kw = dict(max_patch_area=0.5, preview_size=48)
+    radiosity.bake(sc, out=str(tmp_path / "tree.glb"), preview=str(tmp_path / "tree.npy"), **kw)
+    radiosity.bake(replace(sc, nodes=None), out=str(tmp_path / "flat.glb"), preview=str(tmp_path / "flat.npy"), **kw)
+    assert len(gltf.read(tmp_path / "flat.glb")[0]["meshes"]) == 1
+    a, b = np.load(tmp_path / "tree.npy"), np.load(tmp_path / "flat.npy")
+    assert a.max() > 0.05
+    np.testing.assert_allclose(a, b, atol=1e-4)
