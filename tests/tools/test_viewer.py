@@ -13,6 +13,7 @@ import subprocess
 import threading
 import urllib.error
 import urllib.request
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -164,3 +165,45 @@ def test_the_commands_refuse_what_the_viewer_cannot_show(tmp_path, capsys, monke
     assert radiosity_cli.main(["bake", "--view", "--port", "8123", "-o", out, "--max-patch-area", "40000", "-q"]) == 0
     assert calls == [(out, 8123, False)]
     valid_gltf(out)
+
+
+KHRONOS = Path(__file__).resolve().parents[1] / "scene" / "data" / "khronos"
+
+
+@pytest.mark.parametrize("asset, camera", [("SimpleMeshes.gltf", None), ("Cameras.gltf", 1)])
+def test_a_bake_in_the_files_node_hierarchy_shows_every_mesh_from_the_chosen_camera(tmp_path, asset, camera):
+    """SimpleMeshes: two nodes that shared one mesh, each baked into a mesh of its own; Cameras:
+    the second of the file's cameras (orthographic) chosen, kept as the file's cameras[1]."""
+    out = tmp_path / "b.glb"
+    radiosity.bake(str(KHRONOS / asset), out, max_patch_area=0.05, preview=tmp_path / "preview.png",
+                   preview_size=SIZE, camera=camera)
+    doc, _ = radiosity.gltf.read(out)
+    assert doc["scenes"][0]["extras"]["warplight"]["camera"] == (camera or 0)
+    assert len([n for n in doc["nodes"] if "mesh" in n]) == len(doc["meshes"]) == (2 if camera is None else 1)
+    server = viewer.make_server(out)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = viewer.url(server, f"ui=0&width={SIZE}&height={SIZE}")
+        title, status = page_status(url, tmp_path / "profile")
+        assert title == "ready" and not status, (title, status)
+        shot = screenshot(url, tmp_path / "profile", tmp_path / "shot.png")
+        lifted = screenshot(url + "&mode=radiance&exposure=1", tmp_path / "profile", tmp_path / "lifted.png")
+    finally:
+        server.shutdown()
+        server.server_close()
+    preview = np.asarray(Image.open(tmp_path / "preview.png").convert("RGB"), np.float64)
+    assert shot.std() > 20, "blank canvas"
+    diff = np.abs(shot - preview).mean()
+    print(f"{asset}: browser vs preview: mean |difference| {diff:.2f}/255")
+    assert diff <= MAX_MEAN_DIFF, diff
+    # the radiance of every mesh, one stop up: what a bake at exposure 1 shows
+    radiosity.bake(str(KHRONOS / asset), tmp_path / "e1.glb", max_patch_area=0.05, preview=tmp_path / "e1.png",
+                   preview_size=SIZE, camera=camera, exposure=1.0)
+    e1 = np.asarray(Image.open(tmp_path / "e1.png").convert("RGB"), np.float64)
+    assert e1.mean() > preview.mean() + 5 and np.abs(lifted - e1).mean() <= MAX_MEAN_DIFF
+    if camera is not None:   # and not the file's first camera's view
+        radiosity.bake(str(KHRONOS / asset), tmp_path / "c0.glb", max_patch_area=0.05,
+                       preview=tmp_path / "first.png", preview_size=SIZE)
+        first = np.asarray(Image.open(tmp_path / "first.png").convert("RGB"), np.float64)
+        print(f"{asset}: browser vs the first camera's preview: {np.abs(shot - first).mean():.2f}/255")
+        assert np.abs(shot - first).mean() > 2 * diff

@@ -1,4 +1,5 @@
 // The warplight bake viewer: shows a baked glTF (radiosity bake) unlit, from the scene's camera.
+// A bake of a glTF scene keeps the file's nodes: every mesh in it is shown, each with its colours.
 //
 // The page reports how it went in document.title and #status (for people and for the browser
 // test): "ready" once the first frame is drawn with no error, "error: ..." on any error (a
@@ -41,7 +42,8 @@ renderer.setPixelRatio(window.devicePixelRatio || 1);
 renderer.setClearColor(0x000000, 1);
 
 const scene = new THREE.Scene();
-let camera = null, controls = null, home = null, mesh = null, bake = {}, display = null, radiance = null;
+// parts: every baked mesh, with its display colours and radiance (null: the file has none)
+let camera = null, controls = null, home = null, parts = [], bake = {}, radiance = false;
 
 function render() {
   if (camera) renderer.render(scene, camera);
@@ -74,18 +76,19 @@ function colour() {
   const stops = parseFloat(document.getElementById('exposure').value);
   document.getElementById('exposure-value').textContent = stops.toFixed(1);
   document.getElementById('exposure').disabled = mode !== 'radiance' || !radiance;
-  if (!mesh) return;
-  const out = mesh.geometry.attributes.color;
-  if (mode === 'radiance' && radiance) {
-    const k = Math.pow(2, stops), tm = TONEMAPS[bake.tonemap] || TONEMAPS.clamp;
-    for (let i = 0; i < out.array.length; i++) {
-      const x = radiance[i] * k;
-      out.array[i] = x > 0 ? tm(x) : 0;
+  const k = Math.pow(2, stops), tm = TONEMAPS[bake.tonemap] || TONEMAPS.clamp;
+  for (const part of parts) {
+    const out = part.mesh.geometry.attributes.color;
+    if (mode === 'radiance' && radiance) {
+      for (let i = 0; i < out.array.length; i++) {
+        const x = part.radiance[i] * k;
+        out.array[i] = x > 0 ? tm(x) : 0;
+      }
+    } else {
+      out.array.set(part.display);
     }
-  } else {
-    out.array.set(display);
+    out.needsUpdate = true;
   }
-  out.needsUpdate = true;
   render();
 }
 
@@ -104,8 +107,11 @@ function legend(name) {
 }
 
 function useCamera(gltf) {
-  const src = gltf.cameras && gltf.cameras[0];
-  const box = new THREE.Box3().setFromObject(mesh);
+  // the scene's camera: scenes[0].extras.warplight.camera indexes the file's cameras (default the first)
+  const src = gltf.cameras && gltf.cameras[Number.isInteger(bake.camera) ? bake.camera : 0];
+  gltf.scene.updateMatrixWorld(true);                 // the nodes' transforms, before the bounds
+  const box = new THREE.Box3();
+  for (const part of parts) box.expandByObject(part.mesh);
   const centre = box.getCenter(new THREE.Vector3());
   const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 1e-6);
   if (src) {
@@ -146,17 +152,23 @@ new GLTFLoader().load(file, (gltf) => {
   try {
     const extras = (gltf.parser.json.scenes && gltf.parser.json.scenes[0].extras) || {};
     bake = extras.warplight || {};
-    gltf.scene.traverse((o) => { if (o.isMesh && !mesh) mesh = o; });
-    if (!mesh) throw new Error(`${file} holds no mesh`);
-    const geom = mesh.geometry;
-    if (!geom.attributes.color) throw new Error(`${file} has no COLOR_0`);
-    // COLOR_0 may be RGBA or normalised integers: work on a float RGB copy
-    const n = geom.attributes.position.count, c = geom.attributes.color;
-    display = new Float32Array(n * 3);
-    for (let i = 0; i < n; i++) { display[3 * i] = c.getX(i); display[3 * i + 1] = c.getY(i); display[3 * i + 2] = c.getZ(i); }
-    geom.setAttribute('color', new THREE.BufferAttribute(display.slice(), 3));
-    radiance = geom.attributes._radiance ? Float32Array.from(geom.attributes._radiance.array) : null;
-    mesh.material = new THREE.MeshBasicMaterial({ vertexColors: true, side: THREE.FrontSide });
+    const meshes = [];
+    gltf.scene.traverse((o) => { if (o.isMesh) meshes.push(o); });
+    if (!meshes.length) throw new Error(`${file} holds no mesh`);
+    const material = new THREE.MeshBasicMaterial({ vertexColors: true, side: THREE.FrontSide });
+    for (const mesh of meshes) {
+      const geom = mesh.geometry;
+      if (!geom.attributes.color) throw new Error(`${file} has no COLOR_0`);
+      // COLOR_0 may be RGBA or normalised integers: work on a float RGB copy
+      const n = geom.attributes.position.count, c = geom.attributes.color;
+      const display = new Float32Array(n * 3);
+      for (let i = 0; i < n; i++) { display[3 * i] = c.getX(i); display[3 * i + 1] = c.getY(i); display[3 * i + 2] = c.getZ(i); }
+      geom.setAttribute('color', new THREE.BufferAttribute(display.slice(), 3));
+      const r = geom.attributes._radiance ? Float32Array.from(geom.attributes._radiance.array) : null;
+      mesh.material = material;
+      parts.push({ mesh, display, radiance: r });
+    }
+    radiance = parts.every((part) => part.radiance);
     scene.add(gltf.scene);
     useCamera(gltf);
     legend(gltf.scene.name || extras.name || file);
