@@ -47,8 +47,8 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
     nodes = [copy.deepcopy(n) for n in tree.nodes]
     roots = list(tree.roots)
     parts: dict = {}   # node index (None: unknown) → its primitives
-    for ni, mask in _pieces(tree, face_object, object_names):
-        used, local_f = np.unique(f[mask], return_inverse=True)
+    for _, ni, mine in _pieces(tree, face_object, object_names):
+        used, local_f = np.unique(f[mine], return_inverse=True)
         local_f = local_f.reshape(-1, 3)
         pv = v[used]
         if ni is not None:
@@ -57,8 +57,8 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
             if np.linalg.det(m[:3, :3]) < 0:
                 local_f = local_f[:, ::-1]
         parts.setdefault(ni, []).append(gltf.primitive(buf, pv, local_f, None, cl[used], rad[used]))
-    meshes = []
-    for ni, prims in sorted(parts.items(), key=lambda kv: _rank(tree, kv[0])):
+    meshes, rank = [], _ranks(tree)
+    for ni, prims in sorted(parts.items(), key=lambda kv: rank.get(kv[0], len(rank))):
         if ni is None:
             nodes.append({"name": "bake", "mesh": len(meshes)})
             roots.append(len(nodes) - 1)
@@ -87,30 +87,25 @@ def document(tree, vertices, faces, face_object, object_names, colors_linear, ra
 
 
 def _pieces(tree, face_object, object_names):
-    """(node index or None, face mask) of each object with faces, in object order."""
-    for k, obj in enumerate(object_names):
-        mask = face_object == k
-        if not mask.any():
-            continue
-        ni = tree.objects.get(obj)
+    """(object index, node index or None, its face indices) of each object with faces, in object order."""
+    order = np.argsort(face_object, kind="stable")
+    objects, starts = np.unique(face_object[order], return_index=True)
+    for k, mine in zip(objects, np.split(order, starts[1:])):
+        ni = tree.objects.get(object_names[k])
         if ni is not None and abs(np.linalg.det(np.asarray(tree.world[ni])[:3, :3])) < 1e-300:
             ni = None   # a node scaled to nothing has no local frame: its faces stay in world space
-        yield ni, mask
+        yield int(k), ni, mine
 
 
-def _depth_first(tree) -> list:
-    """The node indices depth first from the roots, children in order (raytrace.scene.gltf's walk)."""
-    out, stack = [], list(reversed(tree.roots))
+def _ranks(tree) -> dict:
+    """Node index → its place depth first from the roots, children in order (raytrace.scene.gltf's
+    walk); the world-space ``bake`` node (None) is not in it and goes last."""
+    out, stack = {}, list(reversed(tree.roots))
     while stack:
         ni = stack.pop()
-        out.append(ni)
+        out[ni] = len(out)
         stack += list(reversed(tree.nodes[ni].get("children", [])))
     return out
-
-
-def _rank(tree, ni) -> int:
-    order = _depth_first(tree)
-    return order.index(ni) if ni in order else len(order)   # the world-space "bake" node: last
 
 
 def vertex_order(tree, faces, face_object, object_names) -> np.ndarray:
@@ -118,7 +113,8 @@ def vertex_order(tree, faces, face_object, object_names) -> np.ndarray:
     node's objects in object order, an object's vertices ascending (the vertex bake gives every
     object vertices of its own)."""
     f = np.asarray(faces, np.int64).reshape(-1, 3)
-    face_object = np.asarray(face_object, np.int64).reshape(-1)
-    pieces = sorted(enumerate(_pieces(tree, face_object, object_names)), key=lambda p: (_rank(tree, p[1][0]), p[0]))
-    parts = [np.unique(f[mask]) for _, (_, mask) in pieces]
+    rank = _ranks(tree)
+    pieces = sorted(_pieces(tree, np.asarray(face_object, np.int64).reshape(-1), object_names),
+                    key=lambda p: (rank.get(p[1], len(rank)), p[0]))
+    parts = [np.unique(f[mine]) for _, _, mine in pieces]
     return np.concatenate(parts) if parts else np.zeros(0, np.int64)
