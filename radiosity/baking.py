@@ -44,7 +44,8 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         beside it (:func:`radiosity.vertex_bake.write_baked_mesh`). A glTF is in metres (from the
         scene's ``unit``), with linear ``COLOR_0`` (the display colours before their sRGB
         encoding), the radiance as ``_RADIANCE``, an unlit material, the scene's camera and these
-        statistics in ``scenes[0].extras.warplight`` (:mod:`radiosity.gltf`).
+        statistics in ``scenes[0].extras.warplight`` (:mod:`radiosity.gltf`). A glTF scene's bake
+        keeps the file's nodes, each baked mesh in its node's local frame (:mod:`radiosity.gltf_nodes`).
     max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, seed
         :func:`radiosity.solve`'s settings; ``samples``, ``solver`` and ``tol`` default to 4,
         "gauss-seidel" and 1e-4 unless a quality choice sets them.
