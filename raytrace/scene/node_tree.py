@@ -16,6 +16,7 @@ import numpy as np
 
 #: the keys of a glTF node that a bake keeps as they are (children and camera are renumbered)
 KEPT = ("name", "matrix", "translation", "rotation", "scale", "extras")
+IDENTITY = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
 
 
 @dataclass
@@ -40,6 +41,8 @@ def from_gltf(doc: dict, roots: list, worlds: dict, objects: dict, camera_node: 
     for ni in kept:
         src = doc["nodes"][ni]
         node = {k: copy.deepcopy(src[k]) for k in KEPT if k in src}
+        if node.get("matrix") == IDENTITY:
+            del node["matrix"]   # the default, which the glTF validator warns about when written
         children = [new[c] for c in src.get("children", []) if c in new]
         if children:
             node["children"] = children

@@ -207,3 +207,16 @@ def test_the_preview_of_the_hierarchy_bake_is_the_flat_bakes(tmp_path):
     a, b = np.load(tmp_path / "tree.npy"), np.load(tmp_path / "flat.npy")
     assert a.max() > 0.05
     np.testing.assert_allclose(a, b, atol=1e-4)
+
+
+def test_an_identity_matrix_is_left_out_and_the_bake_stays_valid(tmp_path, valid_gltf):
+    g = Gltf()
+    lamp = g.add("materials", {"emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1]}})
+    inner = g.node(root=False, name="floor", mesh=g.mesh(QUAD_V, QUAD_F), rotation=_q([1, 0, 0], -90))
+    g.node(name="group", matrix=np.eye(4).ravel().tolist(), children=[inner])
+    g.node(name="sky", mesh=g.mesh(QUAD_V, QUAD_F, material=lamp), rotation=_q([1, 0, 0], 90), translation=[0, 1, 0])
+    g.write(tmp_path / "m.glb")
+    radiosity.bake(str(tmp_path / "m.glb"), out=str(tmp_path / "m_baked.glb"), max_patch_area=BIG)
+    valid_gltf(tmp_path / "m_baked.glb")     # NODE_MATRIX_DEFAULT would be a warning
+    doc, _ = gltf.read(tmp_path / "m_baked.glb")
+    assert doc["nodes"][1] == {"name": "group", "children": [0]}
