@@ -21,7 +21,9 @@ def texture_table(textures: list[Texture], device) -> TextureTable:
     tt.height = wp.array(np.array([x.texels.shape[0] for x in textures], np.int32), dtype=wp.int32, device=device)
     tt.wrap = wp.array(np.array([x.wrap for x in textures], np.int32), dtype=wp.int32, device=device)
     tt.nearest = wp.array(np.array([int(x.nearest) for x in textures], np.int32), dtype=wp.int32, device=device)
-    tt.scale = wp.array(np.array([x.scale for x in textures], np.float32), dtype=wp.vec2, device=device)
+    affine = np.array([x.uv_affine for x in textures], np.float32)
+    tt.uv_matrix = wp.array(np.ascontiguousarray(affine[:, :, :2]), dtype=wp.mat22, device=device)
+    tt.uv_offset = wp.array(np.ascontiguousarray(affine[:, :, 2]), dtype=wp.vec2, device=device)
     return tt
 
 

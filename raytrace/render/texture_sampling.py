@@ -14,7 +14,8 @@ class TextureTable:
     height: wp.array(dtype=wp.int32)
     wrap: wp.array(dtype=wp.int32)
     nearest: wp.array(dtype=wp.int32)
-    scale: wp.array(dtype=wp.vec2)
+    uv_matrix: wp.array(dtype=wp.mat22)   # lookup uv' = uv_matrix·uv + uv_offset (Texture.uv_affine)
+    uv_offset: wp.array(dtype=wp.vec2)
 
 
 @wp.func
@@ -32,10 +33,11 @@ def _texel(tt: TextureTable, k: int, x: int, y: int) -> wp.vec3:
 
 @wp.func
 def sample_texture(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec3:
-    """Texture k at uv (scaled by its texture_scale): bilinear, or nearest for the checkerboard."""
-    s = tt.scale[k]
-    x = uv[0] * s[0] * float(tt.width[k])
-    y = uv[1] * s[1] * float(tt.height[k])
+    """Texture k at uv (through its UV transform: scale, rotation, offset): bilinear, or nearest
+    for the checkerboard."""
+    st = tt.uv_matrix[k] * uv + tt.uv_offset[k]
+    x = st[0] * float(tt.width[k])
+    y = st[1] * float(tt.height[k])
     if tt.nearest[k] != 0:
         return _texel(tt, k, int(wp.floor(x)), int(wp.floor(y)))
     x = x - 0.5
@@ -52,9 +54,11 @@ def sample_texture(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec3:
 @wp.func
 def height_gradient(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec2:
     """(∂h/∂u, ∂h/∂v) of height map k (its red channel) by central differences of one texel."""
-    s = tt.scale[k]
-    du = 1.0 / (float(tt.width[k]) * s[0])
-    dv = 1.0 / (float(tt.height[k]) * s[1])
+    a = tt.uv_matrix[k]
+    w = float(tt.width[k])
+    h = float(tt.height[k])
+    du = 1.0 / wp.length(wp.vec2(a[0, 0] * w, a[1, 0] * h))   # a step in u that moves one texel
+    dv = 1.0 / wp.length(wp.vec2(a[0, 1] * w, a[1, 1] * h))
     hu = sample_texture(tt, k, uv + wp.vec2(du, 0.0))[0] - sample_texture(tt, k, uv - wp.vec2(du, 0.0))[0]
     hv = sample_texture(tt, k, uv + wp.vec2(0.0, dv))[0] - sample_texture(tt, k, uv - wp.vec2(0.0, dv))[0]
     return wp.vec2(hu / (2.0 * du), hv / (2.0 * dv))

@@ -91,3 +91,10 @@ def tessellate(patches: np.ndarray, resolution: int = 8):
         base = k * (r + 1) ** 2
         faces.append(np.concatenate([cell[:, [0, 1, 2]], cell[:, [0, 2, 3]]]) + base)
     return np.concatenate(verts), np.concatenate(faces), np.concatenate(norms)
+
+
+def grid_uvs(n_patches: int, resolution: int = 8) -> np.ndarray:
+    """(V, 2) texture coordinates of :func:`tessellate`'s vertices: each patch's own (u, v)."""
+    t = np.linspace(0.0, 1.0, int(resolution) + 1)
+    uu, vv = np.meshgrid(t, t, indexing="ij")
+    return np.tile(np.stack([uu.ravel(), vv.ravel()], 1), (n_patches, 1))

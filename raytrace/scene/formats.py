@@ -27,7 +27,7 @@ import os
 import numpy as np
 import trimesh
 
-from raytrace.scene import gltf, obj, shapes
+from raytrace.scene import gltf, obj, transforms
 from raytrace.scene.imported import Imported, make_mesh, mesh_arrays
 from raytrace.scene.schema import SceneError, Table
 
@@ -114,7 +114,7 @@ def expand_includes(data: dict, source: str, base_dir: str | None, warnings: lis
                     overrides.fail(f"unknown material '{target}'", k)
                 mapping[k] = target
             overrides.finish()
-        m = shapes.transform_matrix(t)
+        m = transforms.transform_matrix(t)
         sub_unit = imp.data.get("unit")
         if unit in UNITS and sub_unit in UNITS:
             m = m @ np.diag([UNITS[sub_unit] / UNITS[unit]] * 3 + [1.0])
@@ -135,7 +135,7 @@ def _merge(out: dict, imp: Imported, prefix: str, mapping: dict, m: np.ndarray):
     names = {}
     for o in imp.data["objects"]:
         v, f, n, uv = mesh_arrays(o["mesh"])
-        v, f, n2 = shapes.apply_transform(m, v, f, n if n is not None else np.zeros_like(v))
+        v, f, n2 = transforms.apply_transform(m, v, f, n if n is not None else np.zeros_like(v))
         names[o["name"]] = f"{prefix}/{o['name']}"
         out["objects"].append({**o, "name": names[o["name"]], "material": mats[o["material"]],
                                "mesh": make_mesh(v, f, n2 if n is not None else None, uv)})

@@ -6,7 +6,7 @@ A scene is a TOML file or a Python dict with the same layout (see ``docs/scene-f
     ambient = [0.05, 0.05, 0.05]        # I_a, the ambient light
     [render]   width/height/spp/max_depth/cutoff/exposure/gather defaults for this scene
     [camera]   type, position, look_at, up, fov (perspective) or view_height (orthographic)
-    [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission
+    [materials.NAME]  ka, kd, ks, shininess, kr, kt, ior, emission, textures, displacement
     [[lights]] type = point | spot | directional, intensity, position/direction, ...
     [[objects]] name, type, material, smooth, transforms, + the type's parameters
     [[objects]] type = "scene", file = "room.glb": a glTF/OBJ file's objects (raytrace.scene.formats)
@@ -30,7 +30,7 @@ import trimesh
 
 from raytrace import limits
 from raytrace.numerics import srgb_decode
-from raytrace.scene import camera_path, formats, shapes
+from raytrace.scene import camera_path, displacement, formats, shapes, transforms
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
@@ -134,7 +134,7 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     light_tables = top.tables("lights")
     lights = [_light(t) for t in light_tables]
     object_tables = top.tables("objects")
-    objects = [_object(i, t, names, base_dir) for i, t in enumerate(object_tables)]
+    objects = [_object(i, t, names, base_dir, materials) for i, t in enumerate(object_tables)]
     by_name = {o.name: i for i, o in enumerate(objects)}
     for t, light in zip(light_tables, lights):
         if light.kind == "area":
@@ -247,9 +247,14 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
     if "bump_texture" in tex and "normal_texture" in tex:
         t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
     bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
-    for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
-        if t.has(key) and not tex:
+    disp = load_texture(t, "displacement_texture", base_dir, srgb=False) if t.has("displacement_texture") else None
+    for key in ("texture_wrap", "texture_scale", "texture_offset", "texture_rotation", "checker_squares",
+                "checker_colors"):
+        if t.has(key) and not tex and disp is None:
             t.fail("only meaningful with kd_texture or ks_texture", key)
+    for key in ("displacement_scale", "displacement_resolution"):
+        if t.has(key) and disp is None:
+            t.fail("only meaningful with displacement_texture", key)
     kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)
     ks = t.colour("ks", 1.0 if "ks_texture" in tex else 0.0)
     m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=ks,
@@ -258,6 +263,10 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
                  emission=t.colour("emission", 0.0, hi=math.inf),
                  kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1),
                  bump_tex=tex.get("bump_texture", -1), normal_tex=tex.get("normal_texture", -1), bump_scale=bump_scale)
+    if disp is not None:
+        m.displacement = disp
+        m.displacement_scale = t.number("displacement_scale", 1.0, lo=-limits.MAX_COORDINATE, hi=limits.MAX_COORDINATE)
+        m.displacement_resolution = t.number("displacement_resolution", 8, lo=1, hi=1 << 15, integer=True)
     t.finish()
     return m
 
@@ -296,7 +305,22 @@ def _unit(t: Table, k: str, required=False) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
+def _displaced(t: Table, m: Material, kind: str, vertices, faces, normals, uvs, baked: bool):
+    """The object's geometry moved by its material's displacement map (raytrace.scene.displacement)."""
+    if uvs is None:
+        t.fail(f"material '{m.name}' has a displacement_texture but this {kind} has no texture coordinates",
+               "material")
+    if baked:
+        t.fail(f"material '{m.name}' has a displacement_texture: a baked mesh cannot be displaced", "material")
+    n = m.displacement_resolution
+    msg = limits.triangles_message(t.key("material"), f"material '{m.name}': displacement_resolution {n}: "
+                                   f"{len(faces)} triangles × {n}²", len(faces) * n * n)
+    if msg:
+        t.fail(msg.split(": ", 1)[1], "material")
+    return displacement.displace(vertices, faces, normals, uvs, m.displacement, m.displacement_scale, n)
+
+
+def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_list: list | None = None) -> Object:
     name = t.string("name", f"object{i}")
     kind = t.string("type", required=True, choices=shapes.PRIMITIVES)
     mat = t.string("material", required=True)
@@ -311,7 +335,10 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
     vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
-    m = shapes.transform_matrix(t)
+    if material_list is not None and material_list[materials[mat]].displacement is not None:
+        vertices, faces, normals, uvs = _displaced(t, material_list[materials[mat]], kind, vertices, faces,
+                                                   normals, uvs, baked)
+    m = transforms.transform_matrix(t)
     lin = m[:3, :3]
     with np.errstate(all="ignore"):
         det = np.linalg.det(lin) if np.all(np.isfinite(m)) else np.nan
@@ -319,7 +346,7 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if not np.isfinite(det) or det == 0 or not cond < 1e15:
         t.fail("the transforms are singular (they flatten the object or overflow)", "transforms")
     with np.errstate(all="ignore"):
-        vertices, faces, normals = shapes.apply_transform(m, vertices, faces, normals)
+        vertices, faces, normals = transforms.apply_transform(m, vertices, faces, normals)
     if not np.all(np.abs(vertices) <= limits.MAX_COORDINATE):
         t.fail(f"the transforms give vertices that are not finite or beyond ±{limits.MAX_COORDINATE:g}", "transforms")
     if not np.all(np.isfinite(normals)):

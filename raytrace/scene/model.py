@@ -45,6 +45,11 @@ class Material:
     bump_tex: int = -1     # height map (red channel, 0..1 as stored)
     normal_tex: int = -1   # tangent-space normal map (RGB = (n + 1)/2 as stored)
     bump_scale: float = 1.0
+    #: a height map (raytrace.scene.textures.Texture) that moves the surface of every object with
+    #: this material along its normals at load (raytrace.scene.displacement); host only
+    displacement: object | None = None
+    displacement_scale: float = 1.0       # scene units per unit of height
+    displacement_resolution: int = 8      # every triangle cut into n² before it is displaced
 
 
 @dataclass

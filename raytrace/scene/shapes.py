@@ -31,6 +31,7 @@ Points map by the 4×4 matrix M; normals by the inverse transpose of its 3×3 pa
 """
 from __future__ import annotations
 
+import math
 import os
 import zipfile
 
@@ -38,30 +39,23 @@ import numpy as np
 import trimesh
 
 from raytrace import limits
-from raytrace.scene import bezier
+from raytrace.scene import bezier, curves, primitives
 from raytrace.scene.schema import SceneError, Table, short
 
-PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier")
-SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
+PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cylinder", "cone", "torus", "bezier",
+              "tetrahedron", "octahedron", "pyramid", "bezier_curve")
+SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier", "bezier_curve"}
 
 
 def build_geometry(t: Table, kind: str, base_dir: str | None):
     """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms."""
     if kind == "bezier":
-        name = t.string("file", required=True)
-        path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
-        if not os.path.isfile(path):
-            t.fail(f"no such file '{path}'", "file")
-        try:
-            patches = bezier.read_bpt(path)
-        except (ValueError, IndexError) as e:
-            t.fail(f"cannot read '{path}': {e}", "file")
-        if not np.all(np.isfinite(patches)):
-            t.fail(f"'{path}' has non-finite control points", "file")
-        res = t.number("resolution", 8, lo=1, hi=256, integer=True)
-        _budget(t, "resolution", f"{len(patches)} patches × {res}² × 2", 2 * len(patches) * res * res)
-        v, f, n = bezier.tessellate(patches, res)
-        return v, f, n, None
+        return _bezier(t, base_dir)
+    if kind in _MADE or kind == "bezier_curve":
+        with np.errstate(all="ignore"):   # a huge size is refused just below, by its vertices
+            v, f, n, uv = _bezier_curve(t) if kind == "bezier_curve" else _MADE[kind](t)
+        _check_vertices(t, v, "vertices")
+        return v, f, n, uv
     if kind == "mesh":
         if t.has("mesh"):
             mesh = _in_memory_mesh(t)
@@ -73,51 +67,129 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
             if f.min() < 0 or f.max() >= len(v):
                 t.fail(f"face index out of range 0..{len(v) - 1}", "faces")
             mesh = trimesh.Trimesh(v, f, process=False)
+        uvs = None
     elif kind == "polygons":
-        mesh = _polygons(t)
+        mesh, uvs = _polygons(t)
     elif kind == "quad":
         w, h = t.vector("size", 2, [1.0, 1.0], lo=0.0)
         v = np.array([[-w / 2, -h / 2, 0], [w / 2, -h / 2, 0], [w / 2, h / 2, 0], [-w / 2, h / 2, 0]])
         mesh = trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
-    elif kind == "box":
-        mesh = trimesh.creation.box(extents=t.vector("size", 3, [1.0, 1.0, 1.0], lo=0.0))
-    elif kind == "uv_sphere":
-        count = [t.number("rings", 32, lo=3, integer=True), t.number("segments", 64, lo=3, integer=True)]
-        # trimesh cuts 2·rings − 2 bands of 2·segments triangles
-        _budget(t, "rings", f"{count[0]} rings × {count[1]} segments", 4 * count[1] * (count[0] - 2))
-        mesh = trimesh.creation.uv_sphere(radius=t.number("radius", 1.0, lo=0, lo_open=True), count=count)
-    elif kind == "icosphere":
-        mesh = trimesh.creation.icosphere(subdivisions=t.number("subdivisions", 3, lo=0, hi=8, integer=True),
-                                          radius=t.number("radius", 1.0, lo=0, lo_open=True))
-    elif kind in ("cylinder", "cone"):
-        make = trimesh.creation.cylinder if kind == "cylinder" else trimesh.creation.cone
-        radius, height = t.number("radius", 1.0, lo=0, lo_open=True), t.number("height", 1.0, lo=0, lo_open=True)
-        sections = t.number("sections", 32, lo=3, integer=True)
-        per = 4 if kind == "cylinder" else 2
-        _budget(t, "sections", f"{sections} sections × {per}", per * sections)
-        mesh = make(radius=radius, height=height, sections=sections)
-    elif kind == "torus":
-        major, minor = t.number("major_radius", 1.0, lo=0, lo_open=True), t.number("minor_radius", 0.25, lo=0, lo_open=True)
-        n_major = t.number("major_sections", 48, lo=3, integer=True)
-        n_minor = t.number("minor_sections", 24, lo=3, integer=True)
-        _budget(t, "minor_sections", f"{n_major} major × {n_minor} minor sections", 2 * n_major * n_minor)
-        mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=n_major,
-                                      minor_sections=n_minor)
+        uvs = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     else:  # pragma: no cover - checked by the caller
         raise AssertionError(kind)
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
-    where = "file" if t.has("file") else "vertices"
-    if not np.all(np.abs(vertices) <= limits.MAX_COORDINATE):   # also NaN
-        bad = int(np.argwhere(~(np.abs(vertices) <= limits.MAX_COORDINATE))[0, 0])
-        t.fail(f"vertex {bad} is not finite or beyond ±{limits.MAX_COORDINATE:g} ({vertices[bad].tolist()})", where)
+    _check_vertices(t, vertices, "file" if t.has("file") else "vertices")
     if len(faces) == 0:
         t.fail("the mesh has no faces", "file" if t.has("file") else "faces")
     if faces.min() < 0 or faces.max() >= len(vertices):
         t.fail(f"face index {int(faces.max() if faces.max() >= len(vertices) else faces.min())} is out of range "
                f"0..{len(vertices) - 1}", "file" if t.has("file") else "faces")
     normals = _vertex_normals(mesh, vertices, faces)
-    return vertices, faces, normals, _uvs(mesh, kind, vertices)
+    if uvs is None:
+        uvs = _file_uvs(mesh, vertices)
+    return vertices, faces, normals, uvs
+
+
+def _check_vertices(t: Table, vertices: np.ndarray, where: str):
+    if not np.all(np.abs(vertices) <= limits.MAX_COORDINATE):   # also NaN
+        bad = int(np.argwhere(~(np.abs(vertices) <= limits.MAX_COORDINATE))[0, 0])
+        t.fail(f"vertex {bad} is not finite or beyond ±{limits.MAX_COORDINATE:g} ({vertices[bad].tolist()})", where)
+
+
+def _bezier(t: Table, base_dir: str | None):
+    name = t.string("file", required=True)
+    path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
+    if not os.path.isfile(path):
+        t.fail(f"no such file '{path}'", "file")
+    try:
+        patches = bezier.read_bpt(path)
+    except (ValueError, IndexError) as e:
+        t.fail(f"cannot read '{path}': {e}", "file")
+    if not np.all(np.isfinite(patches)):
+        t.fail(f"'{path}' has non-finite control points", "file")
+    res = t.number("resolution", 8, lo=1, hi=256, integer=True)
+    _budget(t, "resolution", f"{len(patches)} patches × {res}² × 2", 2 * len(patches) * res * res)
+    v, f, n = bezier.tessellate(patches, res)
+    return v, f, n, bezier.grid_uvs(len(patches), res)
+
+
+def _bezier_curve(t: Table):
+    raw = t.raw("points", required=True)
+    if not isinstance(raw, list) or len(raw) < 4 or (len(raw) - 1) % 3 != 0:
+        t.fail(f"expected 3n + 1 control points (4, 7, 10, …), got {len(raw) if isinstance(raw, list) else short(raw)}",
+               "points")
+    pts = np.array([t.check_vector(p, 3, "points") for p in raw])
+    if np.ptp(pts, axis=0).max() == 0:
+        t.fail("all control points coincide", "points")
+    radius = t.number("radius", 0.05, lo=0, lo_open=True)
+    res = t.number("resolution", 16, lo=1, hi=1 << 16, integer=True)
+    sections = t.number("sections", 12, lo=3, hi=1 << 16, integer=True)
+    n = curves.triangle_count(len(pts), res, sections)
+    _budget(t, "resolution", f"{(len(pts) - 1) // 3} segments × {res} × {sections} sections × 2", n)
+    return curves.tube(pts, radius, res, sections)
+
+
+def _positive(t: Table, key: str, default: float) -> float:
+    return t.number(key, default, lo=0, lo_open=True)
+
+
+_DETAIL = {"uv_sphere": "{rings} rings × {segments} segments", "icosphere": "{subdivisions} subdivisions",
+           "cylinder": "{sections} sections × 4", "cone": "{sections} sections × 2",
+           "torus": "{major_sections} major × {minor_sections} minor sections"}
+
+
+def _counted(t: Table, kind: str, keys: dict, budget_key: str):
+    n = {k: t.number(k, d, lo=lo, hi=hi, integer=True) for k, (d, lo, hi) in keys.items()}
+    _budget(t, budget_key, _DETAIL[kind].format(**n), primitives.triangle_counts(kind, n))
+    return n
+
+
+def _uv_sphere(t):
+    n = _counted(t, "uv_sphere", {"rings": (32, 3, math.inf), "segments": (64, 3, math.inf)}, "rings")
+    return primitives.uv_sphere(_positive(t, "radius", 1.0), n["rings"], n["segments"])
+
+
+def _icosphere(t):
+    n = _counted(t, "icosphere", {"subdivisions": (3, 0, 8)}, "subdivisions")
+    return primitives.icosphere(_positive(t, "radius", 1.0), n["subdivisions"])
+
+
+def _round(kind):
+    def make(t):
+        radius, height = _positive(t, "radius", 1.0), _positive(t, "height", 1.0)
+        n = _counted(t, kind, {"sections": (32, 3, math.inf)}, "sections")
+        return getattr(primitives, kind)(radius, height, n["sections"])
+    return make
+
+
+def _torus(t):
+    major, minor = _positive(t, "major_radius", 1.0), _positive(t, "minor_radius", 0.25)
+    n = _counted(t, "torus", {"major_sections": (48, 3, math.inf), "minor_sections": (24, 3, math.inf)},
+                 "minor_sections")
+    return primitives.torus(major, minor, n["major_sections"], n["minor_sections"])
+
+
+def _box(t):
+    size = t.vector("size", 3, [1.0, 1.0, 1.0], lo=0.0)
+    if np.any(size == 0):
+        t.fail("a box needs a size above 0 on every axis", "size")
+    return primitives.box(size)
+
+
+def _pyramid(t):
+    base = t.vector("base", 2, [1.0, 1.0], lo=0.0)
+    if np.any(base == 0):
+        t.fail("a pyramid needs a base above 0 on both axes", "base")
+    return primitives.pyramid(base, _positive(t, "height", 1.0))
+
+
+_MADE = {
+    "uv_sphere": _uv_sphere, "icosphere": _icosphere, "cylinder": _round("cylinder"), "cone": _round("cone"),
+    "torus": _torus, "box": _box, "pyramid": _pyramid,
+    "tetrahedron": lambda t: primitives.tetrahedron(_positive(t, "radius", 1.0)),
+    "octahedron": lambda t: primitives.octahedron(_positive(t, "radius", 1.0)),
+}
 
 
 def _budget(t: Table, key: str, detail: str, triangles: int):
@@ -154,14 +226,8 @@ def _inline_array(t: Table, key: str, integer: bool) -> np.ndarray:
     return a
 
 
-def _uvs(mesh, kind: str, vertices: np.ndarray):
-    """Texture coordinates: the file's, or generated for quads (0..1) and UV spheres (longitude,
-    latitude); None for the other primitives."""
-    if kind == "quad":
-        return np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    if kind == "uv_sphere":
-        d = vertices / np.maximum(np.linalg.norm(vertices, axis=1, keepdims=True), 1e-300)
-        return np.stack([0.5 + np.arctan2(d[:, 1], d[:, 0]) / (2 * np.pi), np.arccos(np.clip(d[:, 2], -1, 1)) / np.pi], 1)
+def _file_uvs(mesh, vertices: np.ndarray):
+    """A mesh's own texture coordinates (OBJ ``vt``, glTF), or None."""
     uv = getattr(getattr(mesh, "visual", None), "uv", None)
     if uv is not None and len(uv) == len(vertices):
         return np.asarray(uv, np.float64)
@@ -220,19 +286,37 @@ def baked_radiance(t: Table, base_dir: str | None, n_vertices: int) -> np.ndarra
     return np.maximum(values, 0.0)
 
 
-def _polygons(t: Table) -> trimesh.Trimesh:
+def _polygons(t: Table):
+    """The fan-triangulated polygons and their planar UVs: along ``uv_axes`` = [[u axis], [v axis]]
+    (u = p·a_u, v = p·a_v, in scene units) or, without it, each polygon stretched over [0, 1]²
+    (``primitives.planar_axes``: u to the right and v up, seen from the front)."""
     polys = t.raw("polygons", required=True)
     if not isinstance(polys, list) or not polys:
         t.fail("expected a list of polygons", "polygons")
-    verts, faces = [], []
+    axes = None
+    if t.has("uv_axes"):
+        raw = t.raw("uv_axes")
+        if not isinstance(raw, list) or len(raw) != 2:
+            t.fail(f"expected two axes [[ux, uy, uz], [vx, vy, vz]], got {short(raw)}", "uv_axes")
+        axes = [t.check_vector(a, 3, "uv_axes") for a in raw]
+        if np.linalg.norm(np.cross(*axes)) == 0:
+            t.fail("the two axes are parallel or zero", "uv_axes")
+    verts, faces, uvs = [], [], []
     for i, poly in enumerate(polys):
         if not isinstance(poly, list) or len(poly) < 3:
             t.fail(f"polygon {i} needs at least 3 vertices", "polygons")
         base = len(verts)
-        for v in poly:
-            verts.append(t.check_vector(v, 3, f"polygons[{i}]"))
+        p = np.array([t.check_vector(v, 3, f"polygons[{i}]") for v in poly])
+        verts += list(p)
         faces += [[base, base + k, base + k + 1] for k in range(1, len(poly) - 1)]
-    return trimesh.Trimesh(np.array(verts), np.array(faces), process=False)
+        if axes is not None:
+            uvs.append(np.stack([p @ axes[0], p @ axes[1]], -1))
+        else:
+            normal = np.cross(p - np.roll(p, -1, 0), p + np.roll(p, -1, 0)).sum(0)   # Newell: 2·area·n
+            length = np.linalg.norm(normal)
+            right, up = primitives.planar_axes(normal / length if length > 0 else np.array([0.0, 0.0, 1.0]))
+            uvs.append(primitives.planar_uv(p, right, up))
+    return trimesh.Trimesh(np.array(verts), np.array(faces), process=False), np.concatenate(uvs)
 
 
 def _vertex_normals(mesh: trimesh.Trimesh, vertices, faces) -> np.ndarray:
@@ -253,41 +337,3 @@ def _vertex_normals(mesh: trimesh.Trimesh, vertices, faces) -> np.ndarray:
 def _normalize(n: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(n, axis=-1, keepdims=True)
     return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
-
-
-def transform_matrix(t: Table) -> np.ndarray:
-    """The 4×4 matrix of an object's ``transforms`` list, applied in the written order."""
-    m = np.eye(4)
-    for step in t.tables("transforms"):
-        ops = [k for k in ("translate", "rotate", "scale") if step.has(k)]
-        if len(ops) != 1:
-            step.fail("each transform needs exactly one of translate, rotate, scale")
-        op = ops[0]
-        if op == "translate":
-            s = trimesh.transformations.translation_matrix(step.vector("translate"))
-        elif op == "rotate":
-            axis = step.vector("rotate")
-            if np.linalg.norm(axis) == 0:
-                step.fail("rotation axis is zero", "rotate")
-            s = trimesh.transformations.rotation_matrix(np.radians(step.number("degrees", required=True)),
-                                                        axis, step.vector("pivot", default=[0, 0, 0]))
-        else:
-            raw = step.raw("scale")
-            factors = np.full(3, step.number("scale")) if not isinstance(raw, list) else step.vector("scale")
-            if np.any(factors == 0):
-                step.fail("a scale factor of 0 flattens the object", "scale")
-            pivot = step.vector("pivot", default=[0, 0, 0])
-            s = (trimesh.transformations.translation_matrix(pivot) @ np.diag([*factors, 1.0])
-                 @ trimesh.transformations.translation_matrix(-pivot))
-        step.finish()
-        m = s @ m
-    return m
-
-
-def apply_transform(m: np.ndarray, vertices, faces, normals):
-    """Transform points by M and normals by the inverse transpose; mirror transforms keep winding."""
-    v = vertices @ m[:3, :3].T + m[:3, 3]
-    n = _normalize(normals @ np.linalg.inv(m[:3, :3]))  # (M^-T n) for row vectors
-    if np.linalg.det(m[:3, :3]) < 0:
-        faces = faces[:, ::-1].copy()
-    return v, faces, n

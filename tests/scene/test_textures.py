@@ -84,7 +84,8 @@ def test_texture_errors(tmp_path):
     with pytest.raises(SceneError, match="materials.m.texture_wrap: only meaningful"):
         raytrace.load_scene(s)
     s = textured_quad({"kd_texture": "checker"}, (0.5, 0.5))
-    s["objects"][0]["type"] = "box"
+    s["objects"][0] = {"type": "mesh", "material": "m", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                       "faces": [[0, 1, 2]]}   # an inline mesh has no UVs; every primitive has
     with pytest.raises(SceneError, match="no texture coordinates"):
         raytrace.load_scene(s)
 

@@ -1,0 +1,241 @@
+"""Primitive shapes with texture coordinates and creases.
+
+Every primitive is built as positions and faces (trimesh's where trimesh makes the shape), texture
+coordinates per face corner, and a smoothing group per face. :func:`split_corners` then makes the
+final vertices: one per (position, group, UV), so that
+
+- faces of different groups (a cylinder's cap and side, a box's faces) share no vertex and no
+  normal: smooth shading keeps their crease;
+- a face that crosses the wrap meridian of a periodic coordinate (u ≈ 0 → 1) gets its own copies
+  of the vertices there, with u + 1 (the seam is split, no face interpolates across the texture);
+- a pole (a vertex where u is undefined) gets, per face, the mean u of the face's other corners.
+
+Vertex normals are area-weighted over the faces of one group at one position (or analytic where a
+primitive gives them), computed before the UV split, so a split seam stays smooth.
+
+Texture orientation: seen from outside, an image reads as drawn (not mirrored): on spheres, tori and
+cylinder sides u runs east (counter-clockwise seen from +z) and v up (+z); caps are mapped with +y
+up; flat faces (boxes, polygons, the faceted solids) so that u runs to the viewer's right and v up,
++y up (the camera's default), −z up on a face facing +y, +z on one facing −y.
+"""
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+
+def _normalize(n: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unnormalised face normals (length 2 × area)."""
+    tri = vertices[faces]
+    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+
+
+def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
+    """(vertices, faces, unit normals, uvs) with one vertex per (position, group, UV) of the corners.
+
+    ``corner_uv`` (F, 3, 2); ``groups`` (F,) int smoothing groups (default one group);
+    ``corner_normals`` (F, 3, 3), analytic normals, else area-weighted per position and group.
+    The faces keep their order and their corners' positions.
+    """
+    vertices = np.asarray(vertices, np.float64)
+    faces = np.asarray(faces, np.int64)
+    f = len(faces)
+    groups = np.zeros(f, np.int64) if groups is None else np.asarray(groups, np.int64)
+    vid = faces.ravel()
+    g = np.repeat(groups, 3)
+    if corner_normals is None:
+        _, inv_vg = np.unique(np.stack([vid, g], 1), axis=0, return_inverse=True)
+        inv_vg = inv_vg.reshape(f, 3)
+        fn = face_normals(vertices, faces)
+        acc = np.zeros((int(inv_vg.max()) + 1, 3))
+        for k in range(3):
+            np.add.at(acc, inv_vg[:, k], fn)
+        cn = _normalize(acc)[inv_vg].reshape(-1, 3)
+    else:
+        cn = _normalize(np.asarray(corner_normals, np.float64).reshape(-1, 3))
+    uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
+    key = np.column_stack([vid, g, uv])
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return vertices[vid[first]], inv.reshape(f, 3).astype(np.int64), cn[first], uv[first]
+
+
+def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
+    """Per-corner periodic coordinates ``u`` (F, 3) in [0, 1] made continuous across each face:
+    where a face spans more than ½, its corners at u = 1 become 0 (a vertex on the meridian), or
+    else its corners below ½ get + 1; pole corners (``poles`` (F, 3) bool) get the mean of the
+    face's other corners."""
+    u = np.array(u, np.float64)
+    poles = np.zeros(u.shape, bool) if poles is None else poles
+    real = np.where(poles, np.nan, u)
+    with np.errstate(invalid="ignore"):
+        span = np.nanmax(real, 1) - np.nanmin(real, 1)
+    wraps = (span > 0.5)[:, None] & ~poles
+    # a face whose high corners sit on the meridian at u = 1 takes them to 0; any other that spans
+    # it takes its low corners to u + 1 (beyond 1 where the meridian cuts the face's inside)
+    high_on_seam = np.all(np.where(wraps & (u >= 0.5), u >= 1.0 - 1e-9, True), 1, keepdims=True)
+    u = np.where(wraps & high_on_seam & (u >= 0.5), u - 1.0,
+                 np.where(wraps & ~high_on_seam & (u < 0.5), u + 1.0, u))
+    if poles.any():
+        others = np.where(poles, 0.0, u)
+        n = np.maximum((~poles).sum(1, keepdims=True), 1)
+        u = np.where(poles, others.sum(1, keepdims=True) / n, u)
+    return u
+
+
+def _longitude(p: np.ndarray) -> np.ndarray:
+    return 0.5 + np.arctan2(p[..., 1], p[..., 0]) / (2 * np.pi)
+
+
+def spherical(vertices, faces, groups=None):
+    """Longitude/latitude UVs of a sphere about the origin (poles on ±z, v = 1 at +z), seam and
+    poles split."""
+    d = _normalize(vertices)[faces]                 # (F, 3, 3)
+    poles = np.abs(d[..., 2]) >= 1.0 - 1e-12
+    u = wrap_faces(_longitude(d), poles)
+    v = 1.0 - np.arccos(np.clip(d[..., 2], -1, 1)) / np.pi
+    return split_corners(vertices, faces, np.stack([u, v], -1), groups)
+
+
+def uv_sphere(radius: float, rings: int, segments: int):
+    mesh = trimesh.creation.uv_sphere(radius=radius, count=[rings, segments])
+    return spherical(mesh.vertices, mesh.faces)
+
+
+def icosphere(radius: float, subdivisions: int):
+    mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+    return spherical(mesh.vertices, mesh.faces)
+
+
+def _caps_and_side(vertices, faces, radius, z0, height, cone: bool):
+    """Cylinder and cone UVs and groups: side 0 (u east, v = (z − z0)/height), top cap 1,
+    bottom cap 2 (each a disk mapped to [0, 1]², read from outside)."""
+    fn = _normalize(face_normals(vertices, faces))
+    group = np.where(fn[:, 2] > 0.999, 1, np.where(fn[:, 2] < -0.999, 2, 0))
+    p = vertices[faces]
+    rho = np.linalg.norm(p[..., :2], axis=-1)
+    poles = rho <= 1e-12 * radius
+    u_side = wrap_faces(_longitude(p), poles)
+    v_side = (p[..., 2] - z0) / height
+    sign = np.where(group == 2, -1.0, 1.0)[:, None]   # the bottom, seen from below, mirrors x
+    u_cap = 0.5 + sign * p[..., 0] / (2 * radius)
+    v_cap = 0.5 + p[..., 1] / (2 * radius)
+    side = (group == 0)[:, None]
+    uv = np.stack([np.where(side, u_side, u_cap), np.where(side, v_side, v_cap)], -1)
+    # analytic side normals: radial (cylinder) or tilted by the slope (cone, from the corner's u)
+    phi = 2 * np.pi * (u_side - 0.5)
+    slope = radius / height if cone else 0.0
+    n_side = np.stack([np.cos(phi), np.sin(phi), np.full_like(phi, slope)], -1)
+    n_cap = np.broadcast_to(np.where(group == 2, -1.0, 1.0)[:, None, None] * np.array([0, 0, 1.0]), n_side.shape)
+    normals = np.where(side[..., None], n_side, n_cap)
+    return split_corners(vertices, faces, uv, group, normals)
+
+
+def cylinder(radius: float, height: float, sections: int):
+    mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=sections)
+    return _caps_and_side(np.asarray(mesh.vertices), np.asarray(mesh.faces), radius, -height / 2, height, False)
+
+
+def cone(radius: float, height: float, sections: int):
+    mesh = trimesh.creation.cone(radius=radius, height=height, sections=sections)
+    return _caps_and_side(np.asarray(mesh.vertices), np.asarray(mesh.faces), radius, 0.0, height, True)
+
+
+def torus(major: float, minor: float, major_sections: int, minor_sections: int):
+    """Parametric UVs: u the angle about z (east), v the angle about the tube (0.5 on the outer
+    equator, increasing towards +z there)."""
+    mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=major_sections,
+                                  minor_sections=minor_sections)
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    p = v[f]
+    rho = np.linalg.norm(p[..., :2], axis=-1)
+    u = wrap_faces(_longitude(p))
+    w = wrap_faces(0.5 + np.arctan2(p[..., 2], rho - major) / (2 * np.pi))
+    return split_corners(v, f, np.stack([u, w], -1))
+
+
+def planar_axes(normal: np.ndarray):
+    """(right, up) unit axes of a flat face with unit ``normal``, seen from its front: up is +y (the
+    camera's default up), or −z for a face facing +y and +z for one facing −y (a floor seen by a
+    camera looking down −z)."""
+    normal = np.asarray(normal, np.float64)
+    up = np.array([0.0, 0.0, -np.sign(normal[1])]) if abs(normal[1]) > 0.999 else np.array([0.0, 1.0, 0.0])
+    right = np.cross(up, normal)
+    right /= np.linalg.norm(right)
+    return right, np.cross(normal, right)
+
+
+def planar_uv(points: np.ndarray, right: np.ndarray, up: np.ndarray, fit: bool = True) -> np.ndarray:
+    """UVs of points on a plane along (right, up): stretched over [0, 1]² of their extent (``fit``)
+    or in scene units."""
+    uv = np.stack([points @ right, points @ up], -1)
+    if fit:
+        lo, hi = uv.reshape(-1, 2).min(0), uv.reshape(-1, 2).max(0)
+        uv = (uv - lo) / np.where(hi > lo, hi - lo, 1.0)
+    return uv
+
+
+def flat_faces(vertices, faces, plane_of_face):
+    """Faceted solids (box, tetrahedron, octahedron, pyramid): each plane (``plane_of_face`` (F,)
+    ids) a smoothing group of its own, mapped to [0, 1]² of its extent, read from outside."""
+    vertices, faces = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+    fn = _normalize(face_normals(vertices, faces))
+    uv = np.zeros((len(faces), 3, 2))
+    for g in np.unique(plane_of_face):
+        sel = plane_of_face == g
+        right, up = planar_axes(fn[sel][0])
+        uv[sel] = planar_uv(vertices[faces[sel]], right, up)
+    return split_corners(vertices, faces, uv, plane_of_face)
+
+
+def _planes(vertices, faces) -> np.ndarray:
+    """One id per distinct face plane (faces with the same unit normal)."""
+    fn = np.round(_normalize(face_normals(vertices, faces)), 9)
+    return np.unique(fn, axis=0, return_inverse=True)[1].ravel()
+
+
+def box(size):
+    mesh = trimesh.creation.box(extents=size)
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    return flat_faces(v, f, _planes(v, f))
+
+
+def tetrahedron(radius: float):
+    """Regular, circumradius ``radius``, centred; a vertex towards (1, 1, 1)."""
+    v = radius / np.sqrt(3.0) * np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], np.float64)
+    f = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]])
+    return flat_faces(v, f, np.arange(4))
+
+
+def octahedron(radius: float):
+    """Regular, vertices at ±radius on each axis."""
+    v = radius * np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float64)
+    f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    return flat_faces(v, f, np.arange(8))
+
+
+def pyramid(base, height: float):
+    """A rectangular base ``base`` [x, y] centred in z = 0, apex at z = ``height``."""
+    x, y = base[0] / 2, base[1] / 2
+    v = np.array([[-x, -y, 0], [x, -y, 0], [x, y, 0], [-x, y, 0], [0, 0, height]], np.float64)
+    f = np.array([[0, 2, 1], [0, 3, 2], [0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    return flat_faces(v, f, np.array([0, 0, 1, 2, 3, 4]))
+
+
+def triangle_counts(kind: str, n: dict) -> int:
+    """Triangles a primitive makes from its counts, for the budget check before it is built."""
+    if kind == "uv_sphere":
+        return 4 * n["segments"] * (n["rings"] - 2)   # trimesh cuts 2·rings − 2 bands of 2·segments
+    if kind == "cylinder":
+        return 4 * n["sections"]
+    if kind == "cone":
+        return 2 * n["sections"]
+    if kind == "torus":
+        return 2 * n["major_sections"] * n["minor_sections"]
+    if kind == "icosphere":
+        return 20 * 4 ** n["subdivisions"]
+    raise KeyError(kind)
