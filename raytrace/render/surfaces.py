@@ -106,11 +106,17 @@ def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.
         lv = wp.max(wp.dot(tv, tv), 1.0e-30)
         out = n - s * (gr[0] / lu * tu + gr[1] / lv * tv)
     else:
-        c = sample_texture(tex, mats.normal_tex[m], uv)
+        k = mats.normal_tex[m]
+        c = sample_texture(tex, k, uv)
         x = 2.0 * c[0] - 1.0
         y = 2.0 * c[1] - 1.0
         z = 2.0 * c[2] - 1.0
-        out = x * wp.normalize(tu) + y * wp.normalize(tv) + z * n
+        # the map's x and y run along its own axes: ∂p/∂s = [∂p/∂u ∂p/∂v]·A⁻¹ for the texture's
+        # lookup s = A·uv + b (a rotated or mirrored map turns its normals with it)
+        ai = wp.inverse(tex.uv_matrix[k])
+        ts = ai[0, 0] * tu + ai[1, 0] * tv
+        tt = ai[0, 1] * tu + ai[1, 1] * tv
+        out = x * wp.normalize(ts) + y * wp.normalize(tt) + z * n
     out = wp.normalize(out)
     if wp.dot(out, ng) <= 0.0:
         return n  # never turn the shading normal below the surface

@@ -1,33 +1,39 @@
-"""Object geometry: primitives and mesh files (through trimesh), and their transforms.
+"""Object geometry: the object types, primitives and mesh files (through trimesh).
 
-Every object becomes a triangle list ``vertices (V, 3) float64``, ``faces (F, 3) int64`` and
-per-vertex normals ``normals (V, 3) float64`` (used only by smoothly shaded objects).
+Every object becomes a triangle list ``vertices (V, 3) float64``, ``faces (F, 3) int64``, per-vertex
+normals ``normals (V, 3) float64`` (used only by smoothly shaded objects) and texture coordinates
+``uvs (V, 2)`` (None for a mesh file without them).
 
 Primitive parameters (all lengths in scene units):
 
-==============  ================================================================  ==================
-type            parameters (default)                                              smooth by default
-==============  ================================================================  ==================
-``mesh``        ``file`` (OBJ, PLY, STL, GLB/glTF, … anything trimesh reads), or  no
-                inline ``vertices`` + ``faces``, or (Python) ``mesh``: a Trimesh
-``polygons``    ``polygons``: list of planar convex polygons, each a list of       no
-                vertices, counter-clockwise seen from the front (fan-triangulated)
-``quad``        ``size`` [w, h] ([1, 1]); in the z = 0 plane, centred, facing +z    no
-``box``         ``size`` [x, y, z] ([1, 1, 1]); centred on the origin              no
-``uv_sphere``   ``radius`` (1), ``rings`` (32), ``segments`` (64)                  yes
-``icosphere``   ``radius`` (1), ``subdivisions`` (3)                               yes
-``cylinder``    ``radius`` (1), ``height`` (1), ``sections`` (32); axis z          no
-``cone``        ``radius`` (1), ``height`` (1), ``sections`` (32); base z = 0      no
-``torus``       ``major_radius`` (1), ``minor_radius`` (0.25),                     yes
-                ``major_sections`` (48), ``minor_sections`` (24); axis z
-``bezier``      ``file`` (.bpt bicubic Bézier patches), ``resolution`` (8)        yes
-                cells per patch side; normals from the exact derivatives
-==============  ================================================================  ==================
+================  ================================================================  ==================
+type              parameters (default)                                              smooth by default
+================  ================================================================  ==================
+``mesh``          ``file`` (OBJ, PLY, STL, GLB/glTF, … anything trimesh reads), or  no
+                  inline ``vertices`` + ``faces``, or (Python) ``mesh``: a Trimesh
+``polygons``      ``polygons``: list of planar convex polygons, each a list of       no
+                  vertices, counter-clockwise seen from the front (fan-triangulated);
+                  ``uv_axes`` [[u axis], [v axis]] for a planar UV projection
+``quad``          ``size`` [w, h] ([1, 1]); in the z = 0 plane, centred, facing +z    no
+``box``           ``size`` [x, y, z] ([1, 1, 1]); centred on the origin              no
+``uv_sphere``     ``radius`` (1), ``rings`` (32), ``segments`` (64)                  yes
+``icosphere``     ``radius`` (1), ``subdivisions`` (3)                               yes
+``cylinder``      ``radius`` (1), ``height`` (1), ``sections`` (32); axis z          no
+``cone``          ``radius`` (1), ``height`` (1), ``sections`` (32); base z = 0      no
+``torus``         ``major_radius`` (1), ``minor_radius`` (0.25),                     yes
+                  ``major_sections`` (48), ``minor_sections`` (24); axis z
+``tetrahedron``   ``radius`` (1), circumradius                                      no
+``octahedron``    ``radius`` (1), vertices on the axes                              no
+``pyramid``       ``base`` [x, y] ([1, 1]), ``height`` (1); base z = 0               no
+``bezier``        ``file`` (.bpt bicubic Bézier patches), ``resolution`` (8)        yes
+                  cells per patch side; normals from the exact derivatives
+``bezier_curve``  ``points`` (3n + 1), ``radius`` (0.05), ``resolution`` (16),       yes
+                  ``sections`` (12): a capped tube (:mod:`raytrace.scene.curves`)
+================  ================================================================  ==================
 
-Transforms are a list applied in the written order, each a table with one of
-``translate = [x, y, z]``, ``rotate = [ax, ay, az]`` with ``degrees = a``, or
-``scale = s | [sx, sy, sz]``; ``rotate`` and ``scale`` take an optional ``pivot = [x, y, z]``.
-Points map by the 4×4 matrix M; normals by the inverse transpose of its 3×3 part.
+UVs, seams and creases of the primitives: :mod:`raytrace.scene.primitives`; transforms:
+:mod:`raytrace.scene.transforms`; displacement maps (applied by the loader, which knows the
+material): :mod:`raytrace.scene.displacement`.
 """
 from __future__ import annotations
 

@@ -124,3 +124,19 @@ def test_normal_map_sets_the_shading_normal(tmp_path):
     n = 2 * c.astype(float) / 255.0 - 1
     n /= np.linalg.norm(n)
     assert pixel(scene, tmp_path)[0] == pytest.approx(n[2], rel=1e-3)
+
+
+@pytest.mark.parametrize("rotation", [0, 90])
+def test_normal_map_turns_with_the_texture_rotation(tmp_path, rotation):
+    # the map tilts normals towards its own +x; turned 90° counter-clockwise on the quad, its +x
+    # runs along the quad's +y (and its +y along −x): light from +y then meets the tilted normal
+    c = np.array([204, 128, 230], np.uint8)
+    Image.fromarray(np.tile(c, (2, 2, 1))).save(tmp_path / "n.png")
+    scene = textured_quad({"kd": 1.0, "normal_texture": "n.png", "texture_rotation": rotation}, (0.5, 0.5))
+    scene["ambient"] = 0.0
+    light = np.array([0, np.sqrt(0.5), np.sqrt(0.5)])
+    scene["lights"] = [{"type": "directional", "direction": (-light).tolist(), "intensity": np.pi}]
+    x, y, z = 2 * c.astype(float) / 255.0 - 1
+    n = np.array([x, y, z]) if rotation == 0 else np.array([-y, x, z])
+    n /= np.linalg.norm(n)
+    assert pixel(scene, tmp_path)[0] == pytest.approx(n @ light, rel=1e-3)
