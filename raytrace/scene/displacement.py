@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raytrace.scene.primitives import face_normals
+from raytrace.scene.primitives import face_normals, unique_rows
 from raytrace.scene.textures import Texture, sample
 
 
@@ -51,7 +51,8 @@ def subdivide(vertices, faces, normals, uvs, n: int):
            + w[None, :, 2, None] * corners[:, None, 2])
     pts = pts.reshape(-1, 8)
     new_faces = (tris[None] + (np.arange(len(faces)) * len(w))[:, None, None]).reshape(-1, 3)
-    uniq, inv = np.unique(pts, axis=0, return_inverse=True)
+    first, inv = unique_rows(pts)
+    uniq = pts[first]
     n_hat = uniq[:, 3:6] / np.maximum(np.linalg.norm(uniq[:, 3:6], axis=1, keepdims=True), 1e-300)
     return uniq[:, :3], inv.reshape(-1)[new_faces], n_hat, uniq[:, 6:8]
 
@@ -62,8 +63,7 @@ def displace(vertices, faces, normals, uvs, tex: Texture, scale: float, resoluti
                             np.asarray(normals, np.float64), np.asarray(uvs, np.float64), int(resolution))
     h = sample(tex, uv)[:, 0]
     moved = v + (scale * h)[:, None] * n
-    _, point = np.unique(np.concatenate([v, n], 1), axis=0, return_inverse=True)
-    point = point.reshape(-1)
+    point = unique_rows(np.concatenate([v, n], 1))[1]
     fn = face_normals(moved, f)
     acc = np.zeros((int(point.max()) + 1, 3))
     for k in range(3):

@@ -35,6 +35,22 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
 
 
+def unique_rows(a: np.ndarray):
+    """(first index, inverse) of the distinct rows of ``a`` (N, k), compared bit for bit (−0 as +0):
+    ``np.unique(axis=0)`` through one lexsort of integer columns, many times faster on floats."""
+    a = np.ascontiguousarray(a)
+    if a.dtype.kind == "f":
+        a = (a.astype(np.float64) + 0.0).view(np.int64)
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.ones(len(s), bool)
+    new[1:] = np.any(s[1:] != s[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = group
+    return order[new], inverse
+
+
 def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     """(vertices, faces, unit normals, uvs) with one vertex per (position, group, UV) of the corners.
 
@@ -48,8 +64,9 @@ def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     groups = np.zeros(f, np.int64) if groups is None else np.asarray(groups, np.int64)
     vid = faces.ravel()
     g = np.repeat(groups, 3)
+    vg = vid * (int(g.max()) + 1) + g          # one integer per (position, group)
     if corner_normals is None:
-        _, inv_vg = np.unique(np.stack([vid, g], 1), axis=0, return_inverse=True)
+        _, inv_vg = np.unique(vg, return_inverse=True)
         inv_vg = inv_vg.reshape(f, 3)
         fn = face_normals(vertices, faces)
         acc = np.zeros((int(inv_vg.max()) + 1, 3))
@@ -59,9 +76,9 @@ def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     else:
         cn = _normalize(np.asarray(corner_normals, np.float64).reshape(-1, 3))
     uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
-    key = np.column_stack([vid, g, uv])
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return vertices[vid[first]], inv.reshape(f, 3).astype(np.int64), cn[first], uv[first]
+    key = np.column_stack([vg, (uv + 0.0).view(np.int64)])
+    first, inv = unique_rows(key)
+    return vertices[vid[first]], inv.reshape(f, 3), cn[first], uv[first]
 
 
 def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
