@@ -320,7 +320,7 @@ def _displaced(t: Table, m: Material, kind: str, vertices, faces, normals, uvs, 
     return displacement.displace(vertices, faces, normals, uvs, m.displacement, m.displacement_scale, n)
 
 
-def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_list: list | None = None) -> Object:
+def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_list: list) -> Object:
     name = t.string("name", f"object{i}")
     kind = t.string("type", required=True, choices=shapes.PRIMITIVES)
     mat = t.string("material", required=True)
@@ -335,7 +335,7 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_li
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
     vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
-    if material_list is not None and material_list[materials[mat]].displacement is not None:
+    if material_list[materials[mat]].displacement is not None:
         vertices, faces, normals, uvs = _displaced(t, material_list[materials[mat]], kind, vertices, faces,
                                                    normals, uvs, baked)
     m = transforms.transform_matrix(t)
