@@ -169,3 +169,14 @@ def test_faceted_primitives():
     with pytest.raises(SceneError, match=r"objects\[0\]\.base: a pyramid needs"):
         raytrace.load_scene({"camera": {"position": [0, 0, 9], "look_at": [0, 0, 0]}, "materials": {"m": {}},
                              "objects": [{"type": "pyramid", "material": "m", "base": [1, 0]}]})
+
+
+def test_the_gallery_scene_of_the_docs_loads():
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                        "docs", "img", "primitives.toml")
+    sc = raytrace.load_scene(path)
+    kinds = {o.kind for o in sc.objects}
+    assert {"box", "cylinder", "cone", "torus", "uv_sphere", "icosphere", "tetrahedron",
+                "octahedron", "pyramid", "bezier_curve", "quad", "polygons"} == kinds
+    displaced = next(o for o in sc.objects if o.name == "displaced")
+    assert len(displaced.faces) == 2 * 64 * 64 and np.ptp(displaced.vertices[:, 1]) == pytest.approx(0.15)
