@@ -1,10 +1,11 @@
 """Form-factor kernels: one thread per (i, j) patch pair, visibility by shadow rays on the BVH.
 
 * ``analytic_kernel``: for each sample point p_k on patch i, Lambert's point-to-polygon form factor
-  to patch j clipped to the half-space in front of patch i (exact and finite for touching patches),
-  times the visibility of one shadow ray from p_k to the sample point q_k of patch j; averaged over k.
-  One thread computes both F_ij and F_ji: the two share their visibility rays (p_k to q_k), so
-  each ray is cast once per pair of patches.
+  to patch j clipped to the half-space in front of patch i (exact and finite for touching patches);
+  their mean is the unoccluded F_ij, and it is multiplied by the share of the pair's kernel
+  cos θ cos θ'/r² that the visibility rays find unblocked (one ray p_k → q_k per sample; where those
+  disagree, the pair is partly hidden and each p_k casts a ray to every q_m: ``per_point_ff``).
+  One thread computes both F_ij and F_ji: where both patches are all open, each ray serves both.
 * The visibility ray of sample k aims at q_k, or, where q_k lies behind the source's plane, at the
   centroid of the receiver's part in front of it (``clipped_target``), and starts off each patch by
   a *local* offset (``radiosity_origin``: a fraction of max(|p|, patch size), not of the scene).
@@ -17,7 +18,7 @@ import warp as wp
 from raytrace import numerics
 from raytrace.accel.intersect import Bvh, any_hit
 
-from radiosity.ff_funcs import lambert_point_triangle
+from radiosity.ff_funcs import FF_R2_MIN, lambert_point_triangle
 
 
 @wp.func
@@ -188,15 +189,101 @@ def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals:
 
 
 @wp.func
+def pair_kernel(p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3) -> float:
+    """cos θ_p cos θ_q / r² of the two surface points (the form factor's integrand, times π), 0 when
+    either faces away from the other or they coincide: the weight of the visibility ray p → q."""
+    d = q - p
+    r2 = wp.dot(d, d)
+    w = float(0.0)
+    if r2 > FF_R2_MIN:
+        cp = wp.dot(n_p, d)
+        cq = -wp.dot(n_q, d)
+        if cp > 0.0 and cq > 0.0:
+            w = (cp / r2) * (cq / r2)
+    return w
+
+
+@wp.func
+def clipped_mean(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
+                 corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                 sizes: wp.array(dtype=float), i: int, j: int) -> float:
+    """F_ij as the plain mean over i's points p_k of the clipped Lambert form factor to j times the
+    visibility of one ray to j's k-th target, or to the clipped part's centroid where that target
+    lies behind p_k's plane (``clipped_target``)."""
+    ni = normals[i]
+    nj = normals[j]
+    a = corners[j, 0]
+    b = corners[j, 1]
+    c = corners[j, 2]
+    s = points.shape[1]
+    total = float(0.0)
+    for k in range(s):
+        p = points[i, k]
+        if wp.dot(p - a, nj) <= 0.0:
+            continue
+        f = lambert_clipped(p, ni, a, b, c)
+        if f > 0.0:
+            t = clipped_target(p, ni, a, b, c, targets[j, k])
+            total += f * visible(g, p, ni, sizes[i], t, nj, sizes[j])
+    return total / float(s)
+
+
+@wp.func
+def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
+                 corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                 sizes: wp.array(dtype=float), i: int, j: int) -> float:
+    """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
+    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to each of
+    j's s targets t_m (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
+    clipped part (``clipped_target``)."""
+    ni = normals[i]
+    nj = normals[j]
+    a = corners[j, 0]
+    b = corners[j, 1]
+    c = corners[j, 2]
+    s = points.shape[1]
+    total = float(0.0)
+    for k in range(s):
+        p = points[i, k]
+        if wp.dot(p - a, nj) <= 0.0:
+            continue
+        f = lambert_clipped(p, ni, a, b, c)
+        if f <= 0.0:
+            continue
+        w = float(0.0)
+        wv = float(0.0)
+        for m in range(s):
+            t = targets[j, m]
+            km = pair_kernel(p, ni, t, nj)
+            if km > 0.0:
+                w += km
+                wv += km * visible(g, p, ni, sizes[i], t, nj, sizes[j])
+        if w > 0.0:
+            total += f * (wv / w)
+        else:
+            total += f * visible(g, p, ni, sizes[i], clipped_target(p, ni, a, b, c, targets[j, 0]), nj, sizes[j])
+    return total
+
+
+@wp.func
 def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                           corners: wp.array2d(dtype=wp.vec3),
                           normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int,
                           use_visibility: int) -> wp.vec2:
-    """(F_ij, F_ji) as ``point_polygon_ff`` gives each: the k-th visibility ray of one direction
-    joins the same two sample points as that of the other, so it is cast once for both (twice where
-    ``clipped_target`` moves an end, or a patch's ``targets`` differ from its ``points``: rays
-    start from points on the open part of a partly buried patch, and aim at points spread over all
-    of it, as the Lambert integral covers all of it)."""
+    """(F_ij, F_ji): the unoccluded form factors (the mean over each patch's sample points of the
+    clipped Lambert form factor to the other) times the share of the pair's kernel that is visible.
+
+    That share is a ratio over the s visibility rays p_k → t_k (p_k: i's k-th point, t_k: j's k-th
+    target) weighted by the kernel cos θ_p cos θ_t / r² of each (``pair_kernel``): an estimate of
+    ∫∫ K·V / ∫∫ K over the two patches, exact where the receiver is all visible or all hidden. The
+    plain mean of F(p_k → j)·V(p_k → t_k) weighs the receiver's visible part by its area instead,
+    and was biased wherever that part lies nearer or farther than the hidden one: a wall's rows fell
+    0.5 % short from floor patches half under a cube (their visible half is the one nearer the
+    wall), whatever the sample count. The kernel is symmetric, so where both patches are all open
+    (``targets`` = ``points``) one ray serves both directions and F_ij, F_ji share the factor.
+    Pairs whose rays all have kernel 0 (each sample behind the other's plane, though a sliver of
+    the receiver is in front) fall back to the plain mean with rays to the clipped part
+    (``clipped_target``)."""
     ni = normals[i]
     nj = normals[j]
     si = sizes[i]
@@ -204,36 +291,54 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     s = points.shape[1]
     fij = float(0.0)
     fji = float(0.0)
+    w1 = float(0.0)    # Σ kernel of the rays i → j, and of those unblocked
+    v1 = float(0.0)
+    w2 = float(0.0)
+    v2 = float(0.0)
     for k in range(s):
         p = points[i, k]
         q = points[j, k]
         f1 = float(0.0)
         f2 = float(0.0)
         if wp.dot(p - corners[j, 0], nj) > 0.0:
-            f1 = lambert_clipped(p, ni, corners[j, 0], corners[j, 1], corners[j, 2])
+            f1 = wp.max(lambert_clipped(p, ni, corners[j, 0], corners[j, 1], corners[j, 2]), 0.0)
         if wp.dot(q - corners[i, 0], ni) > 0.0:
-            f2 = lambert_clipped(q, nj, corners[i, 0], corners[i, 1], corners[i, 2])
-        if f1 <= 0.0 and f2 <= 0.0:
-            continue
-        v1 = float(1.0)
-        v2 = float(1.0)
+            f2 = wp.max(lambert_clipped(q, nj, corners[i, 0], corners[i, 1], corners[i, 2]), 0.0)
+        fij += f1
+        fji += f2
         if use_visibility != 0:
             t1 = targets[j, k]
             t2 = targets[i, k]
-            if f1 > 0.0:
-                t1 = clipped_target(p, ni, corners[j, 0], corners[j, 1], corners[j, 2], t1)
-            if f2 > 0.0:
-                t2 = clipped_target(q, nj, corners[i, 0], corners[i, 1], corners[i, 2], t2)
+            k1 = pair_kernel(p, ni, t1, nj)
+            k2 = pair_kernel(q, nj, t2, ni)
             if wp.length(t1 - q) == 0.0 and wp.length(t2 - p) == 0.0:
-                v1 = visible(g, p, ni, si, q, nj, sj)
-                v2 = v1
+                if k1 > 0.0:
+                    v = visible(g, p, ni, si, q, nj, sj)
+                    w1 += k1
+                    v1 += k1 * v
+                    w2 += k1
+                    v2 += k1 * v
             else:
-                if f1 > 0.0:
-                    v1 = visible(g, p, ni, si, t1, nj, sj)
-                if f2 > 0.0:
-                    v2 = visible(g, q, nj, sj, t2, ni, si)
-        fij += wp.max(f1, 0.0) * v1
-        fji += wp.max(f2, 0.0) * v2
+                if k1 > 0.0:
+                    w1 += k1
+                    v1 += k1 * visible(g, p, ni, si, t1, nj, sj)
+                if k2 > 0.0:
+                    w2 += k2
+                    v2 += k2 * visible(g, q, nj, sj, t2, ni, si)
+    if use_visibility != 0:
+        if (v1 > 0.0 and v1 < w1) or (v2 > 0.0 and v2 < w2):
+            # partly hidden: each sample point against every target of the other patch
+            fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j)
+            fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i)
+        else:
+            if fij > 0.0 and w1 <= 0.0:
+                fij = clipped_mean(g, points, targets, corners, normals, sizes, i, j) * float(s)
+            elif w1 > 0.0:
+                fij = fij * (v1 / w1)
+            if fji > 0.0 and w2 <= 0.0:
+                fji = clipped_mean(g, points, targets, corners, normals, sizes, j, i) * float(s)
+            elif w2 > 0.0:
+                fji = fji * (v2 / w2)
     return wp.vec2(fij / float(s), fji / float(s))
 
 

@@ -133,6 +133,10 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     pts = sample_points(pt, samples, seed) if points is None else np.asarray(points, np.float64)
     tgts = pts if targets is None else np.asarray(targets, np.float64)
     weights = pt.area if areas is None else areas
+    # partly buried patches (rays from their open part: targets differ from points) keep their own
+    # estimates: completing with their whole area A_i instead of the unknown visible o·A_i made
+    # the row of a ceiling patch 70 % under a lamp housing sum to 0.83
+    whole = (pts == tgts).all(axis=(1, 2))
     n = pt.count
     if method == "montecarlo" and visibility:
         return shoot_form_factors(scene, pt, pts, accel or Accel(scene), seed, progress)
@@ -145,10 +149,10 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         F = np.zeros(n * n, np.float32)
         for part in engine.map(form_factor_block, shared, blocks):
             F += part   # each entry is written by one block, the others hold 0 there
-        return reciprocal_completion(F.astype(np.float64).reshape(n, n), weights)
+        return reciprocal_completion(F.astype(np.float64).reshape(n, n), weights, whole=whole)
     accel = accel or Accel(scene)
     F = _pairs(pt, pts, tgts, accel, visibility, 0, n * n, progress)
-    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights)
+    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights, whole=whole)
 
 
 #: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
@@ -191,15 +195,33 @@ def _pairs(pt, pts, targets, accel, visibility, start, stop, progress):
     return F
 
 
-def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO):
-    """Where A_i ≥ ratio·A_j, replace F_ij by A_j·F_ji/A_i (the small patch's estimate); in place."""
+def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO,
+                          whole=None):
+    """Where A_i ≥ ratio·A_j, replace F_ij by A_j·F_ji/A_i (the small patch's estimate), and scale
+    the rest of row i so that it keeps its own sum; in place. ``whole`` (P,) bool, optional: only
+    pairs of two such patches are completed.
+
+    Why the rest is scaled: from each sample point p of patch i the form factors to everything p
+    sees sum to exactly what leaves p (1 in a closed scene), however few the points; what a few
+    points get wrong is the split, too little to a small patch touching i near none of them and
+    so too much to the rest. Completion mends the small patch's entry, and the rest must give
+    back what it took, or the row no longer sums to what leaves i: a ceiling patch beside a lamp
+    housing summed to 1.017 in a closed room. The row keeps its own estimate of what leaves, so a
+    row that was wrong (a leak) stays visibly wrong."""
     A = np.asarray(areas, np.float64)
+    ok = np.ones(len(A), bool) if whole is None else np.asarray(whole, bool)
     step = max(1, (1 << 22) // max(len(A), 1))
     for s in range(0, len(A), step):
         rows = slice(s, s + step)
-        big = A[rows, None] >= ratio * A[None, :]
+        big = (A[rows, None] >= ratio * A[None, :]) & ok[rows, None] & ok[None, :]
         if big.any():
-            F[rows] = np.where(big, F[:, rows].T * A[None, :] / A[rows, None], F[rows])
+            own = F[rows].sum(axis=1)
+            done = np.where(big, F[:, rows].T * A[None, :] / A[rows, None], 0.0)
+            old = np.where(big, F[rows], 0.0).sum(axis=1)
+            new = done.sum(axis=1)
+            scale = np.clip((own - new) / np.where(own - old > 0, own - old, 1.0), 0.0, None)
+            scale = np.where(own - old > 0, scale, 1.0)
+            F[rows] = np.where(big, done, F[rows] * scale[:, None])
     return F
 
 

@@ -85,13 +85,24 @@ def test_cube_in_a_closed_room_stays_closed(z):
         assert (sol.openness[bottom] == 0).all()
 
 
+@pytest.mark.parametrize("z", [0.7, 0.0], ids=["floating", "standing"])
+def test_cube_in_a_closed_room_analytic_rows(z):
+    """Visibility weighted by the kernel, every point against every target where a pair is partly
+    hidden: at 16 samples rows were 0.9953 … 1.0021 standing and 0.9966 … 1.0029 floating with one
+    ray per point, their visible share weighed by area; now 0.9975 … 1.0014 and 0.9985 … 1.0015."""
+    sol = radiosity.solve(room_with_cube(z), max_patch_area=0.1, samples=16, solver="gauss-seidel", tol=1e-8)
+    live = sol.openness > 0
+    assert sol.stats["closed"]
+    assert np.abs(sol.row_sums[live] - 1).max() < 3e-3
+
+
 def test_cube_standing_in_a_closed_room_analytic():
     sol = radiosity.solve(room_with_cube(0.0), max_patch_area=0.1, samples=4, solver="gauss-seidel", tol=1e-8)
     s, live = sol.stats, sol.openness > 0
     assert s["closed"] and s["row_sum_error"] is not None
     assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
-    # one visibility ray per sample point and pair: rows within 1 % (they fell to 0 on the cube's bottom)
-    assert np.abs(sol.row_sums[live] - 1).max() < 1e-2
+    # 4 samples: rows within 0.5 % (they fell to 0 on the cube's bottom; 0.9954 … 1.0022 measured)
+    assert np.abs(sol.row_sums[live] - 1).max() < 5e-3
     exact = np.pi * 0.3 / (1 - 0.9)
     assert abs(sol.B[live, 0].mean() / exact - 1) < 2e-2 and np.abs(sol.B[live, 0] / exact - 1).max() < 3e-2
 
@@ -140,7 +151,24 @@ def test_thin_gap_room_balances():
     s, live = sol.stats, sol.openness > 0
     wide = radiosity.solve(gap_room(2e-2), samples=16, solver="gauss-seidel", tol=1e-8).stats
     assert s["closed"]
-    assert sol.row_sums[live].max() < 1.03       # 4–16 visibility rays per pair: rows within 2 %
+    # rows 0.833 … 1.017 before: reciprocal completion of the ceiling patches beside the housing
+    # (with their whole area where part is buried; without giving back what the rest took)
+    assert np.abs(sol.row_sums[live] - 1).max() < 2e-3
     assert s["energy_relative_error"] < 1e-3
     # the 0.1 mm gap lights the room as a wide one does (it was 1.4–2.8 % too bright)
     assert s["objects"]["room"]["mean_B"][0] == pytest.approx(wide["objects"]["room"]["mean_B"][0], rel=3e-3)
+
+
+def test_reciprocal_completion_keeps_each_row_sum():
+    from radiosity.form_factors import reciprocal_completion
+    rng = np.random.default_rng(3)
+    n = 30
+    A = np.where(np.arange(n) < 5, 0.01, 1.0) * (1 + rng.random(n))
+    F = rng.random((n, n))
+    np.fill_diagonal(F, 0)
+    F /= F.sum(axis=1, keepdims=True)                  # a closed scene's rows: each sums to 1
+    G = reciprocal_completion(F.copy(), A)
+    big, small = A[:, None] >= 4 * A[None, :], np.arange(n) < 5
+    np.testing.assert_allclose(G.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(G[big], (F.T * A[None, :] / A[:, None])[big])   # the small patches' estimates
+    assert big[:, small].any() and not np.allclose(G, F)
