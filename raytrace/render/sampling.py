@@ -26,6 +26,16 @@ import warp as wp
 #: Stream of the final-gather directions (area lights use their light index, 0 … count − 1).
 STREAM_GATHER = 1 << 20
 
+#: Decorrelates the lattice index of a gather ray's light sample from that of its direction
+#: (:func:`scrambled_index`): the multiplier of a count n is the first integer coprime with n from
+#: n·433/1024 on, so i → i·p mod n permutes the indices for every count, and p stays away from ±1
+#: and ±g (the lattice step, n/φ), which would line the light samples up with the directions.
+#: 433/1024 is 2654435761 mod 1024, the multiplier the bench's 32 × 32 count had before, when one
+#: fixed constant served all counts: as int64 that prime is ≡ 1 mod 60 (no scramble at all at
+#: 15 gather rays × 4 spp), and narrowed to int32 (−1640531535 = −3·5·109368769) no permutation
+#: for counts divisible by 3 or 5.
+GATHER_LIGHT_SCRAMBLE = (433, 1024)
+
 
 @wp.struct
 class PixelSample:
@@ -73,6 +83,33 @@ def lattice_point(k: int, n_per_sample: int, ps: PixelSample, step: int, shift: 
     x = (float(i) + 0.5) / float(n) + shift[0]
     y = float(int((wp.int64(i) * wp.int64(step)) % wp.int64(n))) / float(n) + shift[1]
     return wp.vec2(x - wp.floor(x), y - wp.floor(y))
+
+
+@wp.func
+def scramble_multiplier(n: int) -> int:
+    """The first integer p ≥ n·433/1024 coprime with n (``GATHER_LIGHT_SCRAMBLE``)."""
+    p = wp.max((n * wp.static(GATHER_LIGHT_SCRAMBLE[0]) + wp.static(GATHER_LIGHT_SCRAMBLE[1] - 1))
+               / wp.static(GATHER_LIGHT_SCRAMBLE[1]), 1)
+    done = bool(False)
+    while not done:
+        a = p
+        b = n
+        while b != 0:
+            t = a % b
+            a = b
+            b = t
+        if a == 1:
+            done = True
+        else:
+            p += 1
+    return p
+
+
+@wp.func
+def scrambled_index(i: int, count: int) -> int:
+    """i·p mod count for 0 ≤ i < count (p: ``scramble_multiplier``), in int64: a permutation of
+    0 … count − 1 for every count."""
+    return int((wp.int64(i) * wp.int64(scramble_multiplier(count))) % wp.int64(count))
 
 
 @wp.func

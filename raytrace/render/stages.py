@@ -30,7 +30,7 @@ from raytrace.accel.intersect import Bvh, Hit, closest_hit
 from raytrace.accel.mesh import Mesh
 from raytrace.render.bake_lookup import baked_direct, baked_radiance
 from raytrace.render.lighting import direct_light, environment_lookup, gathered_light
-from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, tangent_frame
+from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, scrambled_index, tangent_frame
 from raytrace.render.shading import Lights, Materials, fresnel_dielectric, reflect, refract
 from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
 from raytrace.render.texture_sampling import TextureTable, sample_texture
@@ -42,10 +42,6 @@ RAY_REFLECTION = 2
 RAY_REFRACTION = 3
 RAY_GATHER = 4
 RAY_KINDS = ("primary", "shadow", "reflection", "refraction", "gather")
-
-#: Decorrelates the lattice index of a gather ray's light sample from that of its direction: a
-#: prime above any gather × spp count (both ≤ 2^15), so i → i·p mod count permutes the indices.
-GATHER_LIGHT_SCRAMBLE = 2654435761
 
 SHADE_FLAT = 0
 SHADE_PHONG = 1     # interpolated normals, lit per sample ("smooth")
@@ -245,7 +241,7 @@ def make_stages(effects) -> SimpleNamespace:
                             if wp.dot(n_q, g_d) > 0.0:
                                 n_q = -n_q
                             i_g = k * st.spp + sample
-                            pl.index = int((wp.int64(i_g) * wp.int64(GATHER_LIGHT_SCRAMBLE)) % wp.int64(pl.count))
+                            pl.index = scrambled_index(i_g, pl.count)
                             lit_q, rays_q = gathered_light(bvh, mesh, lights, g_o + gh.t * g_d, n_q,
                                                            mats.kd[mesh.tri_material[gh.tri]], pl,
                                                            st.offset_scale, wp.static(SHADOWS))

@@ -1,4 +1,6 @@
 """Pixel sample patterns: stratified, distinct per sample, centred."""
+import math
+
 import numpy as np
 import pytest
 import warp as wp
@@ -105,3 +107,35 @@ def test_cosine_directions_follow_cos_over_pi(normal):
     assert c.min() >= 0.0
     # under pdf cos θ/π: E[cos θ] = 2/3, E[cos² θ] = 1/2
     assert c.mean() == pytest.approx(2 / 3, abs=0.005) and (c ** 2).mean() == pytest.approx(0.5, abs=0.005)
+
+
+# -- the final gather's light samples: a permutation of the pixel's lattice for every count ----------
+
+from raytrace.render.sampling import scrambled_index  # noqa: E402
+
+
+@wp.kernel
+def scrambled(count: int, out: wp.array(dtype=wp.int32)):
+    i = wp.tid()
+    out[i] = scrambled_index(i, count)
+
+
+@pytest.mark.parametrize("gather,spp", [(32, 32), (15, 4), (5, 9), (7, 3), (30, 35), (21, 10), (105, 1)])
+def test_gather_light_samples_are_a_permutation(gather, spp):
+    """gather × spp counts with factors 2, 3, 5 and 7: each gather ray's light sample is its own
+    (narrowed to int32, the old multiplier −1640531535 = −3·5·109368769 was no permutation for
+    counts divisible by 3 or 5; as int64, 2654435761 ≡ 1 mod 60 did not scramble at all)."""
+    n = gather * spp
+    out = wp.zeros(n, dtype=wp.int32, device="cpu")
+    wp.launch(scrambled, dim=n, inputs=[n, out], device="cpu")
+    idx = out.numpy()
+    assert sorted(idx.tolist()) == list(range(n))
+    p = int(idx[1])
+    step = max(int(n * 0.6180339887), 1)       # the directions' lattice step (sampling.lattice_step)
+    while math.gcd(step, n) != 1:
+        step += 1
+    assert math.gcd(p, n) == 1 and abs(p - 433 * n / 1024) <= 1 + n / 8
+    # no alignment with the directions' lattice: p is not ±1 or ±g
+    assert p not in {1, n - 1, step, n - step}
+    if n == 1024:
+        assert p == 2654435761 % 1024     # the bench's count keeps the multiplier it had
