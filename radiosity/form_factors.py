@@ -100,8 +100,9 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     Parameters
     ----------
     method : "analytic" | "montecarlo"
-        Point-to-polygon (Lambert, finite for touching patches, one visibility ray per sample point
-        and pair) or Monte Carlo ray shooting (:func:`shoot_form_factors`: cosine-distributed rays
+        Point-to-polygon (Lambert, finite for touching patches, times the share of the pair's
+        kernel that visibility rays find unblocked: one per sample point and pair, one from each
+        point to each target where those disagree) or Monte Carlo ray shooting (:func:`shoot_form_factors`: cosine-distributed rays
         from each sample point, F_ij the share that lands on j).
     samples : int
         Sample points per patch (analytic: and visibility rays per pair; montecarlo: each point

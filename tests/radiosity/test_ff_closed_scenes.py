@@ -12,9 +12,13 @@ Measured before these changes (commit 4343748) and after, with the scenes below:
   B within 0.3 %. Analytic: floating rows 0.989 … 1.005 → 0.994 … 1.005; standing closed=False and
   B 90 % off on the cube's bottom, 4.3 % of the power "escaped" → closed, rows 0.993 … 1.004
   (0.995 … 1.002 at 16 samples), B −0.9 % mean, 1.4 % worst, nothing escapes (a closed scene's row
-  deficit is an error of F, which the energy balance now shows: 1.0 %).
+  deficit is an error of F, which the energy balance now shows: 1.0 %). Then, with visibility
+  weighted by the kernel and every point against every target on partly hidden pairs: standing
+  0.9954 … 1.0022 at 4 samples, 0.9975 … 1.0014 at 16.
 * The 0.1 mm gap behind a lamp panel in a 6.9 m room: rays from the housing's face behind the panel
-  reached the room through the panel (F 0.999 analytic, 0.996 Monte Carlo) → below 1e-3.
+  reached the room through the panel (F 0.999 analytic, 0.996 Monte Carlo) → below 1e-3. Its rows
+  at 16 samples, 0.833 … 1.017 from the reciprocal completion of ceiling patches beside the
+  housing → 0.999 … 1.002.
 """
 import numpy as np
 import pytest
