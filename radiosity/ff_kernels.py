@@ -19,6 +19,10 @@ from raytrace.accel.intersect import Bvh, any_hit
 
 from radiosity.ff_funcs import lambert_point_triangle
 
+# No kernel here is differentiated: without the adjoint code the module compiles several times
+# faster on a user's first run (docs/performance.md, Start-up).
+wp.set_module_options({"enable_backward": False})
+
 
 @wp.func
 def cut(u: wp.vec3, v: wp.vec3, du: float, dv: float) -> wp.vec3:

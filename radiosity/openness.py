@@ -34,6 +34,10 @@ from raytrace.accel.accel import trace
 from raytrace.accel.intersect import Bvh, any_hit_where
 from raytrace.numerics import radiosity_offset_points
 
+# No kernel here is differentiated: without the adjoint code the module compiles several times
+# faster on a user's first run (docs/performance.md, Start-up).
+wp.set_module_options({"enable_backward": False})
+
 #: Test-ray directions per sample point: the normal, then (polar angle, count) rings about it.
 RINGS = ((45.0, 6), (80.0, 6))
 BURIED_RAYS = 1 + sum(n for _, n in RINGS)

@@ -13,6 +13,10 @@ import warp as wp
 
 from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, vec_wide, vec_wide_i
 
+# No kernel here is differentiated: without the adjoint code the module compiles several times
+# faster on a user's first run (docs/performance.md, Start-up).
+wp.set_module_options({"enable_backward": False})
+
 #: Bins per axis of the SAH sweep.
 NBINS = 16
 #: Slots of the builder's task stack (a subtree's depth can grow by one per level).

@@ -14,6 +14,10 @@ from raytrace.accel.intersect import Bvh, any_hit, closest_hit
 from raytrace import numerics
 from raytrace.accel.work_queue import first_item
 
+# No kernel here is differentiated: without the adjoint code the module compiles several times
+# faster on a user's first run (docs/performance.md, Start-up).
+wp.set_module_options({"enable_backward": False})
+
 
 @wp.struct
 class LocalRay:
