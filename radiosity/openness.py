@@ -33,6 +33,7 @@ from raytrace import numerics
 from raytrace.accel.accel import trace
 from raytrace.accel.intersect import Bvh, any_hit_where
 from raytrace.numerics import radiosity_offset_points
+from raytrace.parallel import load_kernel
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
@@ -103,6 +104,7 @@ def in_contact(accel, points: np.ndarray, normals: np.ndarray, sizes) -> np.ndar
     dev = accel.device
     out = wp.zeros(k, dtype=wp.int32, device=dev)
     size = np.broadcast_to(np.asarray(sizes, np.float32), (k,))
+    load_kernel(contact_kernel, dev)   # the CPU's block size, counted in the module loads
     wp.launch(contact_kernel, dim=k, device=dev, inputs=[
         accel.bvh, wp.array(accel.to_local(points), dtype=wp.vec3, device=dev),
         wp.array(np.asarray(normals, np.float32), dtype=wp.vec3, device=dev),

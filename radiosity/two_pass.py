@@ -34,7 +34,7 @@ import numpy as np
 from radiosity import vertex_bake
 from radiosity.pipeline import diffuse_objects, solve
 from raytrace.accel.accel import Accel, default_device
-from raytrace.parallel import using_threads
+from raytrace.parallel import module_load_seconds, using_threads
 from raytrace.render.film import write_json
 from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
 from raytrace.render.split import render_split
@@ -190,6 +190,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     ``frames``, ``cluster`` and ``tile`` (the solve runs here, once; the render of its bake is split).
     """
     t_start = time.perf_counter()
+    loads_start = module_load_seconds()
     if samples is not None and (isinstance(samples, bool) or int(samples) != samples or samples < 1):
         raise ValueError(f"--samples {samples!r}: must be a whole number ≥ 1")
     if max_patch_area is not None and not max_patch_area > 0:
@@ -223,4 +224,5 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
                                                 "forced": True}
         result.stats["radiosity"] = solve_stats
         result.stats["time_s"] = time.perf_counter() - t_start
+        result.stats["compile_s"] = module_load_seconds() - loads_start   # the solve's modules too
         return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)

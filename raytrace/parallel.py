@@ -79,15 +79,35 @@ def _executor(workers: int) -> ThreadPoolExecutor | None:
         return _pool
 
 
-def load_kernel(kernel, device: str) -> float:
-    """Build or load ``kernel``'s module for ``device`` now; returns the seconds it took.
+_load_lock = threading.Lock()
+_load_seconds = 0.0
+
+
+def load_module(module, device: str) -> float:
+    """Build or load the Warp ``module`` for ``device`` now; returns the seconds it took, which
+    are also added to :func:`module_load_seconds`.
 
     CPU launches use a block size of 1, which is part of the module's hash: load that variant, or
     the first launch would build a second one (and, from several threads, build it twice).
     """
+    global _load_seconds
     t0 = time.perf_counter()
-    kernel.module.load(wp.get_device(device), None if device.startswith("cuda") else 1)
-    return time.perf_counter() - t0
+    module.load(wp.get_device(device), None if device.startswith("cuda") else 1)
+    dt = time.perf_counter() - t0
+    with _load_lock:
+        _load_seconds += dt
+    return dt
+
+
+def load_kernel(kernel, device: str) -> float:
+    """:func:`load_module` of ``kernel``'s module."""
+    return load_module(kernel.module, device)
+
+
+def module_load_seconds() -> float:
+    """Seconds this process has spent in :func:`load_module` so far (compiling kernel modules, or
+    loading them from Warp's cache); the difference over a call is what it spent there."""
+    return _load_seconds
 
 
 def chunk_size(n: int, parts: int, minimum: int, maximum: int | None = None) -> int:

@@ -22,7 +22,7 @@ from raytrace import limits, numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
-from raytrace.parallel import chunk_size, launch_chunked, load_kernel, using_threads, worker_count
+from raytrace.parallel import chunk_size, launch_chunked, load_kernel, module_load_seconds, using_threads, worker_count
 from raytrace.progress import Progress
 from raytrace.render.device_scene import lights_table, materials_table, texture_table
 from raytrace.render.split import check_crop, render_split
@@ -239,6 +239,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels;
     ``plan``, the effect plan of these settings when the caller has it (a split render's pieces share one)."""
     t_start = time.perf_counter()
+    loads_start = module_load_seconds()
     init_warp()
     scene = load_scene(scene)
     r = scene.render
@@ -269,7 +270,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
                         * worker_count()) if _on_cpu else width * height, device, plan.depth)
     kernel = make_render_kernel(plan.effects())
 
-    compile_s = load_kernel(kernel, device)
+    load_kernel(kernel, device)
 
     st = RenderSettings()
     st.spp, st.max_depth, st.cutoff, st.seed = spp, plan.depth, cutoff, seed
@@ -312,7 +313,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     total = sum(ray_counts.values())
     stats = {
         "time_s": time.perf_counter() - t_start,
-        "compile_s": compile_s,
+        "compile_s": module_load_seconds() - loads_start,   # every kernel module load: BVH build, render
         "build_s": build_s,
         "trace_s": trace_s,
         "width": width, "height": height, "spp": spp, "max_depth": max_depth, "cutoff": cutoff, "gather": gather,

@@ -1,9 +1,13 @@
 """The command line, in-process at small resolution."""
 import json
+import time
 
 import numpy as np
+import warp as wp
 from PIL import Image
 
+import radiosity
+import raytrace
 from raytrace.tools.cli import main
 from raytrace.scene.image_files import read_rgbe
 from raytrace.scene.model import shipped_scene
@@ -61,3 +65,21 @@ def test_missing_scene_and_bad_output_type(tmp_path, capsys):
     assert main(["render", "-o", str(tmp_path / "x.gif")]) == 2
     err = capsys.readouterr().err
     assert "no such scene file" in err and "unsupported image type" in err
+
+
+def test_compile_s_counts_every_module_load(tmp_path, monkeypatch):
+    """compile_s holds the BVH builder's and the solve's module loads, not only the render kernel's:
+    each load of those modules is made 0.3 s slower here."""
+    for name in ("raytrace.accel.bvh_build_kernels", "radiosity.ff_kernels"):
+        module = wp.get_module(name)
+        real_load = module.load
+
+        def slow_load(*args, real_load=real_load, **kwargs):
+            time.sleep(0.3)
+            return real_load(*args, **kwargs)
+        monkeypatch.setattr(module, "load", slow_load)
+    tiny = dict(width=8, height=8, spp=1)
+    assert raytrace.render(shipped_scene("cornell_box.toml"), **tiny).stats["compile_s"] >= 0.3
+    s = radiosity.render(shipped_scene("cornell_box_classic.toml"), effects={"radiosity": True}, max_patch_area=20000,
+                         **tiny).stats
+    assert s["compile_s"] >= 0.6   # the BVH builder's load and the form factors'
