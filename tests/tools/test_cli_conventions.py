@@ -211,6 +211,48 @@ def test_ctrl_c_is_one_line_status_130_and_no_partial_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["box.png"]
 
 
+# The console scripts' own code (pyproject.toml), run as pip's wrapper runs it; the child sends
+# itself SIGINT when the import of warp starts, deep inside ``import raytrace``.
+_SCRIPT_INTERRUPTED_IN_IMPORTS = """
+import builtins, os, signal, sys
+real_import = builtins.__import__
+def hooked(name, *args, **kwargs):
+    if name == "warp":
+        builtins.__import__ = real_import
+        os.kill(os.getpid(), signal.SIGINT)
+    return real_import(name, *args, **kwargs)
+builtins.__import__ = hooked
+import warplight_entry
+sys.exit(getattr(warplight_entry, sys.argv[1])())
+"""
+
+
+@pytest.mark.parametrize("prog", ["raytrace", "radiosity"])
+def test_ctrl_c_during_imports_is_one_line_status_130(prog, tmp_path):
+    done = subprocess.run([sys.executable, "-c", _SCRIPT_INTERRUPTED_IN_IMPORTS, prog, "info" if prog == "raytrace"
+                           else "bake", "-o", str(tmp_path / "x.glb")], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert (done.returncode, done.stderr, done.stdout) == (130, "interrupted\n", "")
+    assert not list(tmp_path.iterdir())
+
+
+def test_ctrl_c_at_start_is_one_line_status_130(tmp_path):
+    """A real SIGINT from outside, soon after start (during the imports, or the render after them)."""
+    p = subprocess.Popen([sys.executable, "-c", "import sys, warplight_entry; sys.exit(warplight_entry.raytrace())",
+                          "render", "-o", str(tmp_path / "x.png")], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.15)
+        p.send_signal(signal.SIGINT)
+        err = p.stderr.read()
+        rc = p.wait(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert (rc, err.splitlines()[-1:]) == (130, ["interrupted"]), err
+    assert all(x.startswith("render: ") for x in err.splitlines()[:-1]), err
+    assert not list(tmp_path.iterdir())
+
+
 def test_run_guarded_turns_keyboard_interrupt_into_130(capsys):
     def command(args):
         raise KeyboardInterrupt
