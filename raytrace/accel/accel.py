@@ -17,6 +17,7 @@ from raytrace.accel.intersect import Bvh
 from raytrace.accel.mesh import Mesh
 from raytrace.parallel import launch_claimed
 from raytrace.accel.query_kernels import any_hit_kernel, closest_hit_kernel
+from raytrace.accel.shipped_kernels import seed_kernel_cache
 from raytrace.scene.model import Scene
 from raytrace.scene.loading import load_scene
 
@@ -30,7 +31,9 @@ def default_device() -> str:
 def init_warp(device: str | None = None):
     """Initialise Warp once. Its native start-up prints a warning on stderr when there is no CUDA
     driver; that is noise unless CUDA was asked for (``device`` "cuda..."), so it is silenced
-    otherwise (:func:`raytrace.render.host.check_device` then reports a missing GPU clearly)."""
+    otherwise (:func:`raytrace.render.host.check_device` then reports a missing GPU clearly).
+    Then the kernels compiled at install go into Warp's kernel cache where they are missing
+    (:mod:`raytrace.accel.shipped_kernels`)."""
     if getattr(init_warp, "done", False):
         return
     wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
@@ -40,6 +43,7 @@ def init_warp(device: str | None = None):
         from raytrace.accel.quiet_init import stderr_silenced
         with stderr_silenced():
             wp.init()
+    seed_kernel_cache()
     init_warp.done = True
 
 
