@@ -61,6 +61,9 @@ def precompile(out_dir: str | os.PathLike, log=print) -> dict:
         wp.config.kernel_cache_dir = os.path.join(tmp, "cache")
         init_warp("cpu")
         cache = Path(wp.config.kernel_cache_dir)
+        # init_warp seeded it from the kernels of an earlier build, if any: ship only what this run compiles
+        shutil.rmtree(cache)
+        cache.mkdir(parents=True)
         modules = [importlib.import_module(m) for m in KERNEL_MODULES]
         # Warp generates code under a lock and compiles outside it: one module per core
         with ThreadPoolExecutor(max(1, min(len(modules), worker_count()))) as pool:

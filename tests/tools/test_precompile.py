@@ -97,3 +97,24 @@ def test_a_shipped_module_is_loaded_without_compiling(tmp_path):
     assert any(p.suffix == ".cpp" for p in (built / name).iterdir())   # Warp writes its source when compiling
     user = _load_openness(tmp_path / "user", str(tmp_path / "shipped"))
     assert {p.suffix for p in (user / name).iterdir()} == {".o", ".meta"}, "compiled again"
+
+
+def test_precompile_ships_what_it_compiled_and_nothing_else(tmp_path):
+    """The build's step, cut down to one module and no first runs (in its own process: it points
+    Warp's cache at a folder of its own). A module already in the output (an earlier build's) is
+    not carried over."""
+    out = tmp_path / "kernels"
+    (out / "wp_stale_0000000").mkdir(parents=True)
+    (out / "wp_stale_0000000" / "wp_stale_0000000.cpu0.o").write_text("old")
+    (out / MANIFEST).write_text(json.dumps({"warp": wp.config.version, "modules": ["wp_stale_0000000"]}))
+    code = ("import sys; import raytrace.tools.precompile as p; p.KERNEL_MODULES = ('radiosity.openness',); "
+            "p.FIRST_RUNS = (); sys.exit(p.main([sys.argv[1]]))")
+    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "user"), PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", code, str(out)], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert manifest["warp"] == wp.config.version
+    (name,) = manifest["modules"]
+    assert name.startswith("wp_radiosity.openness_")
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, name])
+    assert not (tmp_path / "user").exists() or not any((tmp_path / "user").rglob("*.o"))   # the user's cache untouched
