@@ -237,11 +237,14 @@ def test_ctrl_c_during_imports_is_one_line_status_130(prog, tmp_path):
 
 
 def test_ctrl_c_at_start_is_one_line_status_130(tmp_path):
-    """A real SIGINT from outside, soon after start (during the imports, or the render after them)."""
-    p = subprocess.Popen([sys.executable, "-c", "import sys, warplight_entry; sys.exit(warplight_entry.raytrace())",
-                          "render", "-o", str(tmp_path / "x.png")], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    """A real SIGINT from outside as soon as the interpreter has started (Python's own start-up,
+    before any of our code, still ends in a traceback): it lands in the imports, or in the render
+    after them on a fast machine."""
+    code = "import sys; print('started', flush=True); import warplight_entry; sys.exit(warplight_entry.raytrace())"
+    p = subprocess.Popen([sys.executable, "-c", code, "render", "-o", str(tmp_path / "x.png")], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(0.15)
+        assert p.stdout.readline() == "started\n"
         p.send_signal(signal.SIGINT)
         err = p.stderr.read()
         rc = p.wait(timeout=120)
