@@ -40,14 +40,17 @@ KERNEL_MODULES = ("raytrace.accel.bvh_build_kernels", "raytrace.accel.query_kern
 
 #: Render and bake calls whose kernels are compiled: ``raytrace render``, ``radiosity bake
 #: --preview`` and ``raytrace render cornell_box_classic.toml --effect radiosity=on`` at their
-#: default settings (an image's size does not change the kernel).
+#: default settings (an image's size does not change the kernel), on the CPU (a build machine's
+#: GPU would otherwise take them).
 FIRST_RUNS = (
-    ("raytrace render", lambda tmp: raytrace.render(shipped_scene("cornell_box.toml"), width=8, height=8)),
+    ("raytrace render", lambda tmp: raytrace.render(shipped_scene("cornell_box.toml"), width=8, height=8,
+                                                    device="cpu")),
     ("radiosity bake --preview", lambda tmp: radiosity.bake(shipped_scene("cornell_box_classic.toml"),
                                                              os.path.join(tmp, "bake.glb"),
-                                                             preview=os.path.join(tmp, "bake.png"), preview_size=8)),
+                                                             preview=os.path.join(tmp, "bake.png"), preview_size=8,
+                                                             device="cpu")),
     ("raytrace render --effect radiosity=on", lambda tmp: radiosity.render(
-        shipped_scene("cornell_box_classic.toml"), width=8, height=8, effects={"radiosity": True})),
+        shipped_scene("cornell_box_classic.toml"), width=8, height=8, effects={"radiosity": True}, device="cpu")),
 )
 
 
