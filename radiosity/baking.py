@@ -11,6 +11,8 @@ import os
 import sys
 from dataclasses import replace
 
+import numpy as np
+
 from raytrace.parallel import using_threads
 from raytrace.render.film import write_json
 from raytrace.render.host import check_device, check_image_paths
@@ -20,11 +22,15 @@ from raytrace.scene.loading import load_scene
 
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
+from radiosity.hierarchy.mesh import crack_free_triangles
+from radiosity.hierarchy.solve import DEFAULT_ERROR, solve_hierarchical
 from radiosity.pipeline import diffuse_objects, solve
+from radiosity.wireframe import draw_wireframe
 
 #: the bake's settings when neither the caller nor a quality choice gives them
 DEFAULTS = {"samples": 4, "solver": "gauss-seidel", "tol": 1e-4}
 MESH_SUFFIXES = (".glb", ".gltf", ".ply")
+METHODS = ("uniform", "hierarchical")
 
 
 def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "analytic",
@@ -32,7 +38,9 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
          matrix: str = "auto", exposure: float | None = None, tonemap: str = "clamp", preview: str | None = None,
          preview_size: int = 512, quality: str | None = None, time_budget: float | None = None,
          target_error: float | None = None, stats: str | None = None, device: str | None = None, seed: int = 0,
-         progress: bool = False, threads: int | None = None, cluster=None, camera: str | int | None = None) -> dict:
+         progress: bool = False, threads: int | None = None, cluster=None, camera: str | int | None = None,
+         method: str = "uniform", error: float | None = None, min_area: float | None = None,
+         wireframe: bool = False) -> dict:
     """Bake ``scene``'s diffuse global illumination to per-vertex colours in ``out``.
 
     Parameters
@@ -48,6 +56,20 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, seed
         :func:`radiosity.solve`'s settings; ``samples``, ``solver`` and ``tol`` default to 4,
         "gauss-seidel" and 1e-4 unless a quality choice sets them.
+    method : "uniform" | "hierarchical"
+        Uniform patches (:func:`radiosity.solve`) or hierarchical radiosity with an adaptive mesh
+        (:func:`radiosity.hierarchy.solve.solve_hierarchical`): ``max_patch_area`` is then the
+        largest (root) element, default 16× the uniform default; ``form_factors``, ``solver``,
+        ``matrix``, ``cluster`` and the quality choice do not apply.
+    error : float, optional
+        Hierarchical: the refinement threshold (default ``DEFAULT_ERROR``, 0.02): a link is
+        refined while the radiosity it gathers may vary over its receiver by more than this share
+        of the lit surfaces' mean radiosity.
+    min_area : float, optional
+        Hierarchical: the smallest element, scene units² (default the uniform default / 256).
+    wireframe : bool
+        Draw the bake's element edges over the preview (white, edges hidden by nearer surfaces
+        left out).
     exposure : float, optional
         Stops applied to the vertex colours and the preview; default: the scene's ``[render]
         exposure``, as :func:`raytrace.render` does.
@@ -85,18 +107,24 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     with using_threads(threads):
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
                      tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
-                     cluster, camera)
+                     cluster, camera, method, error, min_area, wireframe)
 
 
 def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure, tonemap,
           preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
-          cluster=None, camera=None) -> dict:
+          cluster=None, camera=None, method="uniform", error=None, min_area=None, wireframe=False) -> dict:
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene, camera=camera)
     out = os.fspath(out)
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
     check_image_paths(preview)
+    if method not in METHODS:
+        raise ValueError(f"--method {method!r}: use {' or '.join(METHODS)}")
+    if method == "uniform" and (error is not None or min_area is not None):
+        raise ValueError("--error and --min-area are settings of --method hierarchical")
+    if wireframe and not (preview and preview.lower().endswith(".png")):
+        raise ValueError("--wireframe draws over the preview: give --preview OUT.png too")
     check_device(device)
     unit = getattr(scene, "unit", "m") or "m"  # "" (the scene does not say): metres
     gltf.metres_per_unit(unit)  # an unknown unit fails here, before the solve
@@ -114,17 +142,22 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         raise ValueError("--samples, --max-iters and --preview-size must be ≥ 1 and --tol > 0")
     exposure = scene.render["exposure"] if exposure is None else float(exposure)
     # mirrors and glass block light but take no part in the diffuse exchange (as in the two-pass render)
-    sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
-                matrix=matrix, seed=seed, objects=diffuse_objects(scene), cluster=cluster, **settings)
+    if method == "hierarchical":
+        sol = solve_hierarchical(scene, max_patch_area=settings["max_patch_area"],
+                                 error=DEFAULT_ERROR if error is None else error, min_area=min_area,
+                                 samples=settings["samples"], tol=settings["tol"], max_iters=max_iters, device=device,
+                                 progress=progress, seed=seed, objects=diffuse_objects(scene))
+    else:
+        sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,
+                    matrix=matrix, seed=seed, objects=diffuse_objects(scene), cluster=cluster, **settings)
     pt, st = sol.patches, sol.stats
+    st.setdefault("method", method)
     if progress:
         for note in st["notes"]:
             print(f"radiosity: {note}", file=sys.stderr)
     if choice is not None:
         st["quality"] = choice
-    groups = pt.object * (len(scene.materials) + 1) + pt.material
-    verts, faces, values = vertex_bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal,
-                                                     vertex_bake.vertex_weights(sol))
+    verts, faces, values = bake_mesh(scene, sol)
     colors = vertex_bake.to_display(values, exposure=exposure, tonemap=tonemap)
     st["baked_vertices"] = int(len(verts))
     st["exposure"], st["scene"] = exposure, source or scene.source
@@ -140,14 +173,32 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
                            seed=seed, progress=progress, out=preview, exposure=exposure)
         st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]
+        if wireframe:
+            draw_wireframe(preview, scene, pt.corners, preview_size)
     if stats:
         write_json(stats, st)
     return st
 
 
+def bake_mesh(scene: Scene, sol):
+    """``(vertices, faces, vertex radiance)`` of a solution's bake: its patches (or a hierarchical
+    solve's leaves, T-vertices resolved by :func:`radiosity.hierarchy.mesh.crack_free_triangles`)
+    averaged into their corners by :func:`radiosity.vertex_bake.bake_vertices`, with vertices
+    split between objects, materials and creases."""
+    pt = sol.patches
+    groups = pt.object * (len(scene.materials) + 1) + pt.material
+    weights = vertex_bake.vertex_weights(sol)
+    if getattr(sol, "elements", None) is None:
+        return vertex_bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal, weights)
+    tris, leaf = crack_free_triangles(pt.corners, groups)
+    part = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+    w = part / np.maximum(pt.area[leaf], 1e-300) * weights[leaf]
+    return vertex_bake.bake_vertices(tris, sol.radiance[leaf], groups[leaf], pt.normal[leaf], w)
+
+
 def _gltf_extras(st: dict, tonemap: str) -> dict:
     """The statistics a glTF carries in ``scenes[0].extras.warplight`` (the viewer's legend)."""
-    keys = ("patches", "solver", "iterations", "residual", "converged", "tol", "form_factors", "matrix",
+    keys = ("patches", "method", "elements", "links", "levels", "refinements", "link_mib", "solver", "iterations", "residual", "converged", "tol", "form_factors", "matrix",
             "form_factor_s", "solve_s", "total_s", "baked_vertices", "exposure", "scene")
     out = {k: st[k] for k in keys if k in st and isinstance(st[k], (int, float, str, bool))}
     out["tonemap"] = tonemap

@@ -15,13 +15,18 @@ in 3.3 s (bake + render).
 """
 from __future__ import annotations
 
+import os
 import platform
+import tempfile
 import time
 
 import numpy as np
 
 import raytrace
-from radiosity.pipeline import solve
+from radiosity import vertex_bake
+from radiosity.baking import bake_mesh, preview_scene
+from radiosity.hierarchy.solve import solve_hierarchical
+from radiosity.pipeline import diffuse_objects, solve
 from radiosity.tools.reference import emitter_free_pixels, path_reference
 from radiosity.two_pass import baked_scene
 from raytrace.render.film import write_json
@@ -29,6 +34,8 @@ from raytrace.scene.model import shipped_scene, with_shadow_samples
 from raytrace.tools import cli_args
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
+#: the refinement thresholds (``--error``) of the hierarchical rows
+DEFAULT_HIERARCHICAL = (0.05, 0.02, 0.01)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # the target: a 20,000-patch bake in under a minute
 
 
@@ -44,6 +51,9 @@ def add_bench_parser(sub):
                    help="form-factor sample points per patch in the sweep (the reference keeps 4; default 4)")
     b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
+    b.add_argument("--hierarchical", type=float, nargs="*", default=list(DEFAULT_HIERARCHICAL), metavar="E",
+                   help="also bake with --method hierarchical at these --error thresholds, rows of their own "
+                        "(default 0.05 0.02 0.01; none: no such rows)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
     cli_args.add_device(b)
     cli_args.add_threads(b)
@@ -86,8 +96,48 @@ def _against_path(scene, sol, ref, mask, device):
             "mean_ratio_gather": ratio(gathered)}
 
 
+def _render_mesh(scene, sol, size, spp, device):
+    """The bake alone as ``radiosity bake --preview`` draws it: the vertex-coloured mesh
+    (:func:`radiosity.baking.bake_mesh`), Gouraud-interpolated radiance, from the scene's camera."""
+    verts, faces, values = bake_mesh(scene, sol)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "bake.ply")
+        vertex_bake.write_baked_mesh(path, verts, faces, values, vertex_bake.to_display(values))
+        return raytrace.render(preview_scene(scene, path), width=size, height=size, spp=spp, device=device).image
+
+
+def hierarchical_rows(scene, errors, ref_img, path_ref, mask, samples, device, out):
+    """Rows of hierarchical bakes (``--method hierarchical --error E``): elements, links, time, the
+    bake's relative RMSE against the reference bake and, with the path-traced reference, of the
+    bake alone against it (emitter pixels left out) beside the uniform rows' ``rel_rmse_bake``."""
+    rows = []
+    objects = diffuse_objects(scene)
+    for e in errors:
+        t0 = time.perf_counter()
+        sol = solve_hierarchical(scene, error=e, samples=samples, device=device, objects=objects)
+        bake_s = time.perf_counter() - t0
+        s = sol.stats
+        img = _render_mesh(scene, sol, ref_img.shape[0], 1, device)
+        rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
+        row = {"method": "hierarchical", "error": e, "elements": s["elements"], "links": s["links"],
+               "levels": s["levels"], "refinements": s["refinements"], "link_mib": s["link_mib"],
+               "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "bake_s": bake_s,
+               "rel_rmse_vs_reference": rmse}
+        line = (f"hierarchical --error {e:g}: {s['elements']:>6} elements, {s['links']} links, {s['levels']} levels, "
+                f"{s['link_mib']:.1f} MiB of links: links {s['form_factor_s']:.2f} s, solve {s['solve_s']:.3f} s, "
+                f"bake {bake_s:.2f} s, rel. RMSE {rmse:.4f}")
+        if path_ref is not None:
+            bake = _render_mesh(scene, sol, path_ref.shape[0], REFERENCE_SPP, device)
+            row["path_reference"] = {"rel_rmse_bake": float(np.sqrt(np.mean((bake[mask] - path_ref[mask]) ** 2)
+                                                                    / np.mean(path_ref[mask] ** 2)))}
+            line += f"; against path tracing, bake alone {row['path_reference']['rel_rmse_bake']:.4f}"
+        rows.append(row)
+        out(line)
+    return rows
+
+
 def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, device=None, out=print,
-        matrix="auto", samples=4):
+        matrix="auto", samples=4, hierarchical=DEFAULT_HIERARCHICAL):
     scene = raytrace.load_scene(scene_path or shipped_scene("cornell_box_classic.toml"))
     for m in ("dense", "clustered"):  # compile the kernels first
         solve(scene, max_patch_area=max(areas), device=device, matrix=m)
@@ -141,6 +191,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
                 f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
                 f"(mean ours/reference {pr['mean_ratio_split']:.3f}), final gather {pr['rel_rmse_gather']:.4f} in "
                 f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f})")
+    hier = hierarchical_rows(scene, hierarchical or (), ref_img, path_ref, mask, samples, device, out)
     big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
     target = None
     if big:
@@ -149,7 +200,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
         out(f"target: {r['patches']} patches baked in {r['bake_s']:.1f} s "
             f"({'meets' if target['met'] else 'misses'} the {TARGET_S:g} s target for {TARGET_PATCHES} patches)")
     return {"machine": platform.machine(), "scene": scene.source, "reference_patches": ref.stats["patches"],
-            "reference_bake_s": ref_s, "results": rows, "target_20k": target,
+            "reference_bake_s": ref_s, "results": rows, "hierarchical": hier, "target_20k": target,
             "path_reference": path_info, "target_rmse": _rmse_target(rows, out) if path_ref is not None else None}
 
 
@@ -176,7 +227,7 @@ def run_bench(args) -> int:
     if args.samples < 1:
         raise ValueError("--samples must be at least 1")
     res = run(args.scene, args.areas, args.reference_area, args.size, args.device, matrix=args.matrix,
-              samples=args.samples, out=cli_args.printer(args.quiet))
+              samples=args.samples, out=cli_args.printer(args.quiet), hierarchical=args.hierarchical)
     if args.json:
         write_json(args.json, res)
     return 0

@@ -32,6 +32,15 @@ def _parser():
     cli_args.add_output(b, "baked mesh: .glb, .gltf (metres, linear COLOR_0) or .ply (an .npz with the radiance "
                            "goes beside it); default: SCENE_NAME_radiosity.glb")
     b.add_argument("--max-patch-area", type=float, help="largest patch, scene units² (default: (diagonal/16)²/2)")
+    b.add_argument("--method", choices=("uniform", "hierarchical"), default="uniform",
+                   help="uniform patches, or hierarchical radiosity: links between elements refined where the "
+                        "light varies, leaves as an adaptive bake mesh (default uniform)")
+    b.add_argument("--error", type=float,
+                   help="hierarchical: refinement threshold, a share of the lit surfaces' mean radiosity "
+                        "(default 0.02; smaller: more elements)")
+    b.add_argument("--min-area", type=float,
+                   help="hierarchical: smallest element, scene units² (default: the uniform default / 256); "
+                        "--max-patch-area is the largest (default: 16× the uniform default)")
     b.add_argument("--form-factors", choices=("analytic", "montecarlo"), default="analytic",
                    help="point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo")
     b.add_argument("--matrix", choices=("auto", "dense", "clustered"), default="auto",
@@ -47,6 +56,7 @@ def _parser():
                         "as raytrace render uses, else 0)")
     b.add_argument("--tonemap", choices=("clamp", "reinhard"), default="clamp", help="display mapping (default clamp)")
     b.add_argument("--preview", metavar="OUT.png", help="also render the baked mesh from the scene's camera")
+    b.add_argument("--wireframe", action="store_true", help="draw the bake's element edges over the preview")
     b.add_argument("--preview-size", type=int, default=512, help="preview width and height (default 512)")
     cli_args.add_seed(b, "random seed of the form-factor sample points (default 0)")
     cli_args.add_device(b)
@@ -90,7 +100,9 @@ def _bake(args) -> int:
         raise ValueError(f"--view: the viewer shows .glb or .gltf bakes, not {kw['out']}")
     st = radiosity.bake(path, **kw)
     if not args.quiet:
-        print(f"wrote {', '.join(st['output'])}: {st['patches']} patches, form factors {st['form_factor_s']:.2f} s, "
+        what = (f"{st['elements']} elements ({st['links']} links, {st['levels']} levels)"
+                if st.get("method") == "hierarchical" else f"{st['patches']} patches")
+        print(f"wrote {', '.join(st['output'])}: {what}, form factors {st['form_factor_s']:.2f} s, "
               f"solve {st['solve_s']:.2f} s ({st['iterations']} iterations, residual {st['residual']:.2e}), "
               f"total {st['total_s']:.2f} s", file=sys.stderr)
     if not st["converged"]:
