@@ -62,11 +62,11 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         largest (root) element, default 16× the uniform default; ``form_factors``, ``solver``,
         ``matrix``, ``cluster`` and the quality choice do not apply.
     error : float, optional
-        Hierarchical: the refinement threshold (default ``DEFAULT_ERROR``, 0.02): a link is
+        Hierarchical: the refinement threshold (default ``DEFAULT_ERROR``, 0.01): a link is
         refined while the radiosity it gathers may vary over its receiver by more than this share
         of the lit surfaces' mean radiosity.
     min_area : float, optional
-        Hierarchical: the smallest element, scene units² (default the uniform default / 256).
+        Hierarchical: the smallest element, scene units² (default the uniform default / 16).
     wireframe : bool
         Draw the bake's element edges over the preview (white, edges hidden by nearer surfaces
         left out).

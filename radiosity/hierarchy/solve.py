@@ -32,11 +32,11 @@ from radiosity.punctual import punctual_irradiance
 
 #: default root size: this many times ``radiosity.patches.default_max_area`` (legs 4× as long)
 ROOT_AREA_SCALE = 16.0
-#: default smallest element: ``radiosity.patches.default_max_area`` over this (legs 1/16 as long)
-MIN_AREA_SCALE = 256.0
+#: default smallest element: ``radiosity.patches.default_max_area`` over this (legs 1/4 as long)
+MIN_AREA_SCALE = 16.0
 #: default refinement threshold (``--error``): a link is refined when the radiosity it gathers
 #: may vary over its receiver by more than this share of the mean radiosity of the lit surfaces
-DEFAULT_ERROR = 0.02
+DEFAULT_ERROR = 0.01
 #: an element whose gathered radiosity varies over it by more than this × ``error`` × the mean
 #: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`)
 VARIATION_FACTOR = 4.0

@@ -35,7 +35,7 @@ from raytrace.tools import cli_args
 
 DEFAULT_AREAS = (8000.0, 3000.0, 1800.0, 1400.0, 1000.0, 600.0, 300.0, 100.0)
 #: the refinement thresholds (``--error``) of the hierarchical rows
-DEFAULT_HIERARCHICAL = (0.05, 0.02, 0.01)
+DEFAULT_HIERARCHICAL = (0.02, 0.01, 0.005)
 TARGET_PATCHES, TARGET_S = 20000, 60.0   # the target: a 20,000-patch bake in under a minute
 
 
@@ -53,7 +53,7 @@ def add_bench_parser(sub):
                    help="form-factor storage for the sweep (the reference is always dense; default auto)")
     b.add_argument("--hierarchical", type=float, nargs="*", default=list(DEFAULT_HIERARCHICAL), metavar="E",
                    help="also bake with --method hierarchical at these --error thresholds, rows of their own "
-                        "(default 0.05 0.02 0.01; none: no such rows)")
+                        "(default 0.02 0.01 0.005; none: no such rows)")
     b.add_argument("--json", metavar="OUT.json", help="also write the figures as JSON")
     cli_args.add_device(b)
     cli_args.add_threads(b)

@@ -37,9 +37,9 @@ def _parser():
                         "light varies, leaves as an adaptive bake mesh (default uniform)")
     b.add_argument("--error", type=float,
                    help="hierarchical: refinement threshold, a share of the lit surfaces' mean radiosity "
-                        "(default 0.02; smaller: more elements)")
+                        "(default 0.01; smaller: more elements)")
     b.add_argument("--min-area", type=float,
-                   help="hierarchical: smallest element, scene units² (default: the uniform default / 256); "
+                   help="hierarchical: smallest element, scene units² (default: the uniform default / 16); "
                         "--max-patch-area is the largest (default: 16× the uniform default)")
     b.add_argument("--form-factors", choices=("analytic", "montecarlo"), default="analytic",
                    help="point-to-polygon (Lambert, finite for touching patches) or area-to-area Monte Carlo")

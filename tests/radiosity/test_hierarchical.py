@@ -125,3 +125,22 @@ def test_uniform_refuses_hierarchical_settings(tmp_path):
         radiosity.bake(lamp_over_floor(block=False), str(tmp_path / "x.glb"), error=0.1)
     with pytest.raises(ValueError, match="--method"):
         radiosity.bake(lamp_over_floor(block=False), str(tmp_path / "x.glb"), method="adaptive")
+
+
+def test_point_light_feeds_the_hierarchical_solve():
+    """A point light over a floor and a facing ceiling (no emitter): the floor's first bounce ρ·H and
+    the ceiling's light, which comes only from the floor, agree with the uniform solve."""
+    scene = {"camera": {"position": [0, -3, 3], "look_at": [0, 0, 0]},
+             "materials": {"m": {"kd": 0.6}},
+             "lights": [{"type": "point", "position": [0, 0, 0.5], "intensity": 2.0}],
+             "objects": [quad("floor", [], size=(2, 2)),
+                         quad("ceiling", [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1]}],
+                              size=(2, 2))]}
+    h = solve_hierarchical(scene, error=0.01, min_area=2e-3)
+    u = radiosity.solve(scene, max_patch_area=0.01)
+    for obj in (0, 1):
+        mh, mu = h.patches.object == obj, u.patches.object == obj
+        bh = np.average(h.B[mh, 0], weights=h.patches.area[mh])
+        bu = np.average(u.B[mu, 0], weights=u.patches.area[mu])
+        assert bh == pytest.approx(bu, rel=0.03)
+    assert np.average(h.B[h.patches.object == 1, 0]) > 0
