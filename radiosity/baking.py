@@ -198,7 +198,8 @@ def bake_mesh(scene: Scene, sol):
 
 def _gltf_extras(st: dict, tonemap: str) -> dict:
     """The statistics a glTF carries in ``scenes[0].extras.warplight`` (the viewer's legend)."""
-    keys = ("patches", "method", "elements", "links", "levels", "refinements", "link_mib", "solver", "iterations", "residual", "converged", "tol", "form_factors", "matrix",
+    keys = ("patches", "method", "elements", "links", "levels", "refinements", "link_mib", "solver",
+            "iterations", "residual", "converged", "tol", "form_factors", "matrix",
             "form_factor_s", "solve_s", "total_s", "baked_vertices", "exposure", "scene")
     out = {k: st[k] for k in keys if k in st and isinstance(st[k], (int, float, str, bool))}
     out["tonemap"] = tonemap

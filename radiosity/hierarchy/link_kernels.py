@@ -3,8 +3,9 @@
 For each of r's sample points p_k (on its open part: ``points``): the Lambert point-to-triangle
 form factor to s clipped to the half-space in front of r (``radiosity.ff_kernels.lambert_clipped``),
 times the visibility of one ray from p_k to s's k-th target point (``targets``, spread over all of
-s, so rays to a buried part of s are blocked and F_rs is the form factor to s's visible part; or to the centroid of s's part in front of r,
-``clipped_target``; ``visible`` with the local ray offsets). F_rs is their mean. The spread is
+s, so rays to a buried part of s are blocked and F_rs is the form factor to s's visible part; or
+to the centroid of s's part in front of r, ``clipped_target``; ``visible`` with the local ray
+offsets). F_rs is their mean. The spread is
 what the refinement oracle weighs: the larger of the terms' spread (largest minus smallest: large
 where r is partly in shadow of s, a shadow boundary) and the spread of the unoccluded
 point-to-triangle form factor over r's sample points and corners, times the visible share

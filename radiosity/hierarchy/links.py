@@ -119,7 +119,8 @@ def refine(el: Elements, links: Links, err: np.ndarray, threshold: float, min_ar
     """Split the links whose ``err`` exceeds ``threshold``: each into four, to or from the children of
     the larger of its two elements (the other one when the larger is at ``min_area``; links whose
     both elements are at it stay); and every link of the elements flagged in ``receivers`` (N,)
-    bool, whose ``err`` is at least the mean of that element's links', to its children. Returns ``(kept links, new (recv, src), refined count)``; the
+    bool, whose ``err`` is at least the mean of that element's links', to its children. Returns
+    ``(kept links, new (recv, src), refined count)``; the
     children needed are created in ``el``."""
     at_r = np.zeros(links.count, bool)
     if receivers is not None:

@@ -44,7 +44,7 @@ VARIATION_FACTOR = 4.0
 MAX_ROUNDS = 16
 #: the initial links (facing root pairs) at most: beyond, the roots are too many without clustering
 MAX_ROOT_LINKS = 20_000_000
-#: links at most (refinement stops there, with a note)
+#: links at most (refinement stops after the round that passes it, with a note)
 MAX_LINKS = 60_000_000
 
 
@@ -143,6 +143,8 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
     if not min_area > 0:
         raise ValueError(f"--min-area {min_area!r}: must be > 0")
     roots = scene_patches(scene, root_area, objects)
+    if roots.count * (roots.count - 1) > MAX_ROOT_LINKS:   # before the pairs' (roots × roots) table
+        raise ValueError(_too_many_roots(roots.count, roots.count * (roots.count - 1)))
     el = Elements(roots)
     accel = accel or Accel(scene, device)
     mats = scene.materials
@@ -150,9 +152,7 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
     E_root = np.pi * np.array([mats[m].emission for m in roots.material], np.float64).reshape(-1, 3)
     recv, src = facing_pairs(el, np.arange(el.count))
     if len(recv) > MAX_ROOT_LINKS:
-        raise ValueError(f"{el.count} root elements give {len(recv)} initial links, more than {MAX_ROOT_LINKS}: "
-                         "hierarchical radiosity without clustering needs few roots (a larger --max-patch-area, "
-                         "a coarser mesh, or --method uniform)")
+        raise ValueError(_too_many_roots(el.count, len(recv)))
     notes = []
     tgts = el.sample_points(np.arange(el.count), samples, seed)
     share, pts = _open(scene, accel, el, np.arange(el.count), tgts)
@@ -180,20 +180,21 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
             f"(change {res:.2g}), {n_ref} links refined")
         if n_ref == 0:
             break
-        if kept.count + len(nr) > MAX_LINKS:
-            notes.append(f"refinement stopped at {links.count} links (the cap is {MAX_LINKS})")
-            break
         refinements += n_ref
         new = np.arange(len(pts), el.count)
         if len(new):
             t_new = el.sample_points(new, samples, seed)
             o_new, p_new = _open(scene, accel, el, new, t_new, share[el.parent[new]])
-            tgts, pts, share = np.concatenate([tgts, t_new]), np.concatenate([pts, p_new]), np.concatenate([share, o_new])
+            tgts, pts = np.concatenate([tgts, t_new]), np.concatenate([pts, p_new])
+            share = np.concatenate([share, o_new])
             H = np.concatenate([H, punctual_irradiance(scene, accel, p_new, el.normal[new], o_new)])
             B = np.concatenate([B, B[el.parent[new]]])   # children start from their parent's value
         t0 = time.perf_counter()
         links = Links.join([kept, evaluate(el, nr, ns, pts, tgts, accel)])
         ff_s += time.perf_counter() - t0
+        if links.count > MAX_LINKS:
+            notes.append(f"refinement stopped at {links.count} links (the cap is {MAX_LINKS})")
+            break
     else:
         notes.append(f"refinement stopped after {MAX_ROUNDS} rounds")
     rho, unshot = rho_root[el.root], E_root[el.root] + rho_root[el.root] * H
@@ -241,6 +242,12 @@ def _open(scene, accel, el: Elements, ids: np.ndarray, points: np.ndarray, paren
         bad = np.flatnonzero(b[t])
         out[i, bad] = points[i, ok[np.arange(len(bad)) % len(ok)]]
     return share, out
+
+
+def _too_many_roots(roots: int, links: int) -> str:
+    return (f"{roots} root elements give up to {links} initial links, more than {MAX_ROOT_LINKS}: hierarchical "
+            "radiosity without clustering needs few roots (a larger --max-patch-area, a coarser mesh, or "
+            "--method uniform)")
 
 
 def push_pull_sum(el: Elements, per_element: np.ndarray) -> np.ndarray:
