@@ -23,7 +23,7 @@ from raytrace.scene.loading import load_scene
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
 from radiosity.hierarchy.mesh import crack_free_triangles
-from radiosity.hierarchy.solve import DEFAULT_ERROR, solve_hierarchical
+from radiosity.hierarchy.solve import DEFAULT_ERROR, DEFAULT_SAMPLES, solve_hierarchical
 from radiosity.pipeline import diffuse_objects, solve
 from radiosity.wireframe import draw_wireframe
 
@@ -59,8 +59,9 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
     method : "uniform" | "hierarchical"
         Uniform patches (:func:`radiosity.solve`) or hierarchical radiosity with an adaptive mesh
         (:func:`radiosity.hierarchy.solve.solve_hierarchical`): ``max_patch_area`` is then the
-        largest (root) element, default 16× the uniform default; ``form_factors``, ``solver``,
-        ``matrix``, ``cluster`` and the quality choice do not apply.
+        largest (root) element, default 16× the uniform default, and ``samples`` defaults to 8
+        (``DEFAULT_SAMPLES``); ``form_factors``, ``solver``,
+        ``matrix``, ``cluster`` and a quality choice are refused with it (``ValueError``).
     error : float, optional
         Hierarchical: the refinement threshold (default ``DEFAULT_ERROR``, 0.01): a link is
         refined while the radiosity it gathers may vary over its receiver by more than this share
@@ -123,6 +124,13 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         raise ValueError(f"--method {method!r}: use {' or '.join(METHODS)}")
     if method == "uniform" and (error is not None or min_area is not None):
         raise ValueError("--error and --min-area are settings of --method hierarchical")
+    if method == "hierarchical":
+        given = [flag for flag, on in (("--form-factors", form_factors != "analytic"), ("--solver", solver is not None),
+                                       ("--matrix", matrix != "auto"), ("--cluster", cluster is not None),
+                                       ("--quality/--time-budget/--target-error",
+                                        quality_mod.requested(quality, time_budget, target_error))) if on]
+        if given:
+            raise ValueError(f"{', '.join(given)}: not settings of --method hierarchical")
     if wireframe and not (preview and preview.lower().endswith(".png")):
         raise ValueError("--wireframe draws over the preview: give --preview OUT.png too")
     check_device(device)
@@ -145,7 +153,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     if method == "hierarchical":
         sol = solve_hierarchical(scene, max_patch_area=settings["max_patch_area"],
                                  error=DEFAULT_ERROR if error is None else error, min_area=min_area,
-                                 samples=settings["samples"], tol=settings["tol"], max_iters=max_iters, device=device,
+                                 samples=DEFAULT_SAMPLES if samples is None else samples, tol=settings["tol"], max_iters=max_iters, device=device,
                                  progress=progress, seed=seed, objects=diffuse_objects(scene))
     else:
         sol = solve(scene, form_factors=form_factors, max_iters=max_iters, device=device, progress=progress,

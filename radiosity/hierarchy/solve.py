@@ -40,6 +40,10 @@ DEFAULT_ERROR = 0.01
 #: an element whose gathered radiosity varies over it by more than this × ``error`` × the mean
 #: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`)
 VARIATION_FACTOR = 4.0
+#: default sample points per element (``--samples``): visibility rays per link. The classic box's
+#: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8 (1.4× the
+#: time), 2.9 % with 16 (2.3×)
+DEFAULT_SAMPLES = 8
 #: refine → solve rounds at most
 MAX_ROUNDS = 16
 #: the initial links (facing root pairs) at most: beyond, the roots are too many without clustering
@@ -123,7 +127,7 @@ def _iterate(el, links, unshot, rho, B, tol, max_iters, open_area):
 
 
 def solve_hierarchical(scene, max_patch_area: float | None = None, error: float = DEFAULT_ERROR,
-                       min_area: float | None = None, samples: int = 4, tol: float = 1e-4,
+                       min_area: float | None = None, samples: int = DEFAULT_SAMPLES, tol: float = 1e-4,
                        max_iters: int = 10000, device=None, progress: bool = False, seed: int = 0,
                        objects=None, accel: Accel | None = None) -> HierarchicalSolution:
     """Solve ``scene``'s radiosity hierarchically (module docstring); stats: elements (leaves),

@@ -106,15 +106,16 @@ def _render_mesh(scene, sol, size, spp, device):
         return raytrace.render(preview_scene(scene, path), width=size, height=size, spp=spp, device=device).image
 
 
-def hierarchical_rows(scene, errors, ref_img, path_ref, mask, samples, device, out):
-    """Rows of hierarchical bakes (``--method hierarchical --error E``): elements, links, time, the
+def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out):
+    """Rows of hierarchical bakes (``--method hierarchical --error E``, its default samples): elements,
+    links, time, the
     bake's relative RMSE against the reference bake and, with the path-traced reference, of the
     bake alone against it (emitter pixels left out) beside the uniform rows' ``rel_rmse_bake``."""
     rows = []
     objects = diffuse_objects(scene)
     for e in errors:
         t0 = time.perf_counter()
-        sol = solve_hierarchical(scene, error=e, samples=samples, device=device, objects=objects)
+        sol = solve_hierarchical(scene, error=e, device=device, objects=objects)
         bake_s = time.perf_counter() - t0
         s = sol.stats
         img = _render_mesh(scene, sol, ref_img.shape[0], 1, device)
@@ -191,7 +192,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
                 f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
                 f"(mean ours/reference {pr['mean_ratio_split']:.3f}), final gather {pr['rel_rmse_gather']:.4f} in "
                 f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f})")
-    hier = hierarchical_rows(scene, hierarchical or (), ref_img, path_ref, mask, samples, device, out)
+    hier = hierarchical_rows(scene, hierarchical or (), ref_img, path_ref, mask, device, out)
     big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
     target = None
     if big:

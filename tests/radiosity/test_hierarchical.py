@@ -125,6 +125,8 @@ def test_uniform_refuses_hierarchical_settings(tmp_path):
         radiosity.bake(lamp_over_floor(block=False), str(tmp_path / "x.glb"), error=0.1)
     with pytest.raises(ValueError, match="--method"):
         radiosity.bake(lamp_over_floor(block=False), str(tmp_path / "x.glb"), method="adaptive")
+    with pytest.raises(ValueError, match="--solver: not settings of --method hierarchical"):
+        radiosity.bake(lamp_over_floor(block=False), str(tmp_path / "x.glb"), method="hierarchical", solver="jacobi")
 
 
 def test_point_light_feeds_the_hierarchical_solve():
