@@ -5,6 +5,7 @@ import pytest
 import trimesh
 
 import radiosity
+import raytrace
 from radiosity.baking import bake_mesh
 from radiosity.hierarchy.mesh import crack_free_triangles, t_vertices
 from radiosity.hierarchy.solve import solve_hierarchical
@@ -94,7 +95,7 @@ def test_bake_mesh_has_no_cracks():
     assert len(t_vertices(tris, groups[owner])[0]) == 0    # ... and the bake triangles none
     area = lambda t: 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)  # noqa: E731
     assert area(tris).sum() == pytest.approx(pt.area.sum(), rel=1e-9)
-    verts, faces, values = bake_mesh(radiosity.pipeline.load_scene(scene), sol)
+    verts, faces, values = bake_mesh(raytrace.load_scene(scene), sol)
     # one vertex per position on the floor (no duplicated vertices with different values; the
     # block's bottom, another surface, shares positions with the floor under it)
     under = (np.abs(verts[:, 0] - 0.4) <= 0.2 + 1e-9) & (np.abs(verts[:, 1]) <= 0.2 + 1e-9)
