@@ -29,7 +29,7 @@ def materials_table(scene, device) -> Materials:
     """The scene's materials as the kernels' struct of per-material arrays."""
     n_tex = len(scene.textures)
     for i, x in enumerate(scene.materials):
-        for k in ("kd_tex", "ks_tex", "bump_tex", "normal_tex"):
+        for k in ("kd_tex", "ks_tex", "kr_tex", "bump_tex", "normal_tex"):
             # the kernels index the texture table unchecked: an index past it reads garbage widths
             if not -1 <= getattr(x, k) < n_tex:
                 raise ValueError(f"material '{x.name}': {k} = {getattr(x, k)} is not an index into the "
@@ -41,6 +41,9 @@ def materials_table(scene, device) -> Materials:
     m.ior = wp.array(np.array([x.ior for x in scene.materials], np.float32), dtype=float, device=device)
     m.kd_tex = wp.array(np.array([x.kd_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
     m.ks_tex = wp.array(np.array([x.ks_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.kr_tex = wp.array(np.array([x.kr_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
+    m.ka_kd = wp.array(np.array([int(x.ka_follows_kd) for x in scene.materials], np.int32), dtype=wp.int32,
+                       device=device)
     m.bump_tex = wp.array(np.array([x.bump_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
     m.normal_tex = wp.array(np.array([x.normal_tex for x in scene.materials], np.int32), dtype=wp.int32, device=device)
     m.bump_scale = wp.array(np.array([x.bump_scale for x in scene.materials], np.float32), dtype=float, device=device)

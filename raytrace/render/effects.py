@@ -17,7 +17,7 @@ effect             on when
 ``baked``          some object carries baked radiosity (per-vertex radiance)
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
 ``environment``    the scene has an environment image (escaping rays look it up; else background)
-``textures``       some material used by an object has kd_texture or ks_texture
+``textures``       some material used by an object has kd_texture, ks_texture or kr_texture
 ``bump``           some material has a bump_texture (height map) or normal_texture
 ``glass_contact``  two transparent objects touch (their boxes meet): glass-to-glass interfaces are
                    then looked for at every refraction
@@ -140,7 +140,7 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
             "type 'area' samples one)" if emissive else ""))
     d["environment"] = (Decision(True, "escaping rays see the environment image") if scene.environment is not None
                         else Decision(False, "no environment image: escaping rays see the background colour"))
-    textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0]
+    textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0 or m.kr_tex >= 0]
     d["textures"] = (Decision(True, "textured materials: " + _names(textured)) if textured
                      else Decision(False, "no material uses a texture"))
     d["glass_contact"] = glass_contact(scene) if d["refraction"].on else Decision(False, "no refraction")

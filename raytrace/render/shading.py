@@ -36,9 +36,11 @@ class Materials:
     ior: wp.array(dtype=float)
     kd_tex: wp.array(dtype=wp.int32)   # texture index or -1
     ks_tex: wp.array(dtype=wp.int32)
+    kr_tex: wp.array(dtype=wp.int32)
     bump_tex: wp.array(dtype=wp.int32)
     normal_tex: wp.array(dtype=wp.int32)
     bump_scale: wp.array(dtype=float)
+    ka_kd: wp.array(dtype=wp.int32)     # 1: the ambient term takes the hit's k_d (ka not given)
 
 
 LIGHT_POINT = 0

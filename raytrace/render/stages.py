@@ -88,8 +88,9 @@ class Surface:
     face: wp.vec3i      # the triangle's vertex ids
     m: int              # its material
     bake_mode: int      # Mesh.tri_baked when the bake effect is on, else 0
-    kd: wp.vec3         # diffuse and specular colours, textures applied
+    kd: wp.vec3         # diffuse, specular and mirror colours, textures applied
     ks: wp.vec3
+    kr: wp.vec3
 
 
 _cache: dict[tuple, SimpleNamespace] = {}
@@ -148,14 +149,17 @@ def make_stages(effects) -> SimpleNamespace:
                 ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng)
         kd = mats.kd[m]
         ks = mats.ks[m]
+        kr = mats.kr[m]
         if wp.static(TEX):
-            if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0:
+            if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0 or mats.kr_tex[m] >= 0:
                 b0 = 1.0 - h.u - h.v
                 uv = b0 * mesh.uvs[f[0]] + h.u * mesh.uvs[f[1]] + h.v * mesh.uvs[f[2]]
                 if mats.kd_tex[m] >= 0:
                     kd = wp.cw_mul(kd, sample_texture(tex, mats.kd_tex[m], uv))
                 if mats.ks_tex[m] >= 0:
                     ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
+                if mats.kr_tex[m] >= 0:
+                    kr = wp.cw_mul(kr, sample_texture(tex, mats.kr_tex[m], uv))
         s.p = p
         s.p_light = p_light
         s.ng = ng
@@ -168,6 +172,7 @@ def make_stages(effects) -> SimpleNamespace:
             s.bake_mode = mesh.tri_baked[h.tri]
         s.kd = kd
         s.ks = ks
+        s.kr = kr
         return s
 
     def emitted(mesh: Mesh, mats: Materials, st: RenderSettings, s: Surface, h: Hit) -> wp.vec3:
@@ -179,7 +184,11 @@ def make_stages(effects) -> SimpleNamespace:
                 return mats.emission[s.m]
             if s.bake_mode != 0:
                 return baked_radiance(mesh, h.tri, h.u, h.v)
-        return mats.emission[s.m] + wp.cw_mul(mats.ka[s.m], st.ambient)
+        # k_a defaults to k_d: then it is the k_d at the hit, textured (equal to mats.ka untextured)
+        ka = mats.ka[s.m]
+        if mats.ka_kd[s.m] != 0:
+            ka = s.kd
+        return mats.emission[s.m] + wp.cw_mul(ka, st.ambient)
 
     def direct(bvh: Bvh, mesh: Mesh, mats: Materials, lights: Lights, st: RenderSettings, ps: PixelSample, s: Surface,
                h: Hit, view: wp.vec3, local: wp.vec3):
@@ -260,7 +269,7 @@ def make_stages(effects) -> SimpleNamespace:
         """Push the reflected and the refracted ray of the ray d (throughput w) at the surface
         onto the stack, those whose throughput stays above the cut-off; returns the new top."""
         m = s.m
-        kr = mats.kr[m]
+        kr = s.kr
         kt = mats.kt[m]
         fres = float(0.0)
         eta = float(1.0)

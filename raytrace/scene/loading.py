@@ -175,7 +175,7 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     top.finish()
     for t, o in zip(object_tables, objects):
         m = materials[o.material]
-        if max(m.kd_tex, m.ks_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
+        if max(m.kd_tex, m.ks_tex, m.kr_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
             t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
     return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
                  textures, unit, warnings)
@@ -237,26 +237,28 @@ def _camera(t: Table) -> Camera:
 
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
     tex = {}
-    for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
+    for key in ("kd_texture", "ks_texture", "kr_texture", "bump_texture", "normal_texture"):
         if t.has(key) and isinstance(t.data[key], Texture):  # read by an importer (raytrace.scene.imported)
             textures.append(t.raw(key))
             tex[key] = len(textures) - 1
         elif t.has(key):
-            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture")))
+            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture", "kr_texture")))
             tex[key] = len(textures) - 1
     if "bump_texture" in tex and "normal_texture" in tex:
         t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
     bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
     for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
         if t.has(key) and not tex:
-            t.fail("only meaningful with kd_texture or ks_texture", key)
+            t.fail("only meaningful with a texture (kd_texture, ks_texture, kr_texture, ...)", key)
     kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)
     ks = t.colour("ks", 1.0 if "ks_texture" in tex else 0.0)
     m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=ks,
-                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
+                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6),
+                 kr=t.colour("kr", 1.0 if "kr_texture" in tex else 0.0),
                  kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
                  emission=t.colour("emission", 0.0, hi=math.inf),
-                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1),
+                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1), kr_tex=tex.get("kr_texture", -1),
+                 ka_follows_kd=not t.has("ka"),
                  bump_tex=tex.get("bump_texture", -1), normal_tex=tex.get("normal_texture", -1), bump_scale=bump_scale)
     t.finish()
     return m

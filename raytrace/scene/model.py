@@ -42,9 +42,13 @@ class Material:
     emission: np.ndarray
     kd_tex: int = -1   # index into Scene.textures, -1 for none
     ks_tex: int = -1
+    kr_tex: int = -1       # reflectance (mirror coating) texture
     bump_tex: int = -1     # height map (red channel, 0..1 as stored)
     normal_tex: int = -1   # tangent-space normal map (RGB = (n + 1)/2 as stored)
     bump_scale: float = 1.0
+    #: ``ka`` was not given: the ambient term uses the diffuse colour at the hit (textures and
+    #: vertex colours applied), not the untextured ``ka`` (= ``kd``)
+    ka_follows_kd: bool = False
 
 
 @dataclass

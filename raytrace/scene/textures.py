@@ -4,13 +4,15 @@ Material keys (``docs/scene-format.md``)::
 
     kd_texture = "wood.png"            # or "checker"
     ks_texture = "gloss.png"
+    kr_texture = "coat.png"            # reflectance: multiplies k_r
     texture_wrap = "repeat"            # or "clamp"
     texture_scale = [4, 4]             # UVs are multiplied by this before the lookup
     checker_squares = 8                # for "checker": squares along u and v
     checker_colors = [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]]
 
-An image's texels are sRGB-decoded to linear and multiply the material's k_d (or k_s), which
-defaults to 1 when a texture is given; k_a is not textured. Quads (0..1) and UV spheres
+An image's texels are sRGB-decoded to linear and multiply the material's k_d (or k_s, k_r), which
+defaults to 1 when a texture is given; k_a, when not given, is the textured k_d at the hit (a given
+k_a is not textured). Quads (0..1) and UV spheres
 (longitude, latitude) have generated UVs; mesh files bring theirs; other primitives have none, and
 a textured material on them is an error at load. Images are filtered bilinearly, the checkerboard by nearest
 texel (its squares stay sharp). UV (0, 0) is the image's bottom-left corner, as in OBJ and glTF's
