@@ -21,7 +21,7 @@ import warp as wp
 from raytrace import numerics
 from raytrace.accel.intersect import Bvh, closest_hit
 from raytrace.accel.mesh import Mesh
-from raytrace.render.camera import CameraParams, camera_ray
+from raytrace.render.camera import CameraParams, camera_clip, camera_ray
 from raytrace.render.sampling import STREAM_GATHER, PixelSample, lattice_step, stream_shift
 from raytrace.render.shading import Lights, Materials
 from raytrace.render.stages import (RAY_GATHER, RAY_KINDS, RAY_PRIMARY, RAY_REFLECTION, RAY_REFRACTION, RAY_SHADOW,
@@ -115,6 +115,7 @@ def make_render_kernel(effects: Effects):
             if wp.static(JITTER):
                 jitter, state = sample_offset(s, st.spp, step, state)
             o, d = camera_ray(cam, float(px) + jitter[0], float(py) + jitter[1])
+            o, primary_max = camera_clip(cam, o, d)
             stack.origin[tid, 0] = o
             stack.direction[tid, 0] = d
             stack.weight[tid, 0] = wp.vec3(1.0)
@@ -129,13 +130,15 @@ def make_render_kernel(effects: Effects):
                 w = stack.weight[tid, sp]
                 depth = stack.depth[tid, sp]
                 kind = stack.kind[tid, sp]
+                t_max = float(wp.static(numerics.INF_DISTANCE))
                 if kind == RAY_PRIMARY:
                     n_primary += 1
+                    t_max = primary_max
                 elif kind == RAY_REFLECTION:
                     n_reflect += 1
                 else:
                     n_refract += 1
-                h = closest_hit(bvh, o, d, wp.static(numerics.INF_DISTANCE))
+                h = closest_hit(bvh, o, d, t_max)
                 if h.tri < 0:
                     radiance += wp.cw_mul(w, miss(st, d))
                     continue

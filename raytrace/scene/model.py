@@ -81,6 +81,10 @@ class Camera:
     up: np.ndarray
     fov_deg: float = 40.0       # vertical field of view (perspective)
     view_height: float = 2.0    # height of the view in scene units (orthographic)
+    near: float = 0.0           # clip distances along the view axis: nothing nearer or farther is seen
+    far: float = float("inf")
+    shift: np.ndarray = field(default_factory=lambda: np.zeros(2))  # lens shift, fractions of the view's width, height
+    aspect: float = 0.0         # the view's width / height (0: the image's)
     fps: float = 24.0           # frame i of an animation is at time i / fps (raytrace.scene.camera_path)
     keys: tuple = ()            # camera_path.CameraKey path, increasing times; () = a still camera
 
