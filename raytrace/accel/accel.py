@@ -103,6 +103,8 @@ class Accel:
             tri_material=wp.array(mats, dtype=wp.int32, device=d),
             tri_shading=wp.array(shading, dtype=wp.int32, device=d),
             tri_baked=wp.array(baked, dtype=wp.int32, device=d),
+            tri_cull=wp.array(np.array([int(o.cull_backfaces) for o in scene.objects], np.int32)[objs], dtype=wp.int32,
+                              device=d),
             vertex_emission=wp.array(scene.vertex_emission().astype(np.float32), dtype=wp.vec3, device=d),
             tri_grid=wp.array(grid_k.astype(np.int32), dtype=wp.int32, device=d),
             tri_grid_start=wp.array(grid_start.astype(np.int32), dtype=wp.int32, device=d),
@@ -114,7 +116,8 @@ class Accel:
         for k in ("nodes", "wide_planes", "wide_child", "wide_order", "leaf_tris"):
             setattr(self.bvh, k, self._arrays[k])
         self.mesh = Mesh()
-        for k in ("vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "vertex_emission", "tri_grid",
+        for k in ("vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "tri_cull", "vertex_emission",
+                  "tri_grid",
                   "tri_grid_start", "grid_values", "grid_direct", "uvs"):
             setattr(self.mesh, k, self._arrays[k])
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)

@@ -15,6 +15,7 @@ class Mesh:
     normals: wp.array(dtype=wp.vec3)      # per-vertex shading normals
     tri_material: wp.array(dtype=wp.int32)
     tri_shading: wp.array(dtype=wp.int32)  # the object's shading mode: 0 flat, 1 phong, 2 gouraud
+    tri_cull: wp.array(dtype=wp.int32)    # 1: the object's back faces are invisible (cull_backfaces)
     tri_baked: wp.array(dtype=wp.int32)   # scene.model.BAKE_*: 1 all light, 2 emission + indirect, 3 reflected
     vertex_emission: wp.array(dtype=wp.vec3)  # per-vertex radiance of baked objects
     tri_grid: wp.array(dtype=wp.int32)        # in-memory bakes: the face's patch grid k (0: none), and

@@ -27,6 +27,9 @@ effect             on when
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
 
+``backface_culling`` is on when some object has ``cull_backfaces = true``: camera, reflected and
+refracted rays then pass through that object's back faces.
+
 The bounce depth is planned too: with w the largest per-bounce weight (max over materials and
 channels of k_r + k_t), no ray deeper than the largest d with w^d > cut-off can pass the cut-off,
 so the kernel's stack is sized for min(max_depth, d).
@@ -152,6 +155,9 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
                                   + _names(gathered)) if gathered
                          else Decision(False, "no object carries a bake of reflected light (the radiosity pass makes "
                                               "one when every emitter is an area light and gather > 0)"))
+    culled = [o.name for o in scene.objects if o.cull_backfaces]
+    d["backface_culling"] = (Decision(True, "back faces culled on: " + _names(culled)) if culled
+                             else Decision(False, "no object has cull_backfaces = true"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():

@@ -26,6 +26,7 @@ from raytrace.render.sampling import STREAM_GATHER, PixelSample, lattice_step, s
 from raytrace.render.shading import Lights, Materials
 from raytrace.render.stages import (RAY_GATHER, RAY_KINDS, RAY_PRIMARY, RAY_REFLECTION, RAY_REFRACTION, RAY_SHADOW,
                                     RayStack, RenderSettings, make_stages)
+from raytrace.render.surfaces import unculled_hit
 from raytrace.render.texture_sampling import TextureTable
 
 
@@ -45,6 +46,7 @@ class Effects:
     bump: bool = False
     glass_contact: bool = False
     final_gather: bool = False
+    backface_culling: bool = False
 
 
 @wp.func
@@ -72,7 +74,7 @@ def make_render_kernel(effects: Effects):
     miss, surface_at, emitted, direct = stage.miss, stage.surface_at, stage.emitted, stage.direct
     final_gather, push_secondary = stage.final_gather, stage.push_secondary
     REFLECT, REFRACT, JITTER = effects.reflection, effects.refraction, effects.supersampling
-    BAKED, GATHER = effects.baked, effects.final_gather
+    BAKED, GATHER, CULL = effects.baked, effects.final_gather, effects.backface_culling
 
     def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams,
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -139,6 +141,8 @@ def make_render_kernel(effects: Effects):
                 else:
                     n_refract += 1
                 h = closest_hit(bvh, o, d, t_max)
+                if wp.static(CULL):
+                    h = unculled_hit(bvh, mesh, o, d, t_max, h, st.offset_scale)
                 if h.tri < 0:
                     radiance += wp.cw_mul(w, miss(st, d))
                     continue

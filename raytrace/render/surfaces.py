@@ -1,9 +1,10 @@
 """Surface helpers of the integrator, as Warp functions: where secondary rays start, the media on
-both sides of a glass surface, perturbed shading normals, and the shadow-terminator lift."""
+both sides of a glass surface, perturbed shading normals, the shadow-terminator lift, and the
+back faces a ray passes through (objects with ``cull_backfaces``)."""
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel.intersect import Bvh, any_hit_where
+from raytrace.accel.intersect import Bvh, Hit, any_hit_where, closest_hit
 from raytrace.accel.mesh import Mesh
 from raytrace.render.shading import Materials
 from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_texture
@@ -26,6 +27,39 @@ def offset_origin(p: wp.vec3, n: wp.vec3, scale: float) -> wp.vec3:
 @wp.func
 def max3(v: wp.vec3) -> float:
     return wp.max(wp.max(v[0], v[1]), v[2])
+
+
+#: the most culled back faces one ray passes through before the hit behind them is taken as it is
+MAX_CULLED_FACES = 32
+
+
+@wp.func
+def unculled_hit(bvh: Bvh, mesh: Mesh, o: wp.vec3, d: wp.vec3, t_max: float, h: Hit, scale: float) -> Hit:
+    """The first hit of the ray o + t·d that is not a back face (seen against its winding's
+    normal) of an object with ``cull_backfaces`` (``Mesh.tri_cull``): from ``h``, the closest hit,
+    the ray goes on past each such face (by ``offset_distance``); ``t`` stays measured from o."""
+    t_base = float(0.0)
+    q = o
+    done = int(0)
+    for k in range(MAX_CULLED_FACES):
+        if done == 0:
+            if h.tri < 0:
+                done = 1
+            elif mesh.tri_cull[h.tri] == 0:
+                done = 1
+            else:
+                f = mesh.faces[h.tri]
+                v0 = mesh.vertices[f[0]]
+                if wp.dot(d, wp.cross(mesh.vertices[f[1]] - v0, mesh.vertices[f[2]] - v0)) < 0.0:
+                    done = 1   # a front face
+                else:
+                    p = q + h.t * d
+                    step = offset_distance(p, scale)
+                    q = p + step * d
+                    t_base += h.t + step
+                    h = closest_hit(bvh, q, d, t_max - t_base)
+    h.t = h.t + t_base
+    return h
 
 
 @wp.struct

@@ -3,6 +3,7 @@
 
 #: effects the render kernel is specialised to, each on or off
 KERNEL_EFFECTS = ("shadows", "reflection", "refraction", "smooth", "gouraud", "supersampling", "baked",
-                  "area_lights", "environment", "textures", "bump", "glass_contact", "final_gather")
+                  "area_lights", "environment", "textures", "bump", "glass_contact", "final_gather",
+                  "backface_culling")
 #: every effect: the kernel's, and the radiosity pass that runs before the render
 EFFECTS = KERNEL_EFFECTS + ("radiosity",)

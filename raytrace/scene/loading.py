@@ -351,6 +351,7 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if t.has("smooth") and t.has("shading") and smooth != (shading != "flat"):
         t.fail(f"smooth = {str(smooth).lower()} contradicts shading = \"{shading}\"", "shading")
     baked = t.boolean("baked", False)
+    cull = t.boolean("cull_backfaces", False)
     if baked and not (kind == "mesh" and t.has("file")):
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
     vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
@@ -369,4 +370,6 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     if not np.all(np.isfinite(normals)):
         t.fail("the transforms give non-finite normals", "transforms")
     t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
+    obj = Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
+    obj.cull_backfaces = cull
+    return obj

@@ -107,6 +107,9 @@ class Object:
     #: radiance ρ·F·(B − E)/π, which final-gather rays look up (emission and direct light per
     #: pixel too). See ``radiosity.two_pass``.
     bake: str = "all"
+    #: camera, reflected and refracted rays pass through the back faces (seen against the
+    #: winding's normal); shadow and final-gather rays still meet them
+    cull_backfaces: bool = False
     #: An in-memory radiosity bake on the object's own triangles (``radiosity.two_pass``):
     #: face f was cut into bake_grid[f]² patches (0: none) on the barycentric grid of
     #: ``radiosity.patches``; the values at its (k+1)(k+2)/2 grid points follow one another in
