@@ -43,6 +43,23 @@ class ScenePatches:
         return len(self.area)
 
 
+def patch_colors(scene, pt: ScenePatches) -> np.ndarray:
+    """(P, 3) the mean of the scene's vertex colours over each patch (they multiply its
+    reflectance): the colour interpolated at the patch's centroid, colours being linear on a face."""
+    verts, faces = scene.flat()[:2]
+    colors = scene.vertex_colors()
+    f = faces[pt.triangle]
+    a, b, c = verts[f[:, 0]], verts[f[:, 1]], verts[f[:, 2]]
+    e1, e2, q = b - a, c - a, pt.centroid - a
+    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    q1, q2 = (q * e1).sum(1), (q * e2).sum(1)
+    det = np.where(d11 * d22 - d12 * d12 > 0, d11 * d22 - d12 * d12, 1.0)
+    u = np.clip((d22 * q1 - d12 * q2) / det, 0, 1)
+    v = np.clip((d11 * q2 - d12 * q1) / det, 0, 1)
+    w = np.clip(1 - u - v, 0, 1)
+    return w[:, None] * colors[f[:, 0]] + u[:, None] * colors[f[:, 1]] + v[:, None] * colors[f[:, 2]]
+
+
 def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None) -> ScenePatches:
     """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
 

@@ -31,7 +31,8 @@ from raytrace.scene.loading import load_scene
 from radiosity import clustered
 from radiosity import solver as solver_mod
 from radiosity.balance import balance_warnings, escape_fraction, reciprocity_total
-from radiosity.form_factors import ScenePatches, compute_form_factors, patch_sizes, sample_points, scene_patches
+from radiosity.form_factors import (ScenePatches, compute_form_factors, patch_colors, patch_sizes, sample_points,
+                                    scene_patches)
 from radiosity.openness import open_points
 from radiosity.punctual import punctual_irradiance
 
@@ -294,6 +295,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
                      "(the triangles are too small to cluster; a coarser mesh or fewer objects would help)")
     mats = scene.materials
     rho = np.array([mats[m].kd for m in pt.material], np.float64).reshape(-1, 3)
+    if scene.has_vertex_colors:
+        rho = rho * patch_colors(scene, pt)   # the patch's mean vertex colour multiplies k_d
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
     # the punctual lights' first bounce: B = E + ρ·H + ρ·F·B
     H = punctual_irradiance(scene, accel, sample_points(pt, samples, seed), pt.normal, share)

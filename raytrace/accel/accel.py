@@ -111,14 +111,15 @@ class Accel:
             grid_values=wp.array(pad(grid_values).astype(np.float32), dtype=wp.vec3, device=d),
             grid_direct=wp.array(pad(grid_direct).astype(np.float32), dtype=wp.vec3, device=d),
             uvs=wp.array(scene.vertex_uvs().astype(np.float32), dtype=wp.vec2, device=d),
+            colors=wp.array((scene.vertex_colors() if scene.has_vertex_colors else np.ones((1, 3))).astype(np.float32),
+                            dtype=wp.vec3, device=d),
         )
         self.bvh = Bvh()
         for k in ("nodes", "wide_planes", "wide_child", "wide_order", "leaf_tris"):
             setattr(self.bvh, k, self._arrays[k])
         self.mesh = Mesh()
         for k in ("vertices", "faces", "normals", "tri_material", "tri_shading", "tri_baked", "tri_cull", "vertex_emission",
-                  "tri_grid",
-                  "tri_grid_start", "grid_values", "grid_direct", "uvs"):
+                  "tri_grid", "tri_grid_start", "grid_values", "grid_direct", "uvs", "colors"):
             setattr(self.mesh, k, self._arrays[k])
         self.tri_object_dev = wp.array(objs.astype(np.int32), dtype=wp.int32, device=d)
 

@@ -23,3 +23,4 @@ class Mesh:
     grid_values: wp.array(dtype=wp.vec3)      # (Scene.bake_grids, raytrace.render.bake_lookup)
     grid_direct: wp.array(dtype=wp.vec3)
     uvs: wp.array(dtype=wp.vec2)          # per-vertex texture coordinates (zeros where none)
+    colors: wp.array(dtype=wp.vec3)       # per-vertex colours multiplying k_d (ones where none; one row without any)

@@ -28,7 +28,8 @@ effect             on when
 =================  ==========================================================================
 
 ``backface_culling`` is on when some object has ``cull_backfaces = true``: camera, reflected and
-refracted rays then pass through that object's back faces.
+refracted rays then pass through that object's back faces. ``vertex_colors`` is on when some
+object has per-vertex or per-face colours (they multiply its k_d).
 
 The bounce depth is planned too: with w the largest per-bounce weight (max over materials and
 channels of k_r + k_t), no ray deeper than the largest d with w^d > cut-off can pass the cut-off,
@@ -155,6 +156,9 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
                                   + _names(gathered)) if gathered
                          else Decision(False, "no object carries a bake of reflected light (the radiosity pass makes "
                                               "one when every emitter is an area light and gather > 0)"))
+    coloured = [o.name for o in scene.objects if getattr(o, "colors", None) is not None]
+    d["vertex_colors"] = (Decision(True, "per-vertex or per-face colours multiply kd on: " + _names(coloured))
+                          if coloured else Decision(False, "no object has vertex or face colours"))
     culled = [o.name for o in scene.objects if o.cull_backfaces]
     d["backface_culling"] = (Decision(True, "back faces culled on: " + _names(culled)) if culled
                              else Decision(False, "no object has cull_backfaces = true"))

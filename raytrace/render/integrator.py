@@ -47,6 +47,7 @@ class Effects:
     glass_contact: bool = False
     final_gather: bool = False
     backface_culling: bool = False
+    vertex_colors: bool = False
 
 
 @wp.func

@@ -111,6 +111,7 @@ def make_stages(effects) -> SimpleNamespace:
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, BAKED, AREA, GOURAUD = effects.smooth, effects.baked, effects.area_lights, effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
+    VCOL = effects.vertex_colors
 
     def miss(st: RenderSettings, d: wp.vec3) -> wp.vec3:
         """Radiance along a ray that leaves the scene."""
@@ -160,6 +161,9 @@ def make_stages(effects) -> SimpleNamespace:
                     ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
                 if mats.kr_tex[m] >= 0:
                     kr = wp.cw_mul(kr, sample_texture(tex, mats.kr_tex[m], uv))
+        if wp.static(VCOL):
+            b0 = 1.0 - h.u - h.v
+            kd = wp.cw_mul(kd, b0 * mesh.colors[f[0]] + h.u * mesh.colors[f[1]] + h.v * mesh.colors[f[2]])
         s.p = p
         s.p_light = p_light
         s.ng = ng

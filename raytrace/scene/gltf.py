@@ -167,8 +167,15 @@ class _Reader(Container):
             if uvs.shape != (n, 2) or not np.all(np.isfinite(uvs)):
                 self.fail(f"{w}.attributes.TEXCOORD_0", f"expected {n} finite VEC2 coordinates")
             uvs = np.stack([uvs[:, 0], 1.0 - uvs[:, 1]], 1)  # glTF's v runs down the image
-        if "COLOR_0" in attrs:
-            self.note("COLOR_0 vertex colours (warplight has no per-vertex colour)")
+        if "COLOR_0" in attrs:   # linear RGB(A) by the glTF spec; multiplies k_d (alpha dropped)
+            col = self.accessor(attrs["COLOR_0"], f"{w}.attributes.COLOR_0")
+            if len(col) != n or col.shape[1] not in (3, 4) or not np.all(np.isfinite(col)):
+                self.fail(f"{w}.attributes.COLOR_0", f"expected {n} finite VEC3 or VEC4 colours")
+            if col.shape[1] == 4 and np.any(col[:, 3] < 1):
+                self.note("COLOR_0 alpha")
+            if not hasattr(self, "colors"):
+                self.colors = {}
+            self.colors[mi, pi] = np.clip(col[:, :3], 0.0, 1.0)
         for a in attrs:
             if a not in ATTRIBUTES and a != "COLOR_0":
                 self.note(f"attribute {a.split('_')[0] if a[-1].isdigit() else a}")
@@ -244,6 +251,8 @@ class _Reader(Container):
                     name = _unique(base, obj_names)
                     data["objects"].append({"name": name, "type": "mesh", "material": mname,
                                             "mesh": make_mesh(v, f, nrm, uvs), "smooth": normals is not None})
+                    if (mi, pi) in getattr(self, "colors", {}):
+                        data["objects"][-1]["colors"] = self.colors[mi, pi]
                     if np.any(np.asarray(data["materials"][mname].get("emission", 0)) > 0):
                         data["lights"].append({"type": "area", "object": name})
             if "camera" in node:

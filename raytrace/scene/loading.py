@@ -30,10 +30,10 @@ import trimesh
 
 from raytrace import limits
 from raytrace.numerics import srgb_decode
-from raytrace.scene import camera_path, formats, shapes
+from raytrace.scene import camera_lens, camera_path, formats, shapes, vertex_colors
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
-from raytrace.scene.schema import SceneError, Table, short
+from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.model import DEFAULT_RENDER, Camera, Light, Material, Object, Scene
 from raytrace.scene.textures import Texture, load_texture
 
@@ -222,20 +222,13 @@ def _camera(t: Table) -> Camera:
     cam = Camera(kind, t.vector("position", required=True), t.vector("look_at", required=True),
                  t.vector("up", default=[0, 1, 0]))
     if t.has("frustum"):
-        _frustum(t, cam)
+        camera_lens.frustum(t, cam)
     else:
         if kind == "perspective":
             cam.fov_deg = t.number("fov", 40.0, lo=0, hi=179, lo_open=True)
         else:
             cam.view_height = t.number("view_height", 2.0, lo=0, lo_open=True)
-        cam.near = t.number("near", 0.0, lo=0)
-        cam.far = t.number("far", math.inf, lo=0, lo_open=True) if t.has("far") else math.inf
-        if cam.far <= cam.near:
-            t.fail(f"{cam.far:g} is not beyond near = {cam.near:g}", "far")
-        cam.shift = t.vector("shift", 2, [0.0, 0.0])
-        if np.any(np.abs(cam.shift) > 1e3):
-            t.fail(f"{short(cam.shift.tolist())} is outside [-1000, 1000]", "shift")
-        cam.aspect = t.number("aspect", 0.0, lo=0, hi=1e6, lo_open=True) if t.has("aspect") else 0.0
+        camera_lens.clip_shift_aspect(t, cam)
     forward = cam.look_at - cam.position
     if np.linalg.norm(forward) == 0:
         t.fail("look_at equals position", "look_at")
@@ -244,37 +237,6 @@ def _camera(t: Table) -> Camera:
     cam.fps, cam.keys = camera_path.parse_keys(t, cam)
     t.finish()
     return cam
-
-
-def _frustum(t: Table, cam: Camera):
-    """The frustum form ``frustum = { l, r, t, b, n, f }`` (glFrustum's window on the near plane,
-    or the orthographic window in scene units) as the field of view (or view height), aspect,
-    lens shift and clip distances it is."""
-    for k in ("fov", "view_height", "near", "far", "shift", "aspect"):
-        if t.has(k):
-            t.fail(f"give either frustum or {k}, not both", k)
-    f = t.table("frustum")
-    lo, hi, bot, top = (f.number(k, required=True) for k in ("l", "r", "b", "t"))
-    near = f.number("n", required=True, lo=0, lo_open=cam.kind == "perspective")
-    far = f.number("f", math.inf, lo=0, lo_open=True) if f.has("f") else math.inf
-    if hi <= lo:
-        f.fail(f"{hi:g} is not right of l = {lo:g}", "r")
-    if top <= bot:
-        f.fail(f"{top:g} is not above b = {bot:g}", "t")
-    if far <= near:
-        f.fail(f"{far:g} is not beyond n = {near:g}", "f")
-    f.finish()
-    if cam.kind == "perspective":
-        fov = math.degrees(2 * math.atan((top - bot) / (2 * near)))
-        if not 0 < fov <= 179:
-            f.fail(f"the window (t − b)/n = {(top - bot) / near:g} gives a field of view of {fov:g}° (at most 179°)",
-                   "t")
-        cam.fov_deg = fov
-    else:
-        cam.view_height = top - bot
-    cam.aspect = (hi - lo) / (top - bot)
-    cam.shift = np.array([(hi + lo) / (2 * (hi - lo)), (top + bot) / (2 * (top - bot))])
-    cam.near, cam.far = near, far
 
 
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
@@ -354,7 +316,11 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     cull = t.boolean("cull_backfaces", False)
     if baked and not (kind == "mesh" and t.has("file")):
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
-    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
+    extras = {}
+    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir, extras)
+    colors, per_face = vertex_colors.object_colors(t, kind, extras.get("mesh"), len(vertices), len(faces), baked)
+    if per_face:
+        vertices, faces, normals, uvs, colors = vertex_colors.split_faces(vertices, faces, normals, uvs, colors)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     m = shapes.transform_matrix(t)
     lin = m[:3, :3]
@@ -372,4 +338,5 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None) -> Object:
     t.finish()
     obj = Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
     obj.cull_backfaces = cull
+    obj.colors = colors
     return obj

@@ -110,6 +110,7 @@ class Object:
     #: camera, reflected and refracted rays pass through the back faces (seen against the
     #: winding's normal); shadow and final-gather rays still meet them
     cull_backfaces: bool = False
+    colors: np.ndarray | None = None   # (V, 3) linear per-vertex colours multiplying k_d (vertex_colors)
     #: An in-memory radiosity bake on the object's own triangles (``radiosity.two_pass``):
     #: face f was cut into bake_grid[f]² patches (0: none) on the barycentric grid of
     #: ``radiosity.patches``; the values at its (k+1)(k+2)/2 grid points follow one another in
@@ -181,6 +182,15 @@ class Scene:
         """(V, 2) texture coordinates (zeros where an object has none), aligned with flat()[0]."""
         self.flat()
         return self._uvs
+
+    def vertex_colors(self) -> np.ndarray:
+        """(V, 3) per-vertex colours multiplying k_d (ones where an object has none), aligned with flat()[0]."""
+        return np.concatenate([o.colors if getattr(o, "colors", None) is not None else np.ones((len(o.vertices), 3))
+                               for o in self.objects])
+
+    @property
+    def has_vertex_colors(self) -> bool:
+        return any(getattr(o, "colors", None) is not None for o in self.objects)
 
     def vertex_emission(self) -> np.ndarray:
         """(V, 3) per-vertex radiance of baked objects (zeros elsewhere), aligned with flat()[0]."""

@@ -15,6 +15,7 @@ import shlex
 
 import numpy as np
 
+from raytrace.numerics import srgb_decode
 from raytrace.scene.imported import DEFAULT_MATERIAL, Imported, finish_standalone, make_mesh
 from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.textures import load_texture
@@ -40,6 +41,7 @@ def read(path: str, standalone: bool = True) -> Imported:
 
     base = os.path.dirname(os.path.abspath(path))
     v, vt, vn = [], [], []
+    vc: dict[int, list] = {}              # vertex index → its colour (v x y z r g b)
     groups: dict[str, list] = {}          # material name → [(vi, ti, ni) corner triples]
     current, libraries, smooth, smoothed = None, {}, False, set()
     with open(path, encoding="utf-8", errors="replace") as fh:
@@ -51,8 +53,8 @@ def read(path: str, standalone: bool = True) -> Imported:
             try:
                 if key == "v":
                     v.append([float(x) for x in args[:3]] if len(args) >= 3 else fail(line_no, "v needs x y z"))
-                    if len(args) >= 6:
-                        note("vertex colours")
+                    if len(args) >= 6:   # v x y z r g b: sRGB-encoded 0..1, as trimesh and MeshLab read them
+                        vc[len(v) - 1] = [float(x) for x in args[3:6]]
                 elif key == "vt":
                     vt.append([float(args[0]), float(args[1]) if len(args) > 1 else 0.0])
                 elif key == "vn":
@@ -107,6 +109,9 @@ def read(path: str, standalone: bool = True) -> Imported:
         data["objects"].append({"name": obj_name, "type": "mesh", "material": name,
                                 "mesh": make_mesh(verts[uniq[:, 0]], faces, normals, uvs),
                                 "smooth": normals is not None or mat in smoothed})
+        if vc:   # vertices without a colour are white
+            cols = np.array([vc.get(int(i), (1.0, 1.0, 1.0)) for i in uniq[:, 0]], np.float64)
+            data["objects"][-1]["colors"] = srgb_decode(np.clip(cols, 0.0, 1.0))
         if np.any(np.asarray(data["materials"][name].get("emission", 0)) > 0):
             data["lights"].append({"type": "area", "object": obj_name})
     if not data["objects"]:

@@ -45,8 +45,9 @@ PRIMITIVES = ("mesh", "polygons", "quad", "box", "uv_sphere", "icosphere", "cyli
 SMOOTH_BY_DEFAULT = {"uv_sphere", "icosphere", "torus", "bezier"}
 
 
-def build_geometry(t: Table, kind: str, base_dir: str | None):
-    """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms."""
+def build_geometry(t: Table, kind: str, base_dir: str | None, extras: dict | None = None):
+    """Vertices, faces, vertex normals and UVs (or None) of one object table, before transforms;
+    ``extras``, when given, receives the trimesh the geometry was read from (``"mesh"``)."""
     if kind == "bezier":
         name = t.string("file", required=True)
         path = name if os.path.isabs(name) or base_dir is None else os.path.join(base_dir, name)
@@ -117,6 +118,8 @@ def build_geometry(t: Table, kind: str, base_dir: str | None):
         t.fail(f"face index {int(faces.max() if faces.max() >= len(vertices) else faces.min())} is out of range "
                f"0..{len(vertices) - 1}", "file" if t.has("file") else "faces")
     normals = _vertex_normals(mesh, vertices, faces)
+    if extras is not None:
+        extras["mesh"] = mesh
     return vertices, faces, normals, _uvs(mesh, kind, vertices)
 
 

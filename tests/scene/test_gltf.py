@@ -81,7 +81,8 @@ def test_normals_uvs_and_vertex_colours(tmp_path):
     o = sc.objects[0]
     assert o.smooth and np.allclose(o.normals, [0, 0, 1])
     np.testing.assert_allclose(o.uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])   # v flipped: bottom-left = (0, 0)
-    assert any("COLOR_0" in w for w in sc.warnings)
+    np.testing.assert_allclose(o.colors, [[1, 0, 0]] * 4)   # COLOR_0 is linear: it multiplies k_d as it is
+    assert not any("COLOR_0" in w for w in sc.warnings)
 
 
 def test_no_normals_means_flat(tmp_path):
