@@ -29,7 +29,10 @@ effect             on when
 
 ``backface_culling`` is on when some object has ``cull_backfaces = true``: camera, reflected and
 refracted rays then pass through that object's back faces. ``vertex_colors`` is on when some
-object has per-vertex or per-face colours (they multiply its k_d).
+object has per-vertex or per-face colours (they multiply its k_d). ``shadows_through_glass`` is
+on when shadows are and some object is transparent (k_t > 0): shadow rays then pass through
+transparent faces, attenuated by k_t·(1 − F) at each (F the Fresnel reflectance at the ray's
+angle; the ray is not bent: no caustics); off, glass casts solid shadows (classic Whitted).
 
 The bounce depth is planned too: with w the largest per-bounce weight (max over materials and
 channels of k_r + k_t), no ray deeper than the largest d with w^d > cut-off can pass the cut-off,
@@ -156,6 +159,14 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
                                   + _names(gathered)) if gathered
                          else Decision(False, "no object carries a bake of reflected light (the radiosity pass makes "
                                               "one when every emitter is an area light and gather > 0)"))
+    glassy = [o.name for o in scene.objects if np.any(scene.materials[o.material].kt > 0)]
+    if not d["shadows"].on:
+        d["shadows_through_glass"] = Decision(False, "no shadow rays")
+    elif glassy:
+        d["shadows_through_glass"] = Decision(True, "shadow rays pass through the transparent objects "
+                                                    + _names(glassy) + ", attenuated by k_t·(1 − F) at each face")
+    else:
+        d["shadows_through_glass"] = Decision(False, "no transparent object (kt > 0) can block a light")
     coloured = [o.name for o in scene.objects if getattr(o, "colors", None) is not None]
     d["vertex_colors"] = (Decision(True, "per-vertex or per-face colours multiply kd on: " + _names(coloured))
                           if coloured else Decision(False, "no object has vertex or face colours"))
@@ -199,6 +210,7 @@ MISSING = {
     "smooth": "smooth objects will show their facets",
     "supersampling": "edges will alias (one sample per pixel)",
     "baked": "baked meshes will be shaded as plain surfaces",
+    "shadows_through_glass": "glass will cast solid black shadows",
 }
 
 

@@ -48,6 +48,7 @@ class Effects:
     final_gather: bool = False
     backface_culling: bool = False
     vertex_colors: bool = False
+    shadows_through_glass: bool = False
 
 
 @wp.func

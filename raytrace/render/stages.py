@@ -111,7 +111,7 @@ def make_stages(effects) -> SimpleNamespace:
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, BAKED, AREA, GOURAUD = effects.smooth, effects.baked, effects.area_lights, effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
-    VCOL = effects.vertex_colors
+    VCOL, GLASS_SHADOWS = effects.vertex_colors, effects.shadows_through_glass
 
     def miss(st: RenderSettings, d: wp.vec3) -> wp.vec3:
         """Radiance along a ray that leaves the scene."""
@@ -162,8 +162,9 @@ def make_stages(effects) -> SimpleNamespace:
                 if mats.kr_tex[m] >= 0:
                     kr = wp.cw_mul(kr, sample_texture(tex, mats.kr_tex[m], uv))
         if wp.static(VCOL):
-            b0 = 1.0 - h.u - h.v
-            kd = wp.cw_mul(kd, b0 * mesh.colors[f[0]] + h.u * mesh.colors[f[1]] + h.v * mesh.colors[f[2]])
+            if mesh.colors.shape[0] == mesh.vertices.shape[0]:   # (forced on in a scene without colours: one row)
+                b0 = 1.0 - h.u - h.v
+                kd = wp.cw_mul(kd, b0 * mesh.colors[f[0]] + h.u * mesh.colors[f[1]] + h.v * mesh.colors[f[2]])
         s.p = p
         s.p_light = p_light
         s.ng = ng
@@ -212,13 +213,14 @@ def make_stages(effects) -> SimpleNamespace:
                     if wp.dot(nk, s.ng) < 0.0:
                         nk = -nk
                     lit, n_rays = direct_light(bvh, mesh, lights, vk, vk, s.ng, nk, view, s.kd, s.ks, mats.shininess[s.m],
-                                               s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
+                                               s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA),
+                                               mats, wp.static(GLASS_SHADOWS))
                     local += bary[k] * lit
                     rays += n_rays
             else:
                 lit, n_rays = direct_light(bvh, mesh, lights, s.p, s.p_light, s.ng, s.ns, view, s.kd, s.ks,
                                            mats.shininess[s.m], s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS),
-                                           wp.static(AREA))
+                                           wp.static(AREA), mats, wp.static(GLASS_SHADOWS))
                 local += lit
                 rays += n_rays
         return local, rays
@@ -261,7 +263,7 @@ def make_stages(effects) -> SimpleNamespace:
                             pl.index = int((wp.int64(i_g) * wp.int64(GATHER_LIGHT_SCRAMBLE)) % wp.int64(pl.count))
                             lit_q, rays_q = gathered_light(bvh, mesh, lights, g_o + gh.t * g_d, n_q,
                                                            mats.kd[mesh.tri_material[gh.tri]], pl,
-                                                           st.offset_scale, wp.static(SHADOWS))
+                                                           st.offset_scale, wp.static(SHADOWS), mats)
                             rays += rays_q
                             g_sum += lit_q
             local += wp.cw_mul(s.kd, g_sum / float(st.gather))
