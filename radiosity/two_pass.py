@@ -207,7 +207,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         forced = {k: v for k, v in (effects or {}).items() if k != "radiosity"}
         if crop is not None or frames is not None or cluster is not None or tile is not None:
             kw = dict(width=width, height=height, spp=req.spp, max_depth=req.max_depth, device=device, cutoff=cutoff,
-                      seed=seed, effects=forced, gather=gather)
+                      seed=seed, effects=forced, gather=gather, exposure=exposure)
             result = render_split(replace(req, scene=baked), kw, render_pass, finish_render, crop=crop,
                                   frames=frames, cluster=cluster, tile=tile, accel=accel, progress=progress, out=out,
                                   hdr=hdr, stats=None, exposure=exposure)
@@ -218,7 +218,7 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
                 write_json(stats, result.stats)
             return result
         result = render_pass(baked, width, height, req.spp, req.max_depth, device, cutoff, seed, forced, progress,
-                             accel, gather)
+                             accel, gather, exposure=exposure)
         result.stats["effects"]["radiosity"] = {"on": True, "reason": "indirect diffuse light requested",
                                                 "forced": True}
         result.stats["radiosity"] = solve_stats

@@ -1,6 +1,9 @@
 """From linear radiance to files: exposure, tone mapping, sRGB encoding and atomic writes.
 
 Display mapping (8-bit PNG): ``x · 2**exposure`` → clamp to [0, 1] → sRGB OETF → round(255·s).
+A render clamps each sample before the pixel's average (``RenderResult.display``, made by the
+kernel at the render's exposure), so a pixel a quarter covered by a lamp of radiance 14 shows a
+quarter white, not white; an image without it (or written at another exposure) clamps the mean.
 HDR outputs keep linear radiance (scaled by ``2**exposure``): ``.npy`` (float32 array
 (H, W, 3)), ``.hdr`` (Radiance RGBE), or ``.exr`` when the optional ``OpenEXR`` package is present.
 Every file is written to a temporary file beside the target and renamed over it, so an interrupted
@@ -21,8 +24,12 @@ HDR_SUFFIXES = (".npy", ".hdr", ".exr")
 LDR_SUFFIXES = (".png",)
 
 
-def to_8bit(image: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """(H, W, 3) linear radiance → uint8 sRGB, with ``exposure`` in stops."""
+def to_8bit(image: np.ndarray, exposure: float = 0.0, display: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 3) linear radiance → uint8 sRGB, with ``exposure`` in stops; ``display``, when given,
+    is the per-sample clamped mean at that exposure (in [0, 1]) and is encoded instead."""
+    if display is not None:
+        x = np.clip(np.nan_to_num(np.asarray(display, np.float64)), 0.0, 1.0)
+        return np.round(srgb_encode(x) * 255.0).astype(np.uint8)
     x = np.nan_to_num(np.asarray(image, np.float64) * 2.0 ** exposure, nan=0.0, posinf=1.0, neginf=0.0)
     return np.round(srgb_encode(x) * 255.0).astype(np.uint8)
 
@@ -56,11 +63,12 @@ def write_json(path: str, data, default=float):
     atomic_write(path, write)
 
 
-def save_image(path: str, image: np.ndarray, exposure: float = 0.0):
-    """Write ``image`` (H, W, 3 linear radiance) as PNG (display-mapped) or an HDR format (linear)."""
+def save_image(path: str, image: np.ndarray, exposure: float = 0.0, display: np.ndarray | None = None):
+    """Write ``image`` (H, W, 3 linear radiance) as PNG (display-mapped; ``display``: see
+    :func:`to_8bit`) or an HDR format (linear, ``display`` unused)."""
     ext = os.path.splitext(os.fspath(path))[1].lower()
     if ext in LDR_SUFFIXES:
-        atomic_write(path, lambda p: Image.fromarray(to_8bit(image, exposure), "RGB").save(p, format="PNG"))
+        atomic_write(path, lambda p: Image.fromarray(to_8bit(image, exposure, display), "RGB").save(p, format="PNG"))
     elif ext == ".npy":
         atomic_write(path, lambda p: np.save(p, (image * 2.0 ** exposure).astype(np.float32)))
     elif ext == ".hdr":

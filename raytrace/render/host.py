@@ -35,9 +35,17 @@ from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
 class RenderResult:
     image: np.ndarray                 # (height, width, 3) float32 linear radiance
     stats: dict = field(default_factory=dict)
+    #: (height, width, 3) the mean of each sample's radiance × 2^display_exposure clamped to [0, 1]:
+    #: what an 8-bit image at that exposure shows (None: clamp the mean instead)
+    display: np.ndarray | None = None
+    display_exposure: float = 0.0
 
     def _exposure(self, exposure):
         return float(self.stats.get("exposure", 0.0) if exposure is None else exposure)
+
+    def display_at(self, exposure: float) -> np.ndarray | None:
+        """The per-sample clamped display image when it was made at ``exposure``, else None."""
+        return self.display if self.display is not None and exposure == self.display_exposure else None
 
     def save(self, path, exposure: float | None = None) -> None:
         """Write the image as ``raytrace render -o PATH`` does for that extension (``.png`` 8-bit
@@ -46,12 +54,14 @@ class RenderResult:
         missing = missing_writer(os.path.splitext(os.fspath(path))[1])
         if missing:
             raise ValueError(missing)
-        save_image(os.fspath(path), self.image, self._exposure(exposure))
+        e = self._exposure(exposure)
+        save_image(os.fspath(path), self.image, e, self.display_at(e))
 
     def to_pil(self, exposure: float | None = None):
         """The display image (8-bit sRGB after ``exposure`` stops, default the render's) as a
         ``PIL.Image``."""
-        return Image.fromarray(to_8bit(self.image, self._exposure(exposure)))
+        e = self._exposure(exposure)
+        return Image.fromarray(to_8bit(self.image, e, self.display_at(e)))
 
 
 def render(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
@@ -140,10 +150,10 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
                              progress=progress, light_samples=light_samples, camera=camera)
         if crop is None and frames is None and cluster is None and tile is None:
             result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
-                                 progress, accel, gather)
+                                 progress, accel, gather, exposure=exposure)
             return finish_render(result, req, out=out, hdr=hdr, stats=stats, exposure=exposure)
         pass_kwargs = dict(width=width, height=height, spp=req.spp, max_depth=req.max_depth, device=device,
-                           cutoff=cutoff, seed=seed, effects=effects, gather=gather)
+                           cutoff=cutoff, seed=seed, effects=effects, gather=gather, exposure=exposure)
         return render_split(req, pass_kwargs, render_pass, finish_render, crop=crop, frames=frames, cluster=cluster,
                             tile=tile, accel=accel, progress=progress, out=out, hdr=hdr, stats=stats, exposure=exposure)
 
@@ -223,9 +233,9 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
     exposure = req.scene.render["exposure"] if exposure is None else float(exposure)
     s["scene"], s["output"], s["exposure"] = req.source, (os.fspath(out) if out else None), exposure
     if out:
-        save_image(out, result.image, exposure)
+        save_image(out, result.image, exposure, result.display_at(exposure))
     if hdr:
-        save_image(hdr, result.image, exposure)
+        save_image(hdr, result.image, exposure, result.display_at(exposure))
     if stats:
         write_json(stats, s)
     return result
@@ -234,10 +244,11 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
 def render_pass(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
                 max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
                 seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
-                gather: int | None = None, crop=None, plan=None) -> RenderResult:
+                gather: int | None = None, crop=None, plan=None, exposure: float | None = None) -> RenderResult:
     """One Whitted render of ``scene`` (:func:`render` without the choice and the files): the
     parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels;
-    ``plan``, the effect plan of these settings when the caller has it (a split render's pieces share one)."""
+    ``plan``, the effect plan of these settings when the caller has it (a split render's pieces share one);
+    ``exposure`` (default the scene's) is the one the display image is clamped at."""
     t_start = time.perf_counter()
     init_warp()
     scene = load_scene(scene)
@@ -278,7 +289,8 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     env = scene.environment if scene.environment is not None else np.zeros((1, 1, 3))
     st.environment = wp.array(env.astype(np.float32), dtype=wp.vec3, device=device)
     st.offset_scale = accel.extent
-    st.exposure_scale = 1.0
+    exposure = float(r["exposure"] if exposure is None else exposure)
+    st.exposure_scale = 2.0 ** exposure
     st.gather = gather
     st.gather_near = gather_near_distance(scene)
     mats = materials_table(scene, device)
@@ -289,6 +301,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
 
     npix = (x1 - x0) * (y1 - y0)
     image = wp.zeros(npix, dtype=wp.vec3, device=device)
+    display = wp.zeros(npix, dtype=wp.vec3, device=device)
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
     depth_slots = plan.depth + 2
     on_cpu = not device.startswith("cuda")
@@ -298,7 +311,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     bar = Progress("render", npix, enabled=progress, unit=" px")
 
     def inputs(off, cnt):
-        return [accel.bvh, accel.mesh, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
+        return [accel.bvh, accel.mesh, mats, tex, lights, cam, st, off, stacks.get(), image, display, counts]
 
     t0 = time.perf_counter()
     launch_chunked(kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)
@@ -327,7 +340,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     }
     if crop is not None:
         stats["crop"] = [x0, y0, x1, y1]
-    result = RenderResult(img, stats)
+    result = RenderResult(img, stats, display.numpy().reshape(y1 - y0, x1 - x0, 3), exposure)
     result.plan = plan   # not a field: for a split render's next pieces (raytrace.render.split)
     return result
 

@@ -3,7 +3,9 @@
 For every sample of its pixel a thread runs Whitted's recursion as a bounded loop over an explicit
 stack of pending rays (origin, direction, RGB throughput, depth, kind): pop a ray, find its closest
 hit, add throughput × (emission + ambient + Σ unshadowed Phong), then push the reflected and the
-refracted ray when the depth allows and their throughput stays above the cut-off. With depth D at
+refracted ray when the depth allows and their throughput stays above the cut-off. The pixel gets
+the samples' mean radiance and, for display, the mean of each sample's radiance × exposure clamped
+to [0, 1] (clamped before the average, so a lamp's edge is as smooth as any other). With depth D at
 most D + 2 rays are ever pending, so the stack never overflows.
 
 The kernel is that loop only; each step of it is a stage of :mod:`raytrace.render.stages`
@@ -80,7 +82,7 @@ def make_render_kernel(effects: Effects):
 
     def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams,
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
-                      counts: wp.array2d(dtype=wp.int32)):
+                      display: wp.array(dtype=wp.vec3), counts: wp.array2d(dtype=wp.int32)):
         tid = wp.tid()
         i = offset + tid   # the pixel's index in the crop (the whole image without one)
         if i >= cam.crop_width * cam.crop_height:
@@ -90,6 +92,7 @@ def make_render_kernel(effects: Effects):
         pix = py * cam.width + px   # its index in the whole image: its samples' seed
         state = wp.rand_init(st.seed, pix)
         total = wp.vec3(0.0)
+        total_display = wp.vec3(0.0)   # each sample's radiance × exposure, clamped to [0, 1]
         n_primary = int(0)
         n_shadow = int(0)
         n_reflect = int(0)
@@ -165,10 +168,16 @@ def make_render_kernel(effects: Effects):
                     if depth < st.max_depth:
                         sp = push_secondary(bvh, mesh, mats, st, stack, tid, sp, surf, h, d, w, depth)
             total += radiance
+            shown = radiance * st.exposure_scale
+            total_display += wp.vec3(wp.clamp(shown[0], 0.0, 1.0), wp.clamp(shown[1], 0.0, 1.0),
+                                     wp.clamp(shown[2], 0.0, 1.0))
         c = total / float(st.spp)
+        shown_mean = total_display / float(st.spp)
         if not (wp.isfinite(c[0]) and wp.isfinite(c[1]) and wp.isfinite(c[2])):
             c = wp.vec3(0.0)  # NaN/Inf guard before the film
+            shown_mean = wp.vec3(0.0)
         image[i] = c
+        display[i] = shown_mean
         counts[i, RAY_PRIMARY] = n_primary
         counts[i, RAY_SHADOW] = n_shadow
         counts[i, RAY_REFLECTION] = n_reflect

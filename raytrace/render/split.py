@@ -159,6 +159,11 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
         image = np.zeros((y1 - y0, x1 - x0, 3), np.float32)
         for (_, (a, b, c, d)), img, _ in mine:
             image[b - y0:d - y0, a - x0:c - x0] = img
+        parts = [(it, getattr(res, "display", None)) for it, res in results if it[0] == fi]
+        display = np.zeros_like(image) if all(p is not None for _, p in parts) else None
+        if display is not None:
+            for (_, (a, b, c, d)), disp in parts:
+                display[b - y0:d - y0, a - x0:c - x0] = disp
         st = dict(mine[0][2])
         rays = {k: sum(m[2]["rays"][k] for m in mine) for k in st["rays"]}
         st.update(rays=rays, rays_total=sum(rays.values()), width=width, height=height,
@@ -174,7 +179,8 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
             st["tiles"] = len(pieces)
         if engine_info is not None:
             st["cluster"] = engine_info
-        result = type(results[0][1])(image, st)   # host's RenderResult, which this module cannot import
+        first = results[0][1]   # host's RenderResult, which this module cannot import
+        result = type(first)(image, st, display, getattr(first, "display_exposure", 0.0))
         frame = None if frame_list is None else frame_list[fi]
         if frame is not None:
             st["frame"], st["time"], st["render_s"] = frame, frame / scene.camera.fps, render_s

@@ -62,7 +62,7 @@ class RenderSettings:
     background: wp.vec3
     environment: wp.array2d(dtype=wp.vec3)  # lat-long radiance (used when the effect is on)
     offset_scale: float   # scene extent: secondary-ray offsets are relative to max(|p|, this)
-    exposure_scale: float
+    exposure_scale: float   # 2^exposure: each sample's display value is clamp(radiance × this, 0, 1)
     gather: int           # final-gather rays per camera sample at a reflected-light bake
     gather_near: float    # gather rays landing nearer than this sample the area lights there
 
