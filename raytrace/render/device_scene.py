@@ -6,21 +6,40 @@ import warp as wp
 
 from raytrace.render.shading import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, Lights, Materials
 from raytrace.render.texture_sampling import TextureTable
-from raytrace.scene.textures import WRAP_REPEAT, Texture
+from raytrace.scene.textures import FILTER_NEAREST, WRAP_REPEAT, Texture
 
 
 def texture_table(textures: list[Texture], device) -> TextureTable:
+    """Every texture's texels one after another, then the mip-map levels of those that have them
+    (level 0 is the texture itself; ``level_start[k]`` indexes its levels 1, 2, … in the
+    ``level_*`` arrays)."""
     tt = TextureTable()
     if not textures:
         textures = [Texture(np.ones((1, 1, 3)), WRAP_REPEAT, True, np.ones(2), "none")]
-    offs = np.cumsum([0] + [x.texels.shape[0] * x.texels.shape[1] for x in textures])[:-1]
-    tt.texels = wp.array(np.concatenate([x.texels.reshape(-1, 3) for x in textures]).astype(np.float32),
+    sizes = [x.texels.shape[0] * x.texels.shape[1] for x in textures]
+    offs = np.cumsum([0] + sizes)[:-1]
+    mips = [lv for x in textures for lv in (x.mips or [])]
+    base = int(sum(sizes))
+    level_off = base + np.cumsum([0] + [lv.shape[0] * lv.shape[1] for lv in mips])[:-1]
+    tt.texels = wp.array(np.concatenate([x.texels.reshape(-1, 3) for x in textures]
+                                        + [lv.reshape(-1, 3) for lv in mips]).astype(np.float32),
                          dtype=wp.vec3, device=device)
+    counts = [len(x.mips or []) for x in textures]
+    tt.filter = wp.array(np.array([x.filter_code for x in textures], np.int32), dtype=wp.int32, device=device)
+    tt.levels = wp.array(np.array(counts, np.int32) + 1, dtype=wp.int32, device=device)
+    tt.level_start = wp.array(np.cumsum([0] + counts)[:-1].astype(np.int32), dtype=wp.int32, device=device)
+    one = lambda a: a if len(a) else np.zeros(1)  # noqa: E731  (Warp arrays may not be empty)
+    tt.level_offset = wp.array(one(np.asarray(level_off, np.int64)).astype(np.int32), dtype=wp.int32, device=device)
+    tt.level_width = wp.array(one(np.array([lv.shape[1] for lv in mips])).astype(np.int32), dtype=wp.int32,
+                              device=device)
+    tt.level_height = wp.array(one(np.array([lv.shape[0] for lv in mips])).astype(np.int32), dtype=wp.int32,
+                               device=device)
     tt.offset = wp.array(offs.astype(np.int32), dtype=wp.int32, device=device)
     tt.width = wp.array(np.array([x.texels.shape[1] for x in textures], np.int32), dtype=wp.int32, device=device)
     tt.height = wp.array(np.array([x.texels.shape[0] for x in textures], np.int32), dtype=wp.int32, device=device)
     tt.wrap = wp.array(np.array([x.wrap for x in textures], np.int32), dtype=wp.int32, device=device)
-    tt.nearest = wp.array(np.array([int(x.nearest) for x in textures], np.int32), dtype=wp.int32, device=device)
+    tt.nearest = wp.array(np.array([int(x.filter_code == FILTER_NEAREST) for x in textures], np.int32), dtype=wp.int32,
+                          device=device)
     tt.scale = wp.array(np.array([x.scale for x in textures], np.float32), dtype=wp.vec2, device=device)
     return tt
 

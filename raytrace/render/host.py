@@ -293,6 +293,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     st.exposure_scale = 2.0 ** exposure
     st.gather = gather
     st.gather_near = gather_near_distance(scene)
+    st.cone_width, st.cone_spread = camera_cone(scene.camera, height, spp)
     mats = materials_table(scene, device)
     tex = texture_table(scene.textures, device)
     lights = lights_table(scene, accel.center, device, plan.occludable)
@@ -346,6 +347,15 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
 
 
 
+def camera_cone(cam, height: int, spp: int) -> tuple[float, float]:
+    """(width at the camera, spread angle) of a camera ray's cone: a sample's share of a pixel,
+    the pixel's height over √spp (perspective: its angle at the image centre; orthographic: its
+    size in scene units)."""
+    view = 2 * np.tan(np.radians(cam.fov_deg) / 2) if cam.kind == "perspective" else cam.view_height
+    per_sample = view / height / np.sqrt(spp)
+    return (0.0, float(per_sample)) if cam.kind == "perspective" else (float(per_sample), 0.0)
+
+
 def gather_near_distance(scene) -> float:
     """``numerics.GATHER_NEAR_PATCHES`` × the patch size (√ of the median patch area) of the
     scene's reflected-light bakes (0 without one)."""
@@ -378,6 +388,7 @@ class _StackPool:
         s.weight = wp.zeros(shape, dtype=wp.vec3, device=d)
         s.depth = wp.zeros(shape, dtype=wp.int32, device=d)
         s.kind = wp.zeros(shape, dtype=wp.int32, device=d)
+        s.cone = wp.zeros(shape, dtype=wp.vec2, device=d)
         return s
 
     def get(self) -> RayStack:

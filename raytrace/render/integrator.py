@@ -79,6 +79,7 @@ def make_render_kernel(effects: Effects):
     final_gather, push_secondary = stage.final_gather, stage.push_secondary
     REFLECT, REFRACT, JITTER = effects.reflection, effects.refraction, effects.supersampling
     BAKED, GATHER, CULL = effects.baked, effects.final_gather, effects.backface_culling
+    TEX = effects.textures
 
     def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams,
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -128,6 +129,8 @@ def make_render_kernel(effects: Effects):
             stack.weight[tid, 0] = wp.vec3(1.0)
             stack.depth[tid, 0] = 0
             stack.kind[tid, 0] = RAY_PRIMARY
+            if wp.static(TEX):
+                stack.cone[tid, 0] = wp.vec2(st.cone_width, st.cone_spread)
             sp = int(1)
             radiance = wp.vec3(0.0)
             while sp > 0:
@@ -137,6 +140,9 @@ def make_render_kernel(effects: Effects):
                 w = stack.weight[tid, sp]
                 depth = stack.depth[tid, sp]
                 kind = stack.kind[tid, sp]
+                cone = wp.vec2(0.0)
+                if wp.static(TEX):
+                    cone = stack.cone[tid, sp]
                 t_max = float(wp.static(numerics.INF_DISTANCE))
                 if kind == RAY_PRIMARY:
                     n_primary += 1
@@ -151,7 +157,7 @@ def make_render_kernel(effects: Effects):
                 if h.tri < 0:
                     radiance += wp.cw_mul(w, miss(st, d))
                     continue
-                surf = surface_at(mesh, mats, tex, o, d, h)
+                surf = surface_at(mesh, mats, tex, o, d, h, cone)
                 local = emitted(mesh, mats, st, surf, h)
                 local, rays = direct(bvh, mesh, mats, lights, st, ps, surf, h, -d, local)
                 n_shadow += rays

@@ -33,7 +33,8 @@ from raytrace.render.lighting import direct_light, environment_lookup, gathered_
 from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, tangent_frame
 from raytrace.render.shading import Lights, Materials, fresnel_dielectric, reflect, refract
 from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
-from raytrace.render.texture_sampling import TextureTable, sample_texture
+from raytrace.render.texture_sampling import TextureTable, sample_footprint, uv_footprint
+from raytrace.scene.textures import FILTER_TRILINEAR
 from raytrace.scene.model import BAKE_REFLECTED
 
 RAY_PRIMARY = 0
@@ -65,6 +66,8 @@ class RenderSettings:
     exposure_scale: float   # 2^exposure: each sample's display value is clamp(radiance × this, 0, 1)
     gather: int           # final-gather rays per camera sample at a reflected-light bake
     gather_near: float    # gather rays landing nearer than this sample the area lights there
+    cone_width: float     # a camera ray's cone: width at the camera (orthographic) and spread angle
+    cone_spread: float    # (perspective), a sample's share of a pixel
 
 
 @wp.struct
@@ -75,6 +78,7 @@ class RayStack:
     weight: wp.array2d(dtype=wp.vec3)
     depth: wp.array2d(dtype=wp.int32)
     kind: wp.array2d(dtype=wp.int32)
+    cone: wp.array2d(dtype=wp.vec2)   # (width at the origin, spread angle); written with textures on
 
 
 @wp.struct
@@ -91,6 +95,7 @@ class Surface:
     kd: wp.vec3         # diffuse, specular and mirror colours, textures applied
     ks: wp.vec3
     kr: wp.vec3
+    cone: wp.vec2       # the ray cone at the hit (width, spread angle): what secondary rays start with
 
 
 _cache: dict[tuple, SimpleNamespace] = {}
@@ -119,8 +124,10 @@ def make_stages(effects) -> SimpleNamespace:
             return environment_lookup(st.environment, d)
         return st.background
 
-    def surface_at(mesh: Mesh, mats: Materials, tex: TextureTable, o: wp.vec3, d: wp.vec3, h: Hit) -> Surface:
-        """The surface at hit h of the ray o + t·d."""
+    def surface_at(mesh: Mesh, mats: Materials, tex: TextureTable, o: wp.vec3, d: wp.vec3, h: Hit,
+                   cone: wp.vec2) -> Surface:
+        """The surface at hit h of the ray o + t·d, whose cone (width at o, spread angle) sets
+        the footprint of trilinear and anisotropic texture lookups."""
         s = Surface()
         f = mesh.faces[h.tri]
         v0 = mesh.vertices[f[0]]
@@ -151,16 +158,28 @@ def make_stages(effects) -> SimpleNamespace:
         kd = mats.kd[m]
         ks = mats.ks[m]
         kr = mats.kr[m]
+        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(TEX):
-            if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0 or mats.kr_tex[m] >= 0:
+            kd_t = mats.kd_tex[m]
+            ks_t = mats.ks_tex[m]
+            kr_t = mats.kr_tex[m]
+            if kd_t >= 0 or ks_t >= 0 or kr_t >= 0:
                 b0 = 1.0 - h.u - h.v
                 uv = b0 * mesh.uvs[f[0]] + h.u * mesh.uvs[f[1]] + h.v * mesh.uvs[f[2]]
-                if mats.kd_tex[m] >= 0:
-                    kd = wp.cw_mul(kd, sample_texture(tex, mats.kd_tex[m], uv))
-                if mats.ks_tex[m] >= 0:
-                    ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
-                if mats.kr_tex[m] >= 0:
-                    kr = wp.cw_mul(kr, sample_texture(tex, mats.kr_tex[m], uv))
+                axis_a = wp.vec2(0.0)
+                axis_b = wp.vec2(0.0)
+                mipped = wp.max(wp.max(wp.where(kd_t >= 0, tex.filter[wp.max(kd_t, 0)], 0),
+                                       wp.where(ks_t >= 0, tex.filter[wp.max(ks_t, 0)], 0)),
+                                wp.where(kr_t >= 0, tex.filter[wp.max(kr_t, 0)], 0))
+                if mipped >= wp.static(FILTER_TRILINEAR):
+                    axis_a, axis_b = uv_footprint(v0, v1, v2, mesh.uvs[f[0]], mesh.uvs[f[1]], mesh.uvs[f[2]], d, ng,
+                                                  width)
+                if kd_t >= 0:
+                    kd = wp.cw_mul(kd, sample_footprint(tex, kd_t, uv, axis_a, axis_b))
+                if ks_t >= 0:
+                    ks = wp.cw_mul(ks, sample_footprint(tex, ks_t, uv, axis_a, axis_b))
+                if kr_t >= 0:
+                    kr = wp.cw_mul(kr, sample_footprint(tex, kr_t, uv, axis_a, axis_b))
         if wp.static(VCOL):
             if mesh.colors.shape[0] == mesh.vertices.shape[0]:   # (forced on in a scene without colours: one row)
                 b0 = 1.0 - h.u - h.v
@@ -178,6 +197,7 @@ def make_stages(effects) -> SimpleNamespace:
         s.kd = kd
         s.ks = ks
         s.kr = kr
+        s.cone = wp.vec2(width, cone[1])
         return s
 
     def emitted(mesh: Mesh, mats: Materials, st: RenderSettings, s: Surface, h: Hit) -> wp.vec3:
@@ -304,6 +324,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_r
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFLECTION
+                if wp.static(TEX):
+                    stack.cone[tid, sp] = s.cone
                 sp += 1
         if wp.static(REFRACT):
             if max3(w_t) > st.cutoff and wp.dot(t_dir, s.ng) < 0.0:
@@ -312,6 +334,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_t
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFRACTION
+                if wp.static(TEX):
+                    stack.cone[tid, sp] = s.cone
                 sp += 1
         return sp
 

@@ -35,7 +35,7 @@ from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.model import DEFAULT_RENDER, Camera, Light, Material, Object, Scene
-from raytrace.scene.textures import Texture, load_texture
+from raytrace.scene.textures import FILTERS, Texture, load_texture, set_filter
 
 
 def load_scene(scene, base_dir: str | None = None, camera: str | int | None = None) -> Scene:
@@ -251,7 +251,12 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
     if "bump_texture" in tex and "normal_texture" in tex:
         t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
     bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
-    for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors"):
+    if t.has("texture_filter"):
+        name = t.string("texture_filter", choices=tuple(FILTERS))
+        for key in ("kd_texture", "ks_texture", "kr_texture"):
+            if key in tex:
+                set_filter(textures[tex[key]], name)
+    for key in ("texture_wrap", "texture_scale", "checker_squares", "checker_colors", "texture_filter"):
         if t.has(key) and not tex:
             t.fail("only meaningful with a texture (kd_texture, ks_texture, kr_texture, ...)", key)
     kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)

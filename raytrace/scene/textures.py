@@ -9,13 +9,16 @@ Material keys (``docs/scene-format.md``)::
     texture_scale = [4, 4]             # UVs are multiplied by this before the lookup
     checker_squares = 8                # for "checker": squares along u and v
     checker_colors = [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]]
+    texture_filter = "trilinear"       # nearest | bilinear | trilinear | anisotropic
 
 An image's texels are sRGB-decoded to linear and multiply the material's k_d (or k_s, k_r), which
 defaults to 1 when a texture is given; k_a, when not given, is the textured k_d at the hit (a given
 k_a is not textured). Quads (0..1) and UV spheres
 (longitude, latitude) have generated UVs; mesh files bring theirs; other primitives have none, and
 a textured material on them is an error at load. Images are filtered bilinearly, the checkerboard by nearest
-texel (its squares stay sharp). UV (0, 0) is the image's bottom-left corner, as in OBJ and glTF's
+texel (its squares stay sharp), unless the material's ``texture_filter`` says otherwise:
+"trilinear" and "anisotropic" read mip-maps built here at load (:func:`mip_levels`) over the
+footprint of the ray's cone at the hit (``raytrace.render.texture_sampling``). UV (0, 0) is the image's bottom-left corner, as in OBJ and glTF's
 flipped convention that trimesh loads.
 """
 from __future__ import annotations
@@ -34,6 +37,11 @@ from raytrace.scene.image_files import read_image
 WRAP_REPEAT = 0
 WRAP_CLAMP = 1
 
+#: ``texture_filter`` → the kernels' code (``FILTER_DEFAULT``: nearest for the checkerboard, else bilinear)
+FILTERS = {"nearest": 0, "bilinear": 1, "trilinear": 2, "anisotropic": 3}
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC = 0, 1, 2, 3
+FILTER_DEFAULT = -1
+
 
 @dataclass
 class Texture:
@@ -42,6 +50,34 @@ class Texture:
     nearest: bool
     scale: np.ndarray    # (2,) UV multiplier
     name: str
+    filter: int = FILTER_DEFAULT   # FILTERS code, set from the material's texture_filter
+    mips: list | None = None       # levels 1, 2, … (each half the one before), for trilinear and anisotropic
+
+    @property
+    def filter_code(self) -> int:
+        """The filter the kernels apply: the material's, else nearest (checkerboard) or bilinear."""
+        if self.filter != FILTER_DEFAULT:
+            return self.filter
+        return FILTER_NEAREST if self.nearest else FILTER_BILINEAR
+
+
+def mip_levels(texels: np.ndarray) -> list[np.ndarray]:
+    """Levels 1 … down to 1 × 1 of a linear (H, W, 3) image: each Pillow's box filter (area
+    average) of the one before to half its size (rounded down, at least 1)."""
+    levels, img = [], np.asarray(texels, np.float32)
+    while img.shape[0] > 1 or img.shape[1] > 1:
+        h, w = max(img.shape[0] // 2, 1), max(img.shape[1] // 2, 1)
+        img = np.stack([np.asarray(Image.fromarray(np.ascontiguousarray(img[..., c]), "F").resize((w, h), Image.BOX))
+                        for c in range(3)], axis=-1)
+        levels.append(img.astype(np.float64))
+    return levels
+
+
+def set_filter(texture: Texture, name: str) -> None:
+    """Give ``texture`` the filter ``name`` (a ``FILTERS`` key), building its mip-maps when it needs them."""
+    texture.filter = FILTERS[name]
+    if texture.filter >= FILTER_TRILINEAR and texture.mips is None:
+        texture.mips = mip_levels(texture.texels)
 
 
 def load_texture(t, key: str, base_dir: str | None, srgb: bool = True) -> Texture:

@@ -40,7 +40,7 @@ def _kernel():
             return
         ps = PixelSample()
         ps.count = 1
-        surf = s.surface_at(mesh, mats, tex, o, d, h)
+        surf = s.surface_at(mesh, mats, tex, o, d, h, wp.vec2(0.0))
         out[0] = surf.p
         out[1] = surf.ng
         out[2] = surf.ns
@@ -70,7 +70,8 @@ def probe():
     st.environment = wp.zeros((1, 1), dtype=wp.vec3, device=d)
     st.offset_scale, st.exposure_scale, st.gather, st.gather_near = accel.extent, 1.0, 0, 0.0
     stack = RayStack()
-    for k, dt in (("origin", wp.vec3), ("direction", wp.vec3), ("weight", wp.vec3), ("depth", wp.int32), ("kind", wp.int32)):
+    for k, dt in (("origin", wp.vec3), ("direction", wp.vec3), ("weight", wp.vec3), ("depth", wp.int32), ("kind", wp.int32),
+                  ("cone", wp.vec2)):
         setattr(stack, k, wp.zeros((1, 2), dtype=dt, device=d))
     args = [accel.bvh, accel.mesh, materials_table(scene, d), texture_table(scene.textures, d),
             lights_table(scene, accel.center, d, [True]), st, stack]

@@ -1,0 +1,78 @@
+"""Texture filtering (``texture_filter``): a distant checker floor, one sample per pixel. Nearest
+and bilinear lookups alias (every far pixel is a random light or dark square: moiré); trilinear
+and anisotropic lookups over the ray cone's footprint read the mip-maps and converge to the grey
+mean, while the near squares stay sharp."""
+import numpy as np
+import pytest
+from PIL import Image
+
+import raytrace
+from raytrace.numerics import srgb_decode
+from raytrace.scene.textures import mip_levels
+
+LIGHT, DARK = 230, 26
+
+
+@pytest.fixture(scope="module")
+def checker(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("checker")
+    ij = np.add.outer(np.arange(64) // 8, np.arange(64) // 8) % 2    # 8 × 8 squares of 8 texels
+    Image.fromarray(np.where(ij[..., None] == 0, LIGHT, DARK).repeat(3, 2).astype(np.uint8)).save(folder / "chk.png")
+    return folder
+
+
+def floor_scene(texture_filter):
+    m = {"kd_texture": "chk.png", "texture_scale": [50, 50]}
+    if texture_filter:
+        m["texture_filter"] = texture_filter
+    # ambient light only: a pixel is the texel value (k_a follows the textured k_d)
+    return {"camera": {"position": [0, 1, 0], "look_at": [0, 0.8, -10], "fov": 40}, "ambient": 1.0,
+            "materials": {"floor": m},
+            "objects": [{"name": "floor", "type": "quad", "material": "floor", "size": [400, 400],
+                         "transforms": [{"rotate": [1, 0, 0], "degrees": -90}]}]}
+
+
+@pytest.fixture(scope="module")
+def renders(checker):
+    out = {}
+    for f in (None, "nearest", "bilinear", "trilinear", "anisotropic"):
+        sc = raytrace.load_scene(floor_scene(f), base_dir=str(checker))
+        out[f] = raytrace.render(sc, width=160, height=100, spp=1).image[..., 0]
+    return out
+
+
+GREY = float(srgb_decode(np.array([LIGHT, DARK]) / 255.0).mean())
+
+
+def test_default_is_bilinear_for_images(renders):
+    np.testing.assert_array_equal(renders[None], renders["bilinear"])
+
+
+def test_mip_mapped_far_field_converges_to_grey(renders):
+    far = slice(52, 60)   # rows just below the horizon (row 48): hundreds of squares per pixel
+    var = {f: float(renders[f][far].var()) for f in renders}
+    assert var["nearest"] > 0.1 and var["bilinear"] > 0.1            # moiré: light or dark at random
+    assert var["trilinear"] < 0.05 * var["nearest"]
+    assert var["anisotropic"] < 0.25 * var["nearest"]
+    for f in ("trilinear", "anisotropic"):
+        assert abs(float(renders[f][far].mean()) - GREY) < 0.01, f
+
+
+def test_near_field_stays_sharp(renders):
+    near = slice(90, 100)   # magnified squares: every filter shows them with the same contrast
+    base = float(renders["nearest"][near].var())
+    for f in ("bilinear", "trilinear", "anisotropic"):
+        assert renders[f][near].var() > 0.7 * base, f
+
+
+def test_mip_levels_are_area_averages():
+    img = np.arange(4 * 6 * 3, dtype=float).reshape(4, 6, 3)
+    levels = mip_levels(img)
+    assert [lv.shape[:2] for lv in levels] == [(2, 3), (1, 1)]
+    np.testing.assert_allclose(levels[0][0, 0], img[:2, :2].mean(axis=(0, 1)), rtol=1e-6)
+
+
+def test_bad_filter_names_the_key(checker):
+    d = floor_scene("mipmap")
+    with pytest.raises(raytrace.SceneError, match="materials.floor.texture_filter: 'mipmap' is not one of"):
+        raytrace.load_scene(d, base_dir=str(checker))
