@@ -76,3 +76,23 @@ def test_bad_filter_names_the_key(checker):
     d = floor_scene("mipmap")
     with pytest.raises(raytrace.SceneError, match="materials.floor.texture_filter: 'mipmap' is not one of"):
         raytrace.load_scene(d, base_dir=str(checker))
+
+
+def test_the_cone_carries_on_through_a_mirror(checker):
+    # a camera at z = 0.5 looks at a mirror at z = 5 that shows the wall at z = 0: the wall's
+    # footprint is that of the whole path (9.5), as seen directly from z = 9.5 (mirrored left-right)
+    wall = {"name": "wall", "type": "quad", "material": "wall", "size": [20, 20]}
+    mats = {"wall": {"kd_texture": "chk.png", "texture_scale": [8, 8], "texture_filter": "trilinear"},
+            "mirror": {"kd": 0.0, "kr": 1.0}}
+    via = {"camera": {"position": [0, 0, 0.5], "look_at": [0, 0, 5], "fov": 40}, "ambient": 1.0, "materials": mats,
+           "objects": [wall, {"name": "mirror", "type": "quad", "material": "mirror", "size": [20, 20],
+                              "transforms": [{"rotate": [0, 1, 0], "degrees": 180}, {"translate": [0, 0, 5]}]}]}
+    direct = {"camera": {"position": [0, 0, 9.5], "look_at": [0, 0, 0], "fov": 40}, "ambient": 1.0,
+              "materials": mats, "objects": [wall]}
+    near = {**direct, "camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "fov": 40}}
+    render = lambda d: raytrace.render(raytrace.load_scene(d, base_dir=str(checker)), width=64, height=64,  # noqa: E731
+                                       spp=1, max_depth=1).image[..., 0]
+    seen, ref = render(via)[:, ::-1], render(direct)
+    assert 0.005 < ref.var() < 0.1          # partly filtered: the level depends on the distance
+    np.testing.assert_allclose(seen, ref, atol=2e-3)
+    assert abs(render(near).var() - ref.var()) > 0.01   # the mirror-to-wall distance alone would not do
