@@ -84,10 +84,11 @@ class Plan:
         return d
 
     def lines(self) -> list[str]:
-        out = [f"  {k:<14} {'on ' if v.on else 'off'}  {v.reason}" for k, v in self.decisions.items()]
-        out.append(f"  {'depth':<14} {self.depth:<3}  {self.depth_reason}")
+        w = max(len(k) for k in self.decisions)
+        out = [f"  {k:<{w}} {'on ' if v.on else 'off'}  {v.reason}" for k, v in self.decisions.items()]
+        out.append(f"  {'depth':<{w}} {self.depth:<3}  {self.depth_reason}")
         for i, (o, r) in enumerate(zip(self.occludable, self.light_reasons)):
-            out.append(f"  light {i:<8} {'shadow rays' if o else 'no shadow rays'}: {r}")
+            out.append(f"  light {i:<{w - 6}} {'shadow rays' if o else 'no shadow rays'}: {r}")
         return out
 
 
