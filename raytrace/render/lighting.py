@@ -3,7 +3,7 @@ with their shadow rays, and the environment seen by escaping rays."""
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel.intersect import Bvh, any_hit, any_hit_where, closest_hit
+from raytrace.accel.intersect import Bvh, any_hit, closest_hit
 from raytrace.accel.mesh import Mesh
 from raytrace.render.sampling import PixelSample, lattice_point, lattice_step, stream_shift
 from raytrace.render.shading import LIGHT_AREA, Lights, Materials, fresnel_dielectric, light_sample, phong
@@ -13,34 +13,13 @@ from raytrace.render.surfaces import max3, offset_distance, offset_origin
 MAX_GLASS_FACES = 16
 
 
-@wp.struct
-class OpaqueQuery:
-    """What :func:`opaque_face` reads: each triangle's material and the materials' k_t."""
-    tri_material: wp.array(dtype=wp.int32)
-    kt: wp.array(dtype=wp.vec3)
-
-
-@wp.func
-def opaque_face(q: OpaqueQuery, tri: int, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3) -> bool:
-    return max3(q.kt[q.tri_material[tri]]) <= 0.0
-
-
-opaque_hit = any_hit_where(opaque_face)
-
-
 @wp.func
 def glass_transmittance(bvh: Bvh, mesh: Mesh, mats: Materials, o: wp.vec3, l: wp.vec3, dist: float,
                         scale: float) -> wp.vec3:
     """What of a light's light reaches o along the shadow ray o + t·l, t < dist, through
     transparent (k_t > 0) faces: at each, k_t·(1 − F), F the Fresnel reflectance at the ray's
     angle to the face (air to glass of the face's ``ior``; the ray is not bent, so there are no
-    caustics and no total internal reflection). 0 behind an opaque face: an any-hit query for
-    opaque faces runs first, so a ray that an opaque object blocks costs no walk through glass."""
-    oq = OpaqueQuery()
-    oq.tri_material = mesh.tri_material
-    oq.kt = mats.kt
-    if opaque_hit(bvh, o, l, dist, oq) >= 0:
-        return wp.vec3(0.0)
+    caustics and no total internal reflection). 0 behind an opaque face."""
     trans = wp.vec3(1.0)
     q = o
     left = dist
