@@ -151,7 +151,10 @@ def _info(args) -> int:
     print(f"bounds: min {_fmt(lo)}  max {_fmt(hi)}  (diagonal {float(((hi - lo) ** 2).sum() ** 0.5):.6g})")
     c = sc.camera
     view = f"fov {c.fov_deg:g}°" if c.kind == "perspective" else f"view height {c.view_height:g}"
-    print(f"camera: {c.kind}, position {_fmt(c.position)}, look_at {_fmt(c.look_at)}, up {_fmt(c.up)}, {view}")
+    lens = (([f"near {c.near:g}"] if c.near > 0 else []) + ([f"far {c.far:g}"] if c.far != float("inf") else [])
+            + ([f"shift {_fmt(c.shift)}"] if any(c.shift) else []) + ([f"aspect {c.aspect:g}"] if c.aspect else []))
+    print(f"camera: {c.kind}, position {_fmt(c.position)}, look_at {_fmt(c.look_at)}, up {_fmt(c.up)}, {view}"
+          + "".join(", " + x for x in lens))
     print(f"objects: {len(sc.objects)}, triangles: {sc.triangle_count}")
     for o in ([] if args.quiet else sc.objects):
         print(f"  {o.name:<16} {o.kind:<10} {len(o.faces):>8} triangles  material {sc.materials[o.material].name:<10}"
