@@ -1,7 +1,8 @@
 """The pictures of docs/scene-format.md's rendering options: texture filters on a distant checker
-(1 spp), a glass slab's shadow with and without ``shadows_through_glass``, and per-vertex colours.
+(1 spp), a glass sphere's shadow with and without ``shadows_through_glass``, per-vertex colours,
+and a lamp's edge with each sample clamped before the pixel average and with the mean clamped.
 
-    python benchmarks/doc_images.py            # writes docs/img/texture_filters.png, glass_shadow.png, vertex_colors.png
+    python benchmarks/doc_images.py   # docs/img/texture_filters.png, glass_shadow.png, vertex_colors.png, lamp_edges.png
 """
 from __future__ import annotations
 
@@ -71,7 +72,21 @@ def vertex_colors():
     raytrace.render(d, width=240, height=200, spp=4).to_pil().save(IMG / "vertex_colors.png")
 
 
+def lamp_edges():
+    from raytrace.render.film import to_8bit
+    r = raytrace.render(str(ROOT / "scenes" / "cornell_box_classic.toml"), width=128, height=128, spp=4)
+    e = r.display_exposure
+    rows = np.flatnonzero(r.image[..., 0].max(axis=1) * 2 ** e > 10)
+    cols = np.flatnonzero(r.image[..., 0].max(axis=0) * 2 ** e > 10)
+    y0, x0 = max(int(rows.min()) - 4, 0), max(int(cols.min()) - 4, 0)
+    box = (slice(y0, y0 + 24), slice(x0, x0 + 48))
+    big = lambda a: Image.fromarray(a[box]).resize((48 * 5, 24 * 5), Image.NEAREST)  # noqa: E731
+    labelled([big(to_8bit(r.image, e)), big(to_8bit(r.image, e, r.display))],
+             ["mean, then clamp (before)", "clamp per sample, then mean"]).save(IMG / "lamp_edges.png")
+
+
 if __name__ == "__main__":
+    lamp_edges()
     texture_filters()
     glass_shadow()
     vertex_colors()
