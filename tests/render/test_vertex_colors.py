@@ -112,3 +112,14 @@ def test_radiosity_patches_take_the_mean_colour():
     z = c.patches.centroid[floor_patches, 2]
     np.testing.assert_allclose(c.rho[floor_patches, 0], 0.8 * (1 - z) / 2, atol=1e-9)
     np.testing.assert_allclose(c.rho[floor_patches, 2], 0.8 * (1 + z) / 2, atol=1e-9)
+
+
+def test_trimesh_face_colours():
+    # a trimesh with face colours in an object dict (8-bit sRGB, as trimesh holds them)
+    quad = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]],
+                           face_colors=[[255, 0, 0, 255], [0, 0, 255, 255]], process=False)
+    obj = {"type": "mesh", "material": "m", "mesh": quad}
+    sc = raytrace.load_scene(at((0.8, 0.2), obj, kd=1.0))
+    assert len(sc.objects[0].vertices) == 6          # each face on its own vertices
+    np.testing.assert_allclose(pixel(at((0.8, 0.2), obj, kd=1.0)), [1, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(pixel(at((0.2, 0.8), obj, kd=1.0)), [0, 0, 1], atol=1e-6)
