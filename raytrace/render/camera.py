@@ -67,6 +67,15 @@ def camera_params(cam, width: int, height: int, center: np.ndarray, crop=None) -
     return p
 
 
+def camera_cone(cam, height: int, spp: int) -> tuple[float, float]:
+    """(width at the camera, spread angle) of a camera ray's cone: a sample's share of a pixel,
+    the pixel's height over √spp (perspective: its angle at the image centre; orthographic: its
+    size in scene units)."""
+    view = 2 * np.tan(np.radians(cam.fov_deg) / 2) if cam.kind == "perspective" else cam.view_height
+    per_sample = view / height / np.sqrt(spp)
+    return (0.0, float(per_sample)) if cam.kind == "perspective" else (float(per_sample), 0.0)
+
+
 @wp.func
 def camera_ray(cam: CameraParams, x: float, y: float):
     """(origin, unit direction) of the ray through film point (x, y) in pixels."""

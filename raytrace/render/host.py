@@ -20,7 +20,7 @@ from raytrace.render import effects as effects_mod
 from raytrace.render import quality as quality_mod
 from raytrace import limits, numerics
 from raytrace.accel.accel import Accel, init_warp
-from raytrace.render.camera import camera_params
+from raytrace.render.camera import camera_cone, camera_params
 from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
 from raytrace.parallel import chunk_size, launch_chunked, load_kernel, using_threads, worker_count
 from raytrace.progress import Progress
@@ -345,15 +345,6 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     result.plan = plan   # not a field: for a split render's next pieces (raytrace.render.split)
     return result
 
-
-
-def camera_cone(cam, height: int, spp: int) -> tuple[float, float]:
-    """(width at the camera, spread angle) of a camera ray's cone: a sample's share of a pixel,
-    the pixel's height over √spp (perspective: its angle at the image centre; orthographic: its
-    size in scene units)."""
-    view = 2 * np.tan(np.radians(cam.fov_deg) / 2) if cam.kind == "perspective" else cam.view_height
-    per_sample = view / height / np.sqrt(spp)
-    return (0.0, float(per_sample)) if cam.kind == "perspective" else (float(per_sample), 0.0)
 
 
 def gather_near_distance(scene) -> float:
