@@ -17,7 +17,7 @@ effect             on when
 ``baked``          some object carries baked radiosity (per-vertex radiance)
 ``area_lights``    some light is an area light (an emissive object sampled with N shadow rays)
 ``environment``    the scene has an environment image (escaping rays look it up; else background)
-``textures``       some material used by an object has kd_texture or ks_texture
+``textures``       some material used by an object has kd_texture, ks_texture or kr_texture
 ``bump``           some material has a bump_texture (height map) or normal_texture
 ``glass_contact``  two transparent objects touch (their boxes meet): glass-to-glass interfaces are
                    then looked for at every refraction
@@ -26,6 +26,13 @@ effect             on when
                    the bake up where they land
 ``radiosity``      only when asked (``[effects] radiosity = true`` or ``--effect radiosity=on``)
 =================  ==========================================================================
+
+``backface_culling`` is on when some object has ``cull_backfaces = true``: camera, reflected and
+refracted rays then pass through that object's back faces. ``vertex_colors`` is on when some
+object has per-vertex or per-face colours (they multiply its k_d). ``shadows_through_glass`` is
+on when shadows are and some object is transparent (k_t > 0): shadow rays then pass through
+transparent faces, attenuated by k_t·(1 − F) at each (F the Fresnel reflectance at the ray's
+angle; the ray is not bent: no caustics); off, glass casts solid shadows (classic Whitted).
 
 The bounce depth is planned too: with w the largest per-bounce weight (max over materials and
 channels of k_r + k_t), no ray deeper than the largest d with w^d > cut-off can pass the cut-off,
@@ -77,10 +84,11 @@ class Plan:
         return d
 
     def lines(self) -> list[str]:
-        out = [f"  {k:<14} {'on ' if v.on else 'off'}  {v.reason}" for k, v in self.decisions.items()]
-        out.append(f"  {'depth':<14} {self.depth:<3}  {self.depth_reason}")
+        w = max(len(k) for k in self.decisions)
+        out = [f"  {k:<{w}} {'on ' if v.on else 'off'}  {v.reason}" for k, v in self.decisions.items()]
+        out.append(f"  {'depth':<{w}} {self.depth:<3}  {self.depth_reason}")
         for i, (o, r) in enumerate(zip(self.occludable, self.light_reasons)):
-            out.append(f"  light {i:<8} {'shadow rays' if o else 'no shadow rays'}: {r}")
+            out.append(f"  light {i:<{w - 6}} {'shadow rays' if o else 'no shadow rays'}: {r}")
         return out
 
 
@@ -140,7 +148,7 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
             "type 'area' samples one)" if emissive else ""))
     d["environment"] = (Decision(True, "escaping rays see the environment image") if scene.environment is not None
                         else Decision(False, "no environment image: escaping rays see the background colour"))
-    textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0]
+    textured = [m.name for m in mats if m.kd_tex >= 0 or m.ks_tex >= 0 or m.kr_tex >= 0]
     d["textures"] = (Decision(True, "textured materials: " + _names(textured)) if textured
                      else Decision(False, "no material uses a texture"))
     d["glass_contact"] = glass_contact(scene) if d["refraction"].on else Decision(False, "no refraction")
@@ -152,6 +160,20 @@ def plan(scene, spp: int, max_depth: int, cutoff: float = 1e-3, force: dict | No
                                   + _names(gathered)) if gathered
                          else Decision(False, "no object carries a bake of reflected light (the radiosity pass makes "
                                               "one when every emitter is an area light and gather > 0)"))
+    glassy = [o.name for o in scene.objects if np.any(scene.materials[o.material].kt > 0)]
+    if not d["shadows"].on:
+        d["shadows_through_glass"] = Decision(False, "no shadow rays")
+    elif glassy:
+        d["shadows_through_glass"] = Decision(True, "shadow rays pass through the transparent objects "
+                                                    + _names(glassy) + ", attenuated by k_t·(1 − F) at each face")
+    else:
+        d["shadows_through_glass"] = Decision(False, "no transparent object (kt > 0) can block a light")
+    coloured = [o.name for o in scene.objects if getattr(o, "colors", None) is not None]
+    d["vertex_colors"] = (Decision(True, "per-vertex or per-face colours multiply kd on: " + _names(coloured))
+                          if coloured else Decision(False, "no object has vertex or face colours"))
+    culled = [o.name for o in scene.objects if o.cull_backfaces]
+    d["backface_culling"] = (Decision(True, "back faces culled on: " + _names(culled)) if culled
+                             else Decision(False, "no object has cull_backfaces = true"))
     d["radiosity"] = Decision(False, "indirect diffuse light not requested (scene [effects] radiosity = true or "
                                      "--effect radiosity=on asks for it)")
     for v in d.values():
@@ -189,6 +211,7 @@ MISSING = {
     "smooth": "smooth objects will show their facets",
     "supersampling": "edges will alias (one sample per pixel)",
     "baked": "baked meshes will be shaded as plain surfaces",
+    "shadows_through_glass": "glass will cast solid black shadows",
 }
 
 

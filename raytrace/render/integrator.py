@@ -3,7 +3,9 @@
 For every sample of its pixel a thread runs Whitted's recursion as a bounded loop over an explicit
 stack of pending rays (origin, direction, RGB throughput, depth, kind): pop a ray, find its closest
 hit, add throughput × (emission + ambient + Σ unshadowed Phong), then push the reflected and the
-refracted ray when the depth allows and their throughput stays above the cut-off. With depth D at
+refracted ray when the depth allows and their throughput stays above the cut-off. The pixel gets
+the samples' mean radiance and, for display, the mean of each sample's radiance × exposure clamped
+to [0, 1] (clamped before the average, so a lamp's edge is as smooth as any other). With depth D at
 most D + 2 rays are ever pending, so the stack never overflows.
 
 The kernel is that loop only; each step of it is a stage of :mod:`raytrace.render.stages`
@@ -21,11 +23,12 @@ import warp as wp
 from raytrace import numerics
 from raytrace.accel.intersect import Bvh, closest_hit
 from raytrace.accel.mesh import Mesh
-from raytrace.render.camera import CameraParams, camera_ray
+from raytrace.render.camera import CameraParams, camera_clip, camera_ray
 from raytrace.render.sampling import STREAM_GATHER, PixelSample, lattice_step, stream_shift
 from raytrace.render.shading import Lights, Materials
 from raytrace.render.stages import (RAY_GATHER, RAY_KINDS, RAY_PRIMARY, RAY_REFLECTION, RAY_REFRACTION, RAY_SHADOW,
                                     RayStack, RenderSettings, make_stages)
+from raytrace.render.surfaces import unculled_hit
 from raytrace.render.texture_sampling import TextureTable
 
 
@@ -45,6 +48,9 @@ class Effects:
     bump: bool = False
     glass_contact: bool = False
     final_gather: bool = False
+    backface_culling: bool = False
+    vertex_colors: bool = False
+    shadows_through_glass: bool = False
 
 
 @wp.func
@@ -72,11 +78,12 @@ def make_render_kernel(effects: Effects):
     miss, surface_at, emitted, direct = stage.miss, stage.surface_at, stage.emitted, stage.direct
     final_gather, push_secondary = stage.final_gather, stage.push_secondary
     REFLECT, REFRACT, JITTER = effects.reflection, effects.refraction, effects.supersampling
-    BAKED, GATHER = effects.baked, effects.final_gather
+    BAKED, GATHER, CULL = effects.baked, effects.final_gather, effects.backface_culling
+    TEX = effects.textures
 
     def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams,
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
-                      counts: wp.array2d(dtype=wp.int32)):
+                      display: wp.array(dtype=wp.vec3), counts: wp.array2d(dtype=wp.int32)):
         tid = wp.tid()
         i = offset + tid   # the pixel's index in the crop (the whole image without one)
         if i >= cam.crop_width * cam.crop_height:
@@ -86,6 +93,7 @@ def make_render_kernel(effects: Effects):
         pix = py * cam.width + px   # its index in the whole image: its samples' seed
         state = wp.rand_init(st.seed, pix)
         total = wp.vec3(0.0)
+        total_display = wp.vec3(0.0)   # each sample's radiance × exposure, clamped to [0, 1]
         n_primary = int(0)
         n_shadow = int(0)
         n_reflect = int(0)
@@ -115,11 +123,14 @@ def make_render_kernel(effects: Effects):
             if wp.static(JITTER):
                 jitter, state = sample_offset(s, st.spp, step, state)
             o, d = camera_ray(cam, float(px) + jitter[0], float(py) + jitter[1])
+            o, primary_max = camera_clip(cam, o, d)
             stack.origin[tid, 0] = o
             stack.direction[tid, 0] = d
             stack.weight[tid, 0] = wp.vec3(1.0)
             stack.depth[tid, 0] = 0
             stack.kind[tid, 0] = RAY_PRIMARY
+            if wp.static(TEX):
+                stack.cone[tid, 0] = wp.vec2(st.cone_width, st.cone_spread)
             sp = int(1)
             radiance = wp.vec3(0.0)
             while sp > 0:
@@ -129,17 +140,24 @@ def make_render_kernel(effects: Effects):
                 w = stack.weight[tid, sp]
                 depth = stack.depth[tid, sp]
                 kind = stack.kind[tid, sp]
+                cone = wp.vec2(0.0)
+                if wp.static(TEX):
+                    cone = stack.cone[tid, sp]
+                t_max = float(wp.static(numerics.INF_DISTANCE))
                 if kind == RAY_PRIMARY:
                     n_primary += 1
+                    t_max = primary_max
                 elif kind == RAY_REFLECTION:
                     n_reflect += 1
                 else:
                     n_refract += 1
-                h = closest_hit(bvh, o, d, wp.static(numerics.INF_DISTANCE))
+                h = closest_hit(bvh, o, d, t_max)
+                if wp.static(CULL):
+                    h = unculled_hit(bvh, mesh, o, d, t_max, h, st.offset_scale)
                 if h.tri < 0:
                     radiance += wp.cw_mul(w, miss(st, d))
                     continue
-                surf = surface_at(mesh, mats, tex, o, d, h)
+                surf = surface_at(mesh, mats, tex, o, d, h, cone)
                 local = emitted(mesh, mats, st, surf, h)
                 local, rays = direct(bvh, mesh, mats, lights, st, ps, surf, h, -d, local)
                 n_shadow += rays
@@ -156,10 +174,16 @@ def make_render_kernel(effects: Effects):
                     if depth < st.max_depth:
                         sp = push_secondary(bvh, mesh, mats, st, stack, tid, sp, surf, h, d, w, depth)
             total += radiance
+            shown = radiance * st.exposure_scale
+            total_display += wp.vec3(wp.clamp(shown[0], 0.0, 1.0), wp.clamp(shown[1], 0.0, 1.0),
+                                     wp.clamp(shown[2], 0.0, 1.0))
         c = total / float(st.spp)
+        shown_mean = total_display / float(st.spp)
         if not (wp.isfinite(c[0]) and wp.isfinite(c[1]) and wp.isfinite(c[2])):
             c = wp.vec3(0.0)  # NaN/Inf guard before the film
+            shown_mean = wp.vec3(0.0)
         image[i] = c
+        display[i] = shown_mean
         counts[i, RAY_PRIMARY] = n_primary
         counts[i, RAY_SHADOW] = n_shadow
         counts[i, RAY_REFLECTION] = n_reflect

@@ -33,7 +33,8 @@ from raytrace.render.lighting import direct_light, environment_lookup, gathered_
 from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, scrambled_index, tangent_frame
 from raytrace.render.shading import Lights, Materials, fresnel_dielectric, reflect, refract
 from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
-from raytrace.render.texture_sampling import TextureTable, sample_texture
+from raytrace.render.texture_sampling import TextureTable, sample_footprint, uv_footprint
+from raytrace.scene.textures import FILTER_TRILINEAR
 from raytrace.scene.model import BAKE_REFLECTED
 
 RAY_PRIMARY = 0
@@ -58,9 +59,11 @@ class RenderSettings:
     background: wp.vec3
     environment: wp.array2d(dtype=wp.vec3)  # lat-long radiance (used when the effect is on)
     offset_scale: float   # scene extent: secondary-ray offsets are relative to max(|p|, this)
-    exposure_scale: float
+    exposure_scale: float   # 2^exposure: each sample's display value is clamp(radiance × this, 0, 1)
     gather: int           # final-gather rays per camera sample at a reflected-light bake
     gather_near: float    # gather rays landing nearer than this sample the area lights there
+    cone_width: float     # a camera ray's cone: width at the camera (orthographic) and spread angle
+    cone_spread: float    # (perspective), a sample's share of a pixel
 
 
 @wp.struct
@@ -71,6 +74,7 @@ class RayStack:
     weight: wp.array2d(dtype=wp.vec3)
     depth: wp.array2d(dtype=wp.int32)
     kind: wp.array2d(dtype=wp.int32)
+    cone: wp.array2d(dtype=wp.vec2)   # (width at the origin, spread angle); written with textures on
 
 
 @wp.struct
@@ -84,8 +88,10 @@ class Surface:
     face: wp.vec3i      # the triangle's vertex ids
     m: int              # its material
     bake_mode: int      # Mesh.tri_baked when the bake effect is on, else 0
-    kd: wp.vec3         # diffuse and specular colours, textures applied
+    kd: wp.vec3         # diffuse, specular and mirror colours, textures applied
     ks: wp.vec3
+    kr: wp.vec3
+    cone: wp.vec2       # the ray cone at the hit (width, spread angle): what secondary rays start with
 
 
 _cache: dict[tuple, SimpleNamespace] = {}
@@ -106,6 +112,7 @@ def make_stages(effects) -> SimpleNamespace:
     SHADOWS, REFLECT, REFRACT = effects.shadows, effects.reflection, effects.refraction
     SMOOTH, BAKED, AREA, GOURAUD = effects.smooth, effects.baked, effects.area_lights, effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
+    VCOL, GLASS_SHADOWS = effects.vertex_colors, effects.shadows_through_glass
 
     def miss(st: RenderSettings, d: wp.vec3) -> wp.vec3:
         """Radiance along a ray that leaves the scene."""
@@ -113,8 +120,10 @@ def make_stages(effects) -> SimpleNamespace:
             return environment_lookup(st.environment, d)
         return st.background
 
-    def surface_at(mesh: Mesh, mats: Materials, tex: TextureTable, o: wp.vec3, d: wp.vec3, h: Hit) -> Surface:
-        """The surface at hit h of the ray o + t·d."""
+    def surface_at(mesh: Mesh, mats: Materials, tex: TextureTable, o: wp.vec3, d: wp.vec3, h: Hit,
+                   cone: wp.vec2) -> Surface:
+        """The surface at hit h of the ray o + t·d, whose cone (width at o, spread angle) sets
+        the footprint of trilinear and anisotropic texture lookups."""
         s = Surface()
         f = mesh.faces[h.tri]
         v0 = mesh.vertices[f[0]]
@@ -144,14 +153,33 @@ def make_stages(effects) -> SimpleNamespace:
                 ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng)
         kd = mats.kd[m]
         ks = mats.ks[m]
+        kr = mats.kr[m]
+        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(TEX):
-            if mats.kd_tex[m] >= 0 or mats.ks_tex[m] >= 0:
+            kd_t = mats.kd_tex[m]
+            ks_t = mats.ks_tex[m]
+            kr_t = mats.kr_tex[m]
+            if kd_t >= 0 or ks_t >= 0 or kr_t >= 0:
                 b0 = 1.0 - h.u - h.v
                 uv = b0 * mesh.uvs[f[0]] + h.u * mesh.uvs[f[1]] + h.v * mesh.uvs[f[2]]
-                if mats.kd_tex[m] >= 0:
-                    kd = wp.cw_mul(kd, sample_texture(tex, mats.kd_tex[m], uv))
-                if mats.ks_tex[m] >= 0:
-                    ks = wp.cw_mul(ks, sample_texture(tex, mats.ks_tex[m], uv))
+                axis_a = wp.vec2(0.0)
+                axis_b = wp.vec2(0.0)
+                mipped = wp.max(wp.max(wp.where(kd_t >= 0, tex.filter[wp.max(kd_t, 0)], 0),
+                                       wp.where(ks_t >= 0, tex.filter[wp.max(ks_t, 0)], 0)),
+                                wp.where(kr_t >= 0, tex.filter[wp.max(kr_t, 0)], 0))
+                if mipped >= wp.static(FILTER_TRILINEAR):
+                    axis_a, axis_b = uv_footprint(v0, v1, v2, mesh.uvs[f[0]], mesh.uvs[f[1]], mesh.uvs[f[2]], d, ng,
+                                                  width)
+                if kd_t >= 0:
+                    kd = wp.cw_mul(kd, sample_footprint(tex, kd_t, uv, axis_a, axis_b))
+                if ks_t >= 0:
+                    ks = wp.cw_mul(ks, sample_footprint(tex, ks_t, uv, axis_a, axis_b))
+                if kr_t >= 0:
+                    kr = wp.cw_mul(kr, sample_footprint(tex, kr_t, uv, axis_a, axis_b))
+        if wp.static(VCOL):
+            if mesh.colors.shape[0] == mesh.vertices.shape[0]:   # (forced on in a scene without colours: one row)
+                b0 = 1.0 - h.u - h.v
+                kd = wp.cw_mul(kd, b0 * mesh.colors[f[0]] + h.u * mesh.colors[f[1]] + h.v * mesh.colors[f[2]])
         s.p = p
         s.p_light = p_light
         s.ng = ng
@@ -164,6 +192,8 @@ def make_stages(effects) -> SimpleNamespace:
             s.bake_mode = mesh.tri_baked[h.tri]
         s.kd = kd
         s.ks = ks
+        s.kr = kr
+        s.cone = wp.vec2(width, cone[1])
         return s
 
     def emitted(mesh: Mesh, mats: Materials, st: RenderSettings, s: Surface, h: Hit) -> wp.vec3:
@@ -175,7 +205,11 @@ def make_stages(effects) -> SimpleNamespace:
                 return mats.emission[s.m]
             if s.bake_mode != 0:
                 return baked_radiance(mesh, h.tri, h.u, h.v)
-        return mats.emission[s.m] + wp.cw_mul(mats.ka[s.m], st.ambient)
+        # k_a defaults to k_d: then it is the k_d at the hit, textured (equal to mats.ka untextured)
+        ka = mats.ka[s.m]
+        if mats.ka_kd[s.m] != 0:
+            ka = s.kd
+        return mats.emission[s.m] + wp.cw_mul(ka, st.ambient)
 
     def direct(bvh: Bvh, mesh: Mesh, mats: Materials, lights: Lights, st: RenderSettings, ps: PixelSample, s: Surface,
                h: Hit, view: wp.vec3, local: wp.vec3):
@@ -195,13 +229,14 @@ def make_stages(effects) -> SimpleNamespace:
                     if wp.dot(nk, s.ng) < 0.0:
                         nk = -nk
                     lit, n_rays = direct_light(bvh, mesh, lights, vk, vk, s.ng, nk, view, s.kd, s.ks, mats.shininess[s.m],
-                                               s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA))
+                                               s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS), wp.static(AREA),
+                                               mats, wp.static(GLASS_SHADOWS))
                     local += bary[k] * lit
                     rays += n_rays
             else:
                 lit, n_rays = direct_light(bvh, mesh, lights, s.p, s.p_light, s.ng, s.ns, view, s.kd, s.ks,
                                            mats.shininess[s.m], s.bake_mode, ps, st.offset_scale, wp.static(SHADOWS),
-                                           wp.static(AREA))
+                                           wp.static(AREA), mats, wp.static(GLASS_SHADOWS))
                 local += lit
                 rays += n_rays
         return local, rays
@@ -244,7 +279,7 @@ def make_stages(effects) -> SimpleNamespace:
                             pl.index = scrambled_index(i_g, pl.count)
                             lit_q, rays_q = gathered_light(bvh, mesh, lights, g_o + gh.t * g_d, n_q,
                                                            mats.kd[mesh.tri_material[gh.tri]], pl,
-                                                           st.offset_scale, wp.static(SHADOWS))
+                                                           st.offset_scale, wp.static(SHADOWS), mats)
                             rays += rays_q
                             g_sum += lit_q
             local += wp.cw_mul(s.kd, g_sum / float(st.gather))
@@ -256,7 +291,7 @@ def make_stages(effects) -> SimpleNamespace:
         """Push the reflected and the refracted ray of the ray d (throughput w) at the surface
         onto the stack, those whose throughput stays above the cut-off; returns the new top."""
         m = s.m
-        kr = mats.kr[m]
+        kr = s.kr
         kt = mats.kt[m]
         fres = float(0.0)
         eta = float(1.0)
@@ -285,6 +320,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_r
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFLECTION
+                if wp.static(TEX):
+                    stack.cone[tid, sp] = s.cone
                 sp += 1
         if wp.static(REFRACT):
             if max3(w_t) > st.cutoff and wp.dot(t_dir, s.ng) < 0.0:
@@ -293,6 +330,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_t
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFRACTION
+                if wp.static(TEX):
+                    stack.cone[tid, sp] = s.cone
                 sp += 1
         return sp
 

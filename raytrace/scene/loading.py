@@ -30,12 +30,12 @@ import trimesh
 
 from raytrace import limits
 from raytrace.numerics import srgb_decode
-from raytrace.scene import camera_path, displacement, formats, shapes, transforms
+from raytrace.scene import camera_lens, camera_path, displacement, formats, shapes, transforms, vertex_colors
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
 from raytrace.scene.model import DEFAULT_RENDER, Camera, Light, Material, Object, Scene
-from raytrace.scene.textures import Texture, load_texture
+from raytrace.scene.textures import FILTERS, Texture, load_texture, set_filter
 
 
 def load_scene(scene, base_dir: str | None = None, camera: str | int | None = None) -> Scene:
@@ -176,7 +176,7 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     top.finish()
     for t, o in zip(object_tables, objects):
         m = materials[o.material]
-        if max(m.kd_tex, m.ks_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
+        if max(m.kd_tex, m.ks_tex, m.kr_tex, m.bump_tex, m.normal_tex) >= 0 and o.uvs is None:
             t.fail(f"material '{m.name}' has a texture but this {o.kind} has no texture coordinates", "material")
     return Scene(source, camera, materials, lights, objects, ambient, background, render, effects, environment,
                  textures, unit, warnings)
@@ -222,10 +222,14 @@ def _camera(t: Table) -> Camera:
     kind = t.string("type", "perspective", choices=("perspective", "orthographic"))
     cam = Camera(kind, t.vector("position", required=True), t.vector("look_at", required=True),
                  t.vector("up", default=[0, 1, 0]))
-    if kind == "perspective":
-        cam.fov_deg = t.number("fov", 40.0, lo=0, hi=179, lo_open=True)
+    if t.has("frustum"):
+        camera_lens.frustum(t, cam)
     else:
-        cam.view_height = t.number("view_height", 2.0, lo=0, lo_open=True)
+        if kind == "perspective":
+            cam.fov_deg = t.number("fov", 40.0, lo=0, hi=179, lo_open=True)
+        else:
+            cam.view_height = t.number("view_height", 2.0, lo=0, lo_open=True)
+        camera_lens.clip_shift_aspect(t, cam)
     forward = cam.look_at - cam.position
     if np.linalg.norm(forward) == 0:
         t.fail("look_at equals position", "look_at")
@@ -238,31 +242,38 @@ def _camera(t: Table) -> Camera:
 
 def _material(name: str, t: Table, base_dir: str | None = None, textures: list | None = None) -> Material:
     tex = {}
-    for key in ("kd_texture", "ks_texture", "bump_texture", "normal_texture"):
+    for key in ("kd_texture", "ks_texture", "kr_texture", "bump_texture", "normal_texture"):
         if t.has(key) and isinstance(t.data[key], Texture):  # read by an importer (raytrace.scene.imported)
             textures.append(t.raw(key))
             tex[key] = len(textures) - 1
         elif t.has(key):
-            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture")))
+            textures.append(load_texture(t, key, base_dir, srgb=key in ("kd_texture", "ks_texture", "kr_texture")))
             tex[key] = len(textures) - 1
     if "bump_texture" in tex and "normal_texture" in tex:
         t.fail("use either bump_texture or normal_texture, not both", "normal_texture")
     bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
     disp = load_texture(t, "displacement_texture", base_dir, srgb=False) if t.has("displacement_texture") else None
+    if t.has("texture_filter"):
+        name = t.string("texture_filter", choices=tuple(FILTERS))
+        for key in ("kd_texture", "ks_texture", "kr_texture"):
+            if key in tex:
+                set_filter(textures[tex[key]], name)
     for key in ("texture_wrap", "texture_scale", "texture_offset", "texture_rotation", "checker_squares",
-                "checker_colors"):
-        if t.has(key) and not tex and disp is None:
-            t.fail("only meaningful with kd_texture or ks_texture", key)
+                "checker_colors", "texture_filter"):
+        if t.has(key) and not tex and (disp is None or key == "texture_filter"):
+            t.fail("only meaningful with a texture (kd_texture, ks_texture, kr_texture, ...)", key)
     for key in ("displacement_scale", "displacement_resolution"):
         if t.has(key) and disp is None:
             t.fail("only meaningful with displacement_texture", key)
     kd = t.colour("kd", 1.0 if "kd_texture" in tex else 0.0)
     ks = t.colour("ks", 1.0 if "ks_texture" in tex else 0.0)
     m = Material(name, ka=t.colour("ka", kd), kd=kd, ks=ks,
-                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6), kr=t.colour("kr", 0.0),
+                 shininess=t.number("shininess", 32.0, lo=0, hi=1e6),
+                 kr=t.colour("kr", 1.0 if "kr_texture" in tex else 0.0),
                  kt=t.colour("kt", 0.0), ior=t.number("ior", 1.5, lo=0, hi=10, lo_open=True),
                  emission=t.colour("emission", 0.0, hi=math.inf),
-                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1),
+                 kd_tex=tex.get("kd_texture", -1), ks_tex=tex.get("ks_texture", -1), kr_tex=tex.get("kr_texture", -1),
+                 ka_follows_kd=not t.has("ka"),
                  bump_tex=tex.get("bump_texture", -1), normal_tex=tex.get("normal_texture", -1), bump_scale=bump_scale)
     if disp is not None:
         m.displacement = disp
@@ -332,11 +343,19 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_li
     if t.has("smooth") and t.has("shading") and smooth != (shading != "flat"):
         t.fail(f"smooth = {str(smooth).lower()} contradicts shading = \"{shading}\"", "shading")
     baked = t.boolean("baked", False)
+    cull = t.boolean("cull_backfaces", False)
     if baked and not (kind == "mesh" and t.has("file")):
         t.fail("baked = true needs a mesh file written by 'radiosity bake'", "baked")
-    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir)
+    extras = {}
+    vertices, faces, normals, uvs = shapes.build_geometry(t, kind, base_dir, extras)
+    colors, per_face = vertex_colors.object_colors(t, kind, extras.get("mesh"), len(vertices), len(faces), baked)
+    if per_face:
+        vertices, faces, normals, uvs, colors = vertex_colors.split_faces(vertices, faces, normals, uvs, colors)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     if material_list[materials[mat]].displacement is not None:
+        if colors is not None:
+            t.fail(f"material '{mat}' has a displacement_texture: an object with vertex colours cannot be "
+                   "displaced", "material")
         vertices, faces, normals, uvs = _displaced(t, material_list[materials[mat]], kind, vertices, faces,
                                                    normals, uvs, baked)
     m = transforms.transform_matrix(t)
@@ -353,4 +372,7 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_li
     if not np.all(np.isfinite(normals)):
         t.fail("the transforms give non-finite normals", "transforms")
     t.finish()
-    return Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
+    obj = Object(name, kind, vertices, faces, normals, materials[mat], smooth, emission, uvs, shading)
+    obj.cull_backfaces = cull
+    obj.colors = colors
+    return obj

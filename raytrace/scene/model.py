@@ -42,6 +42,7 @@ class Material:
     emission: np.ndarray
     kd_tex: int = -1   # index into Scene.textures, -1 for none
     ks_tex: int = -1
+    kr_tex: int = -1       # reflectance (mirror coating) texture
     bump_tex: int = -1     # height map (red channel, 0..1 as stored)
     normal_tex: int = -1   # tangent-space normal map (RGB = (n + 1)/2 as stored)
     bump_scale: float = 1.0
@@ -50,6 +51,9 @@ class Material:
     displacement: object | None = None
     displacement_scale: float = 1.0       # scene units per unit of height
     displacement_resolution: int = 8      # every triangle cut into n² before it is displaced
+    #: ``ka`` was not given: the ambient term uses the diffuse colour at the hit (textures and
+    #: vertex colours applied), not the untextured ``ka`` (= ``kd``)
+    ka_follows_kd: bool = False
 
 
 @dataclass
@@ -82,6 +86,10 @@ class Camera:
     up: np.ndarray
     fov_deg: float = 40.0       # vertical field of view (perspective)
     view_height: float = 2.0    # height of the view in scene units (orthographic)
+    near: float = 0.0           # clip distances along the view axis: nothing nearer or farther is seen
+    far: float = float("inf")
+    shift: np.ndarray = field(default_factory=lambda: np.zeros(2))  # lens shift, fractions of the view's width, height
+    aspect: float = 0.0         # the view's width / height (0: the image's)
     fps: float = 24.0           # frame i of an animation is at time i / fps (raytrace.scene.camera_path)
     keys: tuple = ()            # camera_path.CameraKey path, increasing times; () = a still camera
 
@@ -104,6 +112,10 @@ class Object:
     #: radiance ρ·F·(B − E)/π, which final-gather rays look up (emission and direct light per
     #: pixel too). See ``radiosity.two_pass``.
     bake: str = "all"
+    #: camera, reflected and refracted rays pass through the back faces (seen against the
+    #: winding's normal); shadow and final-gather rays still meet them
+    cull_backfaces: bool = False
+    colors: np.ndarray | None = None   # (V, 3) linear per-vertex colours multiplying k_d (vertex_colors)
     #: An in-memory radiosity bake on the object's own triangles (``radiosity.two_pass``):
     #: face f was cut into bake_grid[f]² patches (0: none) on the barycentric grid of
     #: ``radiosity.patches``; the values at its (k+1)(k+2)/2 grid points follow one another in
@@ -176,6 +188,15 @@ class Scene:
         """(V, 2) texture coordinates (zeros where an object has none), aligned with flat()[0]."""
         self.flat()
         return self._uvs
+
+    def vertex_colors(self) -> np.ndarray:
+        """(V, 3) per-vertex colours multiplying k_d (ones where an object has none), aligned with flat()[0]."""
+        return np.concatenate([o.colors if getattr(o, "colors", None) is not None else np.ones((len(o.vertices), 3))
+                               for o in self.objects])
+
+    @property
+    def has_vertex_colors(self) -> bool:
+        return any(getattr(o, "colors", None) is not None for o in self.objects)
 
     def vertex_emission(self) -> np.ndarray:
         """(V, 3) per-vertex radiance of baked objects (zeros elsewhere), aligned with flat()[0]."""
