@@ -198,7 +198,8 @@ _engine_factory = None
 
 def register_engine(factory):
     """Make ``factory(spec)`` (a spec such as "local:2" or "tcp://host:8786" → an engine with
-    ``map(fn, shared, items) -> list``, ``info() -> dict`` and ``close()``) the engine behind
+    ``map(fn, shared, items, key=None) -> list``, ``info() -> dict`` and ``close()``; ``key`` names
+    ``shared``'s content, which the engine may keep on its workers for later maps) the engine behind
     ``cluster=``; an engine made from a spec is closed after the call that made it."""
     global _engine_factory
     _engine_factory = factory

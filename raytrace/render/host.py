@@ -16,15 +16,14 @@ import numpy as np
 from PIL import Image
 import warp as wp
 
-from raytrace.render import effects as effects_mod
 from raytrace.render import quality as quality_mod
-from raytrace import limits, numerics
+from raytrace import numerics
 from raytrace.accel.accel import Accel, init_warp
 from raytrace.render.camera import camera_params
-from raytrace.render.integrator import RAY_KINDS, RayStack, RenderSettings, make_render_kernel
-from raytrace.parallel import chunk_size, launch_chunked, load_kernel, using_threads, worker_count
+from raytrace.render.integrator import RAY_KINDS
+from raytrace.parallel import chunk_size, launch_chunked, using_threads, worker_count
 from raytrace.progress import Progress
-from raytrace.render.device_scene import lights_table, materials_table, texture_table
+from raytrace.render.pass_setup import PassSetup, make_setup
 from raytrace.render.split import check_crop, render_split
 from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, to_8bit, write_json
 from raytrace.scene.loading import load_scene
@@ -234,74 +233,47 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
 def render_pass(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
                 max_depth: int | None = None, device: str | None = None, cutoff: float | None = None,
                 seed: int = 0, effects: dict | None = None, progress: bool = False, accel: Accel | None = None,
-                gather: int | None = None, crop=None, plan=None) -> RenderResult:
+                gather: int | None = None, crop=None, setup: PassSetup | None = None) -> RenderResult:
     """One Whitted render of ``scene`` (:func:`render` without the choice and the files): the
-    parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels;
-    ``plan``, the effect plan of these settings when the caller has it (a split render's pieces share one)."""
+    parameters are :func:`render`'s; with ``crop`` (x0, y0, x1, y1) the image is the crop's pixels.
+    ``setup``: the :class:`raytrace.render.pass_setup.PassSetup` of these settings when the caller has
+    one (a split render's pieces share it; only the camera of ``scene`` is then read); the result
+    carries its own as ``result.setup``."""
     t_start = time.perf_counter()
     init_warp()
-    scene = load_scene(scene)
-    r = scene.render
-    check_sizes(width=width, height=height, spp=spp)
-    width = int(r["width"] if width is None else width)
-    height = int(r["height"] if height is None else height)
-    spp = int(r["spp"] if spp is None else spp)
-    max_depth = int(r["max_depth"] if max_depth is None else max_depth)
-    cutoff = float(r.get("cutoff", numerics.DEFAULT_CUTOFF) if cutoff is None else cutoff)
-    gather = int(r.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
-    if width < 1 or height < 1 or spp < 1 or max_depth < 0 or gather < 0:
-        raise ValueError("width, height and spp must be ≥ 1, max_depth and gather ≥ 0")
-
-    t0 = time.perf_counter()
-    accel = accel or Accel(scene, device)
-    device = accel.device
-    build_s = time.perf_counter() - t0
-
-    if plan is None:
-        plan = effects_mod.plan(scene, spp, max_depth, cutoff, effects)
-        for w in plan.warnings:
-            print(f"warning: {w}", file=sys.stderr)
-    if plan.decisions["radiosity"].on:
-        raise ValueError("the radiosity effect is a two-pass render (a radiosity solve, then this render): "
-                         "call radiosity.render(scene, ...), which `raytrace render --effect radiosity=on` uses")
-    _on_cpu = not device.startswith("cuda")   # the image and ray-stack budgets, before they are allocated
-    limits.check_render(width, height, max_depth, min(width * height, chunk_size(width * height, 16 * worker_count(), 64)
-                        * worker_count()) if _on_cpu else width * height, device, plan.depth)
-    kernel = make_render_kernel(plan.effects())
-
-    compile_s = load_kernel(kernel, device)
-
-    st = RenderSettings()
-    st.spp, st.max_depth, st.cutoff, st.seed = spp, plan.depth, cutoff, seed
-    st.ambient = wp.vec3(*scene.ambient.astype(np.float32))
-    st.background = wp.vec3(*scene.background.astype(np.float32))
-    env = scene.environment if scene.environment is not None else np.zeros((1, 1, 3))
-    st.environment = wp.array(env.astype(np.float32), dtype=wp.vec3, device=device)
-    st.offset_scale = accel.extent
-    st.exposure_scale = 1.0
-    st.gather = gather
-    st.gather_near = gather_near_distance(scene)
-    mats = materials_table(scene, device)
-    tex = texture_table(scene.textures, device)
-    lights = lights_table(scene, accel.center, device, plan.occludable)
+    made = setup is None
+    if made:
+        scene = load_scene(scene)
+        r = scene.render
+        check_sizes(width=width, height=height, spp=spp)
+        width = int(r["width"] if width is None else width)
+        height = int(r["height"] if height is None else height)
+        spp = int(r["spp"] if spp is None else spp)
+        max_depth = int(r["max_depth"] if max_depth is None else max_depth)
+        cutoff = float(r.get("cutoff", numerics.DEFAULT_CUTOFF) if cutoff is None else cutoff)
+        gather = int(r.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
+        if width < 1 or height < 1 or spp < 1 or max_depth < 0 or gather < 0:
+            raise ValueError("width, height and spp must be ≥ 1, max_depth and gather ≥ 0")
+        setup = make_setup(scene, width, height, spp, max_depth, cutoff, gather, seed, device, effects, accel)
+    width, height, device, plan, accel = setup.width, setup.height, setup.device, setup.plan, setup.accel
     x0, y0, x1, y1 = check_crop(crop, width, height)
     cam = camera_params(scene.camera, width, height, accel.center, (x0, y0, x1, y1))
 
     npix = (x1 - x0) * (y1 - y0)
     image = wp.zeros(npix, dtype=wp.vec3, device=device)
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
-    depth_slots = plan.depth + 2
     on_cpu = not device.startswith("cuda")
     chunk = chunk_size(npix, 16 * worker_count(), 64) if on_cpu else npix
-    stacks = _StackPool(chunk, depth_slots, device)
+    stacks = setup.stacks(chunk)
+    s = setup
 
     bar = Progress("render", npix, enabled=progress, unit=" px")
 
     def inputs(off, cnt):
-        return [accel.bvh, accel.mesh, mats, tex, lights, cam, st, off, stacks.get(), image, counts]
+        return [accel.bvh, accel.mesh, s.mats, s.tex, s.lights, cam, s.settings, off, stacks.get(), image, counts]
 
     t0 = time.perf_counter()
-    launch_chunked(kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)
+    launch_chunked(setup.kernel, npix, inputs, device, chunk=chunk, on_done=bar.update)
     wp.synchronize_device(device)
     trace_s = time.perf_counter() - t0
     bar.close()
@@ -312,13 +284,13 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     total = sum(ray_counts.values())
     stats = {
         "time_s": time.perf_counter() - t_start,
-        "compile_s": compile_s,
-        "build_s": build_s,
+        "compile_s": s.compile_s if made else 0.0,
+        "build_s": s.build_s if made else 0.0,
         "trace_s": trace_s,
-        "width": width, "height": height, "spp": spp, "max_depth": max_depth, "cutoff": cutoff, "gather": gather,
-        "device": device,
+        "width": width, "height": height, "spp": s.spp, "max_depth": s.max_depth, "cutoff": s.cutoff,
+        "gather": s.gather, "device": device,
         "threads": worker_count() if on_cpu else 1,
-        "triangles": scene.triangle_count,
+        "triangles": s.scene.triangle_count,
         "rays": ray_counts,
         "rays_total": total,
         "rays_per_s": total / trace_s if trace_s > 0 else None,
@@ -328,48 +300,5 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     if crop is not None:
         stats["crop"] = [x0, y0, x1, y1]
     result = RenderResult(img, stats)
-    result.plan = plan   # not a field: for a split render's next pieces (raytrace.render.split)
+    result.setup = setup   # not a field: for a split render's next pieces (raytrace.render.split)
     return result
-
-
-
-def gather_near_distance(scene) -> float:
-    """``numerics.GATHER_NEAR_PATCHES`` × the patch size (√ of the median patch area) of the
-    scene's reflected-light bakes (0 without one)."""
-    areas = []
-    for o in scene.objects:
-        if o.baked and o.bake == "reflected":
-            t = o.vertices[o.faces]
-            a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-            k = np.ones(len(a)) if o.bake_grid is None else np.asarray(o.bake_grid, float)
-            areas.append((a / np.maximum(k, 1) ** 2)[k > 0])
-    if not areas:
-        return 0.0
-    return float(numerics.GATHER_NEAR_PATCHES * np.sqrt(np.median(np.concatenate(areas))))
-
-
-class _StackPool:
-    """One ray-stack scratch per concurrently running chunk, handed out and returned."""
-
-    def __init__(self, rows: int, slots: int, device: str):
-        import queue
-        self.rows, self.slots, self.device = rows, slots, device
-        self.free = queue.SimpleQueue()
-        self.local = __import__("threading").local()
-
-    def _new(self) -> RayStack:
-        s = RayStack()
-        shape, d = (self.rows, self.slots), self.device
-        s.origin = wp.zeros(shape, dtype=wp.vec3, device=d)
-        s.direction = wp.zeros(shape, dtype=wp.vec3, device=d)
-        s.weight = wp.zeros(shape, dtype=wp.vec3, device=d)
-        s.depth = wp.zeros(shape, dtype=wp.int32, device=d)
-        s.kind = wp.zeros(shape, dtype=wp.int32, device=d)
-        return s
-
-    def get(self) -> RayStack:
-        # one scratch per worker thread: chunks on the same thread run one after another
-        s = getattr(self.local, "stack", None)
-        if s is None:
-            s = self.local.stack = self._new()
-        return s

@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import hashlib
+import pickle
 import time
-import uuid
 
 import numpy as np
 
 from raytrace import parallel
-from raytrace.accel.accel import Accel
 from raytrace.render.film import write_json
 from raytrace.scene.camera_path import camera_at
 
@@ -83,32 +83,45 @@ def sidecar_path(path) -> str:
     return os.fspath(path) + ".crop.json"
 
 
-#: the worker process's scene and BVH: ``key → (scene, accel)`` for the render in progress
+#: this process's state of the scene it rendered last: ``scene key → {"scene": ..., "accel":
+#: {device: Accel}, "setups": {settings: PassSetup}}`` (one scene at a time)
 _worker_cache: dict = {}
 
 
-def render_task(shared: dict, item):
-    """Render one task ``item`` = (frame index in ``shared["cameras"]``, crop) of the render that
-    ``shared`` describes; runs on a worker (or here). Returns (item, the piece's RenderResult)."""
-    frame, crop = item
+def scene_key(scene) -> str:
+    """A digest of ``scene``'s content (its dataclass fields, not its caches): the name under which
+    an engine keeps the scene on its workers and each worker keeps the scene's BVH and tables."""
+    fields = [getattr(scene, f.name) for f in dataclasses.fields(scene)]
+    return hashlib.blake2b(pickle.dumps(fields, protocol=5), digest_size=16).hexdigest()
+
+
+def render_task(shared: dict, task):
+    """Render one ``task`` = (frame index, crop, camera, render_pass keywords) of the scene that
+    ``shared`` holds (``key``, ``scene``, ``render_pass``; ``accel``, ``threads`` optional); runs
+    on a worker (or here). Returns ((frame index, crop), the piece's RenderResult). The scene's BVH
+    and each settings' :class:`raytrace.render.pass_setup.PassSetup` are made by the first piece
+    in this process and kept for the next ones, of this render and of later renders of the scene."""
+    frame, crop, cam, kwargs = task
     key = shared["key"]
     if key not in _worker_cache:
         _worker_cache.clear()
-        scene = shared["scene"]
-        _worker_cache[key] = (scene, shared.get("accel") or Accel(scene, shared["kwargs"]["device"]), None)
-    scene, accel, plan = _worker_cache[key]
-    cam = shared["cameras"][frame]
+        _worker_cache[key] = {"scene": shared["scene"], "accel": {}, "setups": {}}
+    state = _worker_cache[key]
+    scene, device = state["scene"], kwargs["device"]
+    if shared.get("accel") is not None:
+        state["accel"].setdefault(device, shared["accel"])
+    settings = repr(sorted(kwargs.items()))
+    setup = state["setups"].get(settings)
     if cam is not scene.camera:
         scene = dataclasses.replace(scene, camera=cam)
     t0 = time.perf_counter()
     with parallel.using_threads(shared.get("threads")):
-        # the effect plan (tens of ms on a large scene, camera-independent) is made by the first piece
-        res = shared["render_pass"](scene, **shared["kwargs"], accel=accel, crop=crop, plan=plan)
-    if plan is None:
-        _worker_cache[key] = (_worker_cache[key][0], accel, res.plan)
-    res.__dict__.pop("plan", None)   # not sent back
+        res = shared["render_pass"](scene, **kwargs, accel=state["accel"].get(device), crop=crop, setup=setup)
+    state["accel"].setdefault(device, res.setup.accel)
+    state["setups"][settings] = res.setup
+    res.__dict__.pop("setup", None)   # not sent back
     res.stats["task_s"] = time.perf_counter() - t0
-    return item, res
+    return (frame, crop), res
 
 
 def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, frames=None, cluster=None, tile=None,
@@ -131,13 +144,14 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
         tile = DEFAULT_TILE
     pieces = tiles(bounds, tile)
     cams = [scene.camera] if frame_list is None else [camera_at(scene.camera, f / scene.camera.fps) for f in frame_list]
-    items = [(fi, p) for fi in range(len(cams)) for p in pieces]
-    shared = {"key": uuid.uuid4().hex, "scene": scene, "cameras": cams, "render_pass": render_pass,
-              "kwargs": {**pass_kwargs, "width": width, "height": height, "progress": False}}
+    kwargs = {**pass_kwargs, "width": width, "height": height,
+              "progress": progress and cluster is None and len(cams) * len(pieces) == 1}
+    items = [(fi, p, cams[fi], kwargs) for fi in range(len(cams)) for p in pieces]
+    key = scene_key(scene)
+    shared = {"key": key, "scene": scene, "render_pass": render_pass}
     engine_info = None
     if cluster is None:
         shared["accel"] = accel
-        shared["kwargs"]["progress"] = progress and len(items) == 1
         try:
             results = [render_task(shared, it) for it in items]
         finally:
@@ -147,7 +161,9 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
         shared["threads"] = 1  # one kernel thread per worker process (the engine's workers use one each)
         try:
             t0 = time.perf_counter()
-            results = engine.map(render_task, shared, items)
+            # the scene goes to each worker once for as long as the engine lives: a later render of
+            # the same scene finds it there, with its BVH and kernel
+            results = engine.map(render_task, shared, items, key=key)
             engine_info = {**engine.info(), "tasks": len(items), "tile": tile, "map_s": time.perf_counter() - t0}
         finally:
             if engine is not cluster:   # made here from a spec: this render's own

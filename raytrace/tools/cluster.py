@@ -12,15 +12,18 @@ Importing this module makes it the engine behind ``raytrace.render(..., cluster=
   --nthreads 1`` on each machine; the workers need warplight installed and the scene's files are
   not needed there: the loaded scene is sent).
 
-A render's tasks (:mod:`raytrace.render.split`: tiles, or frames) go to the workers with the
-render's description scattered once to every worker (the scene, the cameras, the settings), so
-each worker receives the scene once and, caching its BVH and the compiled kernel in its process,
-builds and compiles once. A task whose worker dies is run again on another (the scheduler's
+A render's tasks (:mod:`raytrace.render.split`: tiles, or frames, each with its camera and
+settings) go to the workers with the scene scattered once to every worker and kept there, under a
+digest of its content, for the engine's later renders of the same scene (the last ``KEPT``). Each
+worker keeps, in its process, the scene's BVH, the compiled kernel and the device tables of each
+render's settings, so it builds, compiles and uploads once, and each of its tiles after the first
+pays only for its camera rays. A task whose worker dies is run again on another (the scheduler's
 ``allowed-failures``, default 3), and one that raises is retried ``RETRIES`` times; results are
 gathered on the client, which assembles the image and writes it atomically.
 """
 from __future__ import annotations
 
+import functools
 import os
 
 from raytrace.parallel import register_engine
@@ -29,6 +32,8 @@ from raytrace.parallel import register_engine
 RETRIES = 2
 #: seconds to wait for a scheduler given as tcp://HOST:PORT
 CONNECT_TIMEOUT_S = 5
+#: scenes an engine keeps on its workers between renders (``DaskEngine.map``'s ``key``)
+KEPT = 2
 
 
 def _distributed():
@@ -60,7 +65,7 @@ class DaskEngine:
     def __init__(self, spec: str, workers: int | None = None):
         kind, arg = parse_spec(spec)
         d = _distributed()
-        self.spec, self.cluster = spec, None
+        self.spec, self.cluster, self._kept = spec, None, {}
         if kind == "local":
             n = arg or workers or max(1, len(os.sched_getaffinity(0)))
             self.cluster = d.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
@@ -73,15 +78,24 @@ class DaskEngine:
                 raise ValueError(f"--cluster {spec}: cannot reach the scheduler ({type(e).__name__}: "
                                  f"{str(e).splitlines()[0] if str(e) else 'no answer'})") from None
 
-    def map(self, fn, shared, items) -> list:
-        """``[fn(shared, item) for item in items]`` on the workers, ``shared`` sent once to each."""
-        [ref] = self.client.scatter([shared], broadcast=True, hash=False)
+    def map(self, fn, shared, items, key: str | None = None) -> list:
+        """``[fn(shared, item) for item in items]`` on the workers, ``shared`` sent once to each.
+        With ``key`` (a name for ``shared``'s content), ``shared`` stays on the workers for the
+        engine's later maps with the same key, which send it no more (the last ``KEPT`` keys)."""
+        ref = self._kept.pop(key, None) if key is not None else None
+        if ref is None or ref.status != "finished":
+            [ref] = self.client.scatter([shared], broadcast=True, hash=False)
         futures = self.client.map(fn, [ref] * len(items), list(items), retries=RETRIES, pure=False)
         try:
             return self.client.gather(futures)
         finally:
             del futures
-            self.client.cancel([ref])
+            if key is None:
+                self.client.cancel([ref])
+            else:
+                self._kept[key] = ref   # the newest last
+                while len(self._kept) > KEPT:
+                    self.client.cancel([self._kept.pop(next(iter(self._kept)))])
 
     def info(self) -> dict:
         return {"engine": "dask", "scheduler": self.client.scheduler.address,
@@ -109,8 +123,7 @@ class _KillOnce:
     def __init__(self, engine, marker: str):
         self.engine, self.marker = engine, os.fspath(marker)
 
-    def map(self, fn, shared, items):
-        import functools
+    def map(self, fn, shared, items, key=None):
         return self.engine.map(functools.partial(_die_once, fn, self.marker), shared, items)
 
     def info(self):
