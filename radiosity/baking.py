@@ -12,7 +12,7 @@ import sys
 from dataclasses import replace
 
 from raytrace.parallel import using_threads
-from raytrace.render.film import write_json
+from raytrace.render.film import OutputBatch, check_output_paths, write_json, written_path
 from raytrace.render.host import check_device, check_image_paths
 from raytrace.render.host import render as render_image
 from raytrace.scene.model import Scene
@@ -82,7 +82,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         ``exposure``, ``scene``, and ``preview`` and ``preview_s`` with a preview. An unconverged
         solve is still written (``converged`` False; ``radiosity bake`` exits 3).
     """
-    with using_threads(threads):
+    with using_threads(threads), OutputBatch():   # the bake, its .npz, the preview and the stats: all or none
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
                      tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
                      cluster, camera)
@@ -97,6 +97,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
     check_image_paths(preview)
+    check_output_paths(out, os.path.splitext(out)[0] + ".npz", preview, stats)
     check_device(device)
     unit = getattr(scene, "unit", "m") or "m"  # "" (the scene does not say): metres
     gltf.metres_per_unit(unit)  # an unknown unit fails here, before the solve
@@ -136,7 +137,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         extras=_gltf_extras(st, tonemap))
     st["output"] = [str(w) for w in written]
     if preview:
-        res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,
+        res = render_image(preview_scene(scene, written_path(out)), width=preview_size, height=preview_size, spp=4, device=device,
                            seed=seed, progress=progress, out=preview, exposure=exposure)
         st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]

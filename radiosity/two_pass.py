@@ -35,7 +35,7 @@ from radiosity import vertex_bake
 from radiosity.pipeline import diffuse_objects, solve
 from raytrace.accel.accel import Accel, default_device
 from raytrace.parallel import using_threads
-from raytrace.render.film import write_json
+from raytrace.render.film import OutputBatch, write_json
 from raytrace.render.host import RenderResult, finish_render, prepare_render, render_pass
 from raytrace.render.split import render_split
 from raytrace.scene.model import DEFAULT_RENDER, Object, Scene
@@ -196,10 +196,10 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         raise ValueError(f"--max-patch-area {max_patch_area!r}: must be > 0")
     if form_factors not in (None, "analytic", "montecarlo"):
         raise ValueError(f"--form-factors {form_factors!r}: expected analytic or montecarlo")
-    with using_threads(threads):
+    with using_threads(threads), OutputBatch():   # the image, HDR and stats files: all or none
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
-                             hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                             progress=progress, light_samples=light_samples, camera=camera)
+                             hdr=hdr, stats=stats, quality=quality, time_budget=time_budget,
+                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera)
         device = device or default_device()
         n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
         baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather,

@@ -4,13 +4,15 @@ Display mapping (8-bit PNG): ``x · 2**exposure`` → clamp to [0, 1] → sRGB O
 HDR outputs keep linear radiance (scaled by ``2**exposure``): ``.npy`` (float32 array
 (H, W, 3)), ``.hdr`` (Radiance RGBE), or ``.exr`` when the optional ``OpenEXR`` package is present.
 Every file is written to a temporary file beside the target and renamed over it, so an interrupted
-run never leaves a broken image.
+run never leaves a broken image; the files of one result are renamed together (:class:`OutputBatch`).
 """
 from __future__ import annotations
 
+import contextvars
 import json
 import os
 import tempfile
+import uuid
 
 import numpy as np
 from PIL import Image
@@ -28,23 +30,120 @@ def to_8bit(image: np.ndarray, exposure: float = 0.0) -> np.ndarray:
 
 
 def atomic_write(path: str, write):
-    """Call ``write(tmp_path)`` then rename the temporary file onto ``path``."""
+    """Call ``write(tmp_path)`` then rename the temporary file onto ``path``; inside an
+    :class:`OutputBatch` the rename waits for the batch's end."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    suffix = os.path.splitext(path)[1]
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=folder)
-    os.close(fd)
+    batch = _batch.get()
+    if batch is not None:
+        tmp = batch.reserve(path)
+    else:
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
+        os.close(fd)
     try:
         write(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp, path)
+        if batch is None:
+            os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+#: the :class:`OutputBatch` in force in this context, None outside one
+_batch: contextvars.ContextVar["OutputBatch | None"] = contextvars.ContextVar("warplight_output_batch", default=None)
+
+
+class OutputBatch:
+    """The files of one result (image, HDR, stats; bake, ``.npz``, preview, stats), all or none.
+
+    Within ``with OutputBatch() as batch:``, :func:`atomic_write` (so every writer here) writes
+    each file to a temporary file beside its target, ``.tmp-TOKEN-NAME`` (files of one stem keep
+    one stem: a mesh and the ``.npz`` beside it), and renames nothing. Leaving the block normally
+    renames every temporary file onto its target, once all are written; leaving it by an error
+    (Ctrl-C included) deletes them, so a failure leaves no new file, no temporary file, and the
+    previous files untouched. :meth:`path` (:func:`written_path`) says where a file of the batch is
+    until then. A batch opened within another is the outer one.
+    """
+
+    def __init__(self):
+        self.token = uuid.uuid4().hex[:12]
+        self.staged: dict[str, str] = {}   # target → its temporary file
+
+    def reserve(self, path: str) -> str:
+        """The temporary file for ``path`` (created empty; a second write of ``path`` replaces it)."""
+        path = os.path.abspath(os.fspath(path))
+        tmp = os.path.join(os.path.dirname(path), f".tmp-{self.token}-{os.path.basename(path)}")
+        with open(tmp, "wb"):
+            pass
+        self.staged[path] = tmp
+        return tmp
+
+    def path(self, path) -> str:
+        """Where ``path`` is now: its temporary file if the batch wrote it, else ``path``."""
+        return self.staged.get(os.path.abspath(os.fspath(path)), os.fspath(path))
+
+    def __enter__(self):
+        self.outer = _batch.get()
+        if self.outer is not None:   # within another batch: its files are the outer batch's
+            return self.outer
+        self._reset = _batch.set(self)
+        return self
+
+    def __exit__(self, kind, error, tb):
+        if self.outer is not None:
+            return False
+        _batch.reset(self._reset)
+        try:
+            if kind is None:
+                for path, tmp in self.staged.items():
+                    os.replace(tmp, path)
+        finally:
+            for tmp in self.staged.values():
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+        return False
+
+
+def written_path(path) -> str:
+    """Where the file written to ``path`` is now: its temporary file within an :class:`OutputBatch`
+    that wrote it, else ``path``."""
+    batch = _batch.get()
+    return os.fspath(path) if batch is None else batch.path(path)
+
+
+def check_output_paths(*paths) -> None:
+    """A ValueError, before any work, for an output that could not be written: a path given twice,
+    a path that is a folder, a folder that cannot be made, or one that is not writable (tried with
+    a file made and removed at once)."""
+    seen = {}
+    for target in filter(None, paths):
+        target = os.fspath(target)
+        full = os.path.abspath(target)
+        if full in seen:
+            raise ValueError(f"{target}: given as two outputs ({seen[full]} and {target})")
+        seen[full] = target
+        if os.path.isdir(full):
+            raise ValueError(f"{target}: is a folder, not a file")
+        folder = os.path.dirname(full)
+        existing = folder
+        while not os.path.exists(existing):
+            existing = os.path.dirname(existing)
+        if not os.path.isdir(existing):
+            raise ValueError(f"{target}: cannot make its folder: {existing} is a file")
+        try:
+            if existing == folder:
+                fd, probe = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+                os.close(fd)
+                os.unlink(probe)
+            elif not os.access(existing, os.W_OK | os.X_OK):
+                raise PermissionError(f"{existing} is not writable")
+        except OSError as e:
+            raise ValueError(f"{target}: cannot write there ({e.strerror or e})") from None
 
 
 def write_json(path: str, data, default=float):

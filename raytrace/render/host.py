@@ -25,7 +25,8 @@ from raytrace.parallel import chunk_size, launch_chunked, using_threads, worker_
 from raytrace.progress import Progress
 from raytrace.render.pass_setup import PassSetup, make_setup
 from raytrace.render.split import check_crop, render_split
-from raytrace.render.film import HDR_SUFFIXES, LDR_SUFFIXES, missing_writer, save_image, to_8bit, write_json
+from raytrace.render.film import (HDR_SUFFIXES, LDR_SUFFIXES, OutputBatch, check_output_paths, missing_writer, save_image,
+                                  to_8bit, write_json)
 from raytrace.scene.loading import load_scene
 from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
 
@@ -133,10 +134,10 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
         raise ValueError(f"{', '.join('--' + k.replace('_', '-') for k in given)}: a setting of the radiosity pass, "
                          "which this render does not run (turn it on with --effect radiosity=on, or call "
                          "radiosity.render)")
-    with using_threads(threads):
+    with using_threads(threads), OutputBatch():   # the image, HDR and stats files: all or none
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
-                             hdr=hdr, quality=quality, time_budget=time_budget, target_error=target_error,
-                             progress=progress, light_samples=light_samples, camera=camera)
+                             hdr=hdr, stats=stats, quality=quality, time_budget=time_budget,
+                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera)
         if crop is None and frames is None and cluster is None and tile is None:
             result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
                                  progress, accel, gather)
@@ -190,12 +191,13 @@ def check_sizes(**values):
 
 def prepare_render(scene, width=None, height=None, spp=None, max_depth=None, device=None, out=None, hdr=None,
                    quality=None, time_budget=None, target_error=None, progress=False,
-                   light_samples=None, camera=None) -> RenderRequest:
-    """Check a render's arguments and make its quality choice (before any kernel runs)."""
+                   light_samples=None, camera=None, stats=None) -> RenderRequest:
+    """Check a render's arguments and output paths and make its quality choice (before any kernel runs)."""
     check_sizes(width=width, height=height, spp=spp, light_samples=light_samples)
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene, camera=camera)
     check_image_paths(out, hdr)
+    check_output_paths(out, hdr, stats)
     check_device(device)
     choice = None
     if quality_mod.requested(quality, time_budget, target_error):
