@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from raytrace import parallel
+from raytrace.render import tile_order
 from raytrace.render.film import write_json
 from raytrace.scene.camera_path import camera_at
 
@@ -163,7 +164,7 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
             t0 = time.perf_counter()
             # the scene goes to each worker once for as long as the engine lives: a later render of
             # the same scene finds it there, with its BVH and kernel
-            results = engine.map(render_task, shared, items, key=key)
+            results = engine.map(render_task, shared, tile_order.costliest_first(items, scene, width, height), key=key)
             engine_info = {**engine.info(), "tasks": len(items), "tile": tile, "map_s": time.perf_counter() - t0}
         finally:
             if engine is not cluster:   # made here from a spec: this render's own
