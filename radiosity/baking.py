@@ -11,12 +11,15 @@ import os
 import sys
 from dataclasses import replace
 
+from raytrace import limits
+from raytrace.limits import FLOAT32_MAX, MAX_INTEGER
 from raytrace.parallel import using_threads
 from raytrace.render.film import OutputBatch, check_output_paths, write_json, written_path
-from raytrace.render.host import check_device, check_image_paths
+from raytrace.render.host import check_device, check_image_paths, check_settings
 from raytrace.render.host import render as render_image
 from raytrace.scene.model import Scene
 from raytrace.scene.loading import load_scene
+from raytrace.scene.schema import check_setting
 
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
@@ -96,6 +99,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     out = os.fspath(out)
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
+    _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error)
     check_image_paths(preview)
     check_output_paths(out, os.path.splitext(out)[0] + ".npz", preview, stats)
     check_device(device)
@@ -144,6 +148,17 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     if stats:
         write_json(stats, st)
     return st
+
+
+def _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error):
+    """A ValueError, before any work, for a setting out of its range (the preview's image budget too)."""
+    check_setting("max_patch_area (--max-patch-area)", max_patch_area, 0.0, FLOAT32_MAX, lo_open=True)
+    check_setting("tol (--tol)", tol, 0.0, 1.0, lo_open=True)
+    for name, v in (("samples", samples), ("max_iters", max_iters), ("preview_size", preview_size)):
+        check_setting(f"{name} (--{name.replace('_', '-')})", v, 1, MAX_INTEGER, integer=True)
+    check_settings(exposure=exposure, seed=seed, time_budget=time_budget, target_error=target_error)
+    limits.check_memory(preview_size ** 2 * limits.BYTES_PER_PIXEL,
+                        f"preview_size: {preview_size} × {preview_size} = {limits.count(preview_size ** 2)} pixels")
 
 
 def _gltf_extras(st: dict, tonemap: str) -> dict:

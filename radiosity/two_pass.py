@@ -199,7 +199,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     with using_threads(threads), OutputBatch():   # the image, HDR and stats files: all or none
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
                              hdr=hdr, stats=stats, quality=quality, time_budget=time_budget,
-                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera)
+                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera,
+                             cutoff=cutoff, exposure=exposure, seed=seed, gather=gather, tile=tile)
         device = device or default_device()
         n_gather = int(req.scene.render.get("gather", DEFAULT_RENDER["gather"]) if gather is None else gather)
         baked, solve_stats = with_radiosity(req.scene, device=device, progress=progress, gather=n_gather,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import math
 import os
 import threading
 import time
@@ -16,6 +17,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import warp as wp
 
+
+#: the most CPU threads a call takes (``threads=``, ``--threads``, WARPLIGHT_THREADS)
+MAX_THREADS = 1024
 
 #: the ``threads=`` of the API call in progress (:func:`using_threads`), None outside one
 _threads: contextvars.ContextVar[int | None] = contextvars.ContextVar("warplight_threads", default=None)
@@ -30,7 +34,7 @@ def worker_count() -> int:
     env = os.environ.get("WARPLIGHT_THREADS")
     if env:
         try:
-            return max(1, int(env))
+            return min(MAX_THREADS, max(1, int(env)))
         except ValueError:
             raise ValueError(f"WARPLIGHT_THREADS={env!r}: expected a whole number of threads") from None
     try:
@@ -43,8 +47,9 @@ def check_threads(threads) -> int | None:
     """``threads`` as an int ≥ 1 (None stays None: the default); a ValueError otherwise."""
     if threads is None:
         return None
-    if isinstance(threads, bool) or int(threads) != threads or threads < 1:
-        raise ValueError(f"threads={threads!r} (--threads): must be a whole number ≥ 1")
+    if (isinstance(threads, bool) or not isinstance(threads, (int, float)) or not math.isfinite(threads)
+            or int(threads) != threads or not 1 <= threads <= MAX_THREADS):
+        raise ValueError(f"threads={threads!r} (--threads): must be a whole number from 1 to {MAX_THREADS}")
     return int(threads)
 
 

@@ -7,6 +7,7 @@ with statistics.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -28,7 +29,9 @@ from raytrace.render.split import check_crop, render_split
 from raytrace.render.film import (HDR_SUFFIXES, LDR_SUFFIXES, OutputBatch, check_output_paths, missing_writer, save_image,
                                   to_8bit, write_json)
 from raytrace.scene.loading import load_scene
-from raytrace.scene.model import DEFAULT_RENDER, Scene, with_shadow_samples
+from raytrace.scene.model import DEFAULT_RENDER, RENDER_RANGES, Scene, with_shadow_samples
+from raytrace.scene.schema import check_setting
+from raytrace.limits import MAX_INTEGER
 
 
 @dataclass
@@ -137,7 +140,8 @@ def render(scene, width: int | None = None, height: int | None = None, spp: int 
     with using_threads(threads), OutputBatch():   # the image, HDR and stats files: all or none
         req = prepare_render(scene, width=width, height=height, spp=spp, max_depth=max_depth, device=device, out=out,
                              hdr=hdr, stats=stats, quality=quality, time_budget=time_budget,
-                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera)
+                             target_error=target_error, progress=progress, light_samples=light_samples, camera=camera,
+                             cutoff=cutoff, exposure=exposure, seed=seed, gather=gather, tile=tile)
         if crop is None and frames is None and cluster is None and tile is None:
             result = render_pass(req.scene, width, height, req.spp, req.max_depth, device, cutoff, seed, effects,
                                  progress, accel, gather)
@@ -183,17 +187,41 @@ def check_image_paths(*paths):
 
 def check_sizes(**values):
     """A ValueError naming each of ``values`` (width, height, spp, ...) that is given but not ≥ 1."""
-    bad = [k for k, v in values.items() if v is not None and (isinstance(v, bool) or int(v) != v or v < 1)]
+    bad = [k for k, v in values.items() if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float, np.number))
+                                                             or not math.isfinite(v) or int(v) != v or v < 1)]
     if bad:
         shown = ", ".join(f"{k}={values[k]!r} (--{k.replace('_', '-')})" for k in bad)
         raise ValueError(f"{shown}: must be a whole number ≥ 1")
 
 
+#: the ranges of the render's settings that are not ``[render]`` keys (lo, hi, integer, lo excluded)
+SETTING_RANGES = {"seed": (-MAX_INTEGER, MAX_INTEGER, True, False), "light_samples": (1, 4096, True, False),
+                  "tile": (1, 1 << 15, True, False), "time_budget": (0.0, math.inf, False, True),
+                  "target_error": (0.0, math.inf, False, True)}
+
+
+def check_settings(**values):
+    """A ValueError for the first of ``values`` (given, not None) outside its range: the ``[render]``
+    key's (``RENDER_RANGES``) or :data:`SETTING_RANGES`; a zero or negative count is
+    :func:`check_sizes`'s error."""
+    check_sizes(**{k: values[k] for k in ("width", "height", "spp", "light_samples") if k in values})
+    for k, v in values.items():
+        if k in RENDER_RANGES:
+            lo, hi, integer = RENDER_RANGES[k]
+            check_setting(f"{k} (--{k.replace('_', '-')})", v, lo, hi, integer)
+        else:
+            lo, hi, integer, lo_open = SETTING_RANGES[k]
+            check_setting(f"{k} (--{k.replace('_', '-')})", v, lo, hi, integer, lo_open)
+
+
 def prepare_render(scene, width=None, height=None, spp=None, max_depth=None, device=None, out=None, hdr=None,
                    quality=None, time_budget=None, target_error=None, progress=False,
-                   light_samples=None, camera=None, stats=None) -> RenderRequest:
-    """Check a render's arguments and output paths and make its quality choice (before any kernel runs)."""
-    check_sizes(width=width, height=height, spp=spp, light_samples=light_samples)
+                   light_samples=None, camera=None, stats=None, **settings) -> RenderRequest:
+    """Check a render's arguments (``settings``: the other keywords to check, e.g. ``cutoff``,
+    ``exposure``, ``seed``; :func:`check_settings`) and output paths and make its quality choice
+    (before any kernel runs)."""
+    check_settings(width=width, height=height, spp=spp, light_samples=light_samples, max_depth=max_depth,
+                   time_budget=time_budget, target_error=target_error, **settings)
     source = os.fspath(scene) if isinstance(scene, (str, os.PathLike)) else None
     scene = load_scene(scene, camera=camera)
     check_image_paths(out, hdr)

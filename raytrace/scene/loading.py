@@ -34,7 +34,7 @@ from raytrace.scene import camera_path, formats, shapes
 from raytrace.scene.effect_names import EFFECTS
 from raytrace.scene.image_files import read_image, read_rgbe
 from raytrace.scene.schema import SceneError, Table
-from raytrace.scene.model import DEFAULT_RENDER, Camera, Light, Material, Object, Scene
+from raytrace.scene.model import DEFAULT_RENDER, RENDER_RANGES, Camera, Light, Material, Object, Scene
 from raytrace.scene.textures import Texture, load_texture
 
 
@@ -116,13 +116,9 @@ def _parse(data: dict, source: str, base_dir: str | None) -> Scene:
     render = dict(DEFAULT_RENDER)
     r = top.table("render")
     if r is not None:
-        for k in ("width", "height", "spp", "max_depth", "gather"):
+        for k, (lo, hi, integer) in RENDER_RANGES.items():
             if r.has(k):
-                render[k] = r.number(k, lo=0 if k in ("max_depth", "gather") else 1, hi=1 << 15, integer=True)
-        if r.has("cutoff"):
-            render["cutoff"] = r.number("cutoff", lo=0, hi=1)
-        if r.has("exposure"):
-            render["exposure"] = r.number("exposure", lo=-64, hi=64)
+                render[k] = r.number(k, lo=lo, hi=hi, integer=integer)
         r.finish()
     camera = _camera(top.table("camera", required=True))
     materials, names, textures = [], {}, []

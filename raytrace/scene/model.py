@@ -22,6 +22,10 @@ BAKE_CODES = {"all": BAKE_ALL, "indirect": BAKE_INDIRECT, "reflected": BAKE_REFL
 
 
 DEFAULT_RENDER = {"width": 512, "height": 512, "spp": 4, "max_depth": 5, "exposure": 0.0, "gather": 16}
+#: the range of each ``[render]`` key, (lo, hi, integer); the same for the render's keywords and flags
+RENDER_RANGES = {"width": (1, 1 << 15, True), "height": (1, 1 << 15, True), "spp": (1, 1 << 15, True),
+                 "max_depth": (0, 1 << 15, True), "gather": (0, 1 << 15, True), "cutoff": (0.0, 1.0, False),
+                 "exposure": (-64.0, 64.0, False)}
 
 
 @dataclass

@@ -56,6 +56,36 @@ def fits_float32(x) -> bool:
         return False
 
 
+def number_problem(v, lo=-math.inf, hi=math.inf, integer=False, lo_open=False) -> str | None:
+    """Why ``v`` is not a number of the kind a scene key or a setting takes, or None: an integer
+    (not a bool) of at most ``MAX_INTEGER`` with ``integer``, else any int or float; finite in
+    float32; within [lo, hi] (lo excluded with ``lo_open``)."""
+    if integer:
+        if not isinstance(v, (int, np.integer)) or isinstance(v, (bool, np.bool_)):
+            return f"expected an integer, got {short(v)}"
+        if abs(v) > MAX_INTEGER:
+            return f"{short(v)} is too large (the limit is {MAX_INTEGER})"
+    elif not _is_number(v):
+        return f"expected a number, got {short(v)}"
+    if not fits_float32(v):
+        return f"{short(v)} is not finite in float32 (|x| ≤ {FLOAT32_MAX:.4g})"
+    if v < lo or v > hi or (lo_open and v == lo):
+        return f"{short(v)} is outside {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    return None
+
+
+def check_setting(name: str, v, lo=-math.inf, hi=math.inf, integer=False, lo_open=False):
+    """``v`` when it passes :func:`number_problem` (the rule of a scene's keys), None as it is; else a
+    ValueError ``name: problem``. For the settings given to the API and on the command line
+    (``name`` e.g. "cutoff (--cutoff)")."""
+    if v is None:
+        return None
+    problem = number_problem(v, lo, hi, integer, lo_open)
+    if problem:
+        raise ValueError(f"{name}: {problem}")
+    return int(v) if integer else float(v)
+
+
 class Table:
     """A view of one table of the scene that tracks which keys were read.
 
@@ -125,18 +155,9 @@ class Table:
     def number(self, k: str, default: float | None = None, lo=-math.inf, hi=math.inf,
                required=False, integer=False, lo_open=False) -> float:
         v = self.raw(k, default, required)
-        if integer:
-            if not isinstance(v, (int, np.integer)) or isinstance(v, (bool, np.bool_)):
-                self.fail(f"expected an integer, got {short(v)}", k)
-            if abs(v) > MAX_INTEGER:
-                self.fail(f"{short(v)} is too large (the limit is {MAX_INTEGER})", k)
-        elif not _is_number(v):
-            self.fail(f"expected a number, got {short(v)}", k)
-        if not fits_float32(v):
-            self.fail(f"{short(v)} is not finite in float32 (|x| ≤ {FLOAT32_MAX:.4g})", k)
-        if v < lo or v > hi or (lo_open and v == lo):
-            lo_b = "(" if lo_open else "["
-            self.fail(f"{short(v)} is outside {lo_b}{lo:g}, {hi:g}]", k)
+        problem = number_problem(v, lo, hi, integer, lo_open)
+        if problem:
+            self.fail(problem, k)
         return int(v) if integer else float(v)
 
     def vector(self, k: str, n: int = 3, default=None, required=False, lo=-math.inf) -> np.ndarray:

@@ -14,7 +14,7 @@ import raytrace
 from raytrace.accel.accel import Accel
 from raytrace.render import effects
 from raytrace.render.effects import radiosity_requested
-from raytrace.render.host import check_device
+from raytrace.render.host import check_device, check_settings
 from raytrace.scene.model import shipped_scene
 from raytrace.tools import bench, cli_args, cluster, merge, study  # noqa: F401 (cluster: the --cluster engine)
 from raytrace.tools.verify import camera_and_random_rays, verify
@@ -145,6 +145,7 @@ def _merge(args) -> int:
 
 def _info(args) -> int:
     path = _scene_path(args)
+    check_settings(spp=args.spp, max_depth=args.max_depth)
     sc = raytrace.load_scene(path, camera=args.camera)
     print(f"scene: {path}")
     lo, hi = sc.bounds
@@ -168,7 +169,7 @@ def _info(args) -> int:
         print(f"  {L.kind:<12} intensity {_fmt(L.intensity)} {where}{cone}")
     if args.explain or args.effects:
         r = sc.render
-        spp = args.spp or r["spp"]
+        spp = r["spp"] if args.spp is None else args.spp
         depth = r["max_depth"] if args.max_depth is None else args.max_depth
         cutoff = r.get("cutoff", 1e-3)
         p = effects.plan(sc, spp, depth, cutoff, cli_args.parse_effects(args.effects))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import sys
 
 from raytrace.render.effects import EFFECTS
@@ -81,10 +82,18 @@ def finish(parser: argparse.ArgumentParser, exits: dict[str, dict[int, str]] | N
     parser.formatter_class = HelpFormatter
     parser.epilog = exit_epilog({code: f"{name}: {text}" for name, e in (exits or {}).items()
                                  for code, text in e.items()})
+    parser.error = functools.partial(_one_line_error, parser)
     for name, sub in subparsers_of(parser).items():
         sub.formatter_class = HelpFormatter
         sub.epilog = exit_epilog((exits or {}).get(name))
+        for p in [sub, *subparsers_of(sub).values()]:
+            p.error = functools.partial(_one_line_error, p)
     return parser
+
+
+def _one_line_error(parser, message: str):
+    """argparse's error, as one line (no usage block): ``PROG: error: MESSAGE (see PROG --help)``, status 2."""
+    parser.exit(EXIT_USAGE, f"{parser.prog}: error: {' '.join(message.split())} (see {parser.prog} --help)\n")
 
 
 def add_scene(parser, default: str):
