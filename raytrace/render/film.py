@@ -8,10 +8,13 @@ run never leaves a broken image; the files of one result are renamed together (:
 """
 from __future__ import annotations
 
+import contextlib
 import contextvars
 import json
 import os
+import signal
 import tempfile
+import threading
 import uuid
 
 import numpy as np
@@ -36,12 +39,13 @@ def atomic_write(path: str, write):
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     batch = _batch.get()
-    if batch is not None:
-        tmp = batch.reserve(path)
-    else:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
-        os.close(fd)
+    tmp = None
     try:
+        if batch is not None:
+            tmp = batch.reserve(path)
+        else:
+            fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
+            os.close(fd)
         write(tmp)
         umask = os.umask(0)
         os.umask(umask)
@@ -49,7 +53,7 @@ def atomic_write(path: str, write):
         if batch is None:
             os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
         raise
 
@@ -78,9 +82,9 @@ class OutputBatch:
         """The temporary file for ``path`` (created empty; a second write of ``path`` replaces it)."""
         path = os.path.abspath(os.fspath(path))
         tmp = os.path.join(os.path.dirname(path), f".tmp-{self.token}-{os.path.basename(path)}")
+        self.staged[path] = tmp   # first: the batch removes it whatever happens next
         with open(tmp, "wb"):
             pass
-        self.staged[path] = tmp
         return tmp
 
     def path(self, path) -> str:
@@ -100,13 +104,28 @@ class OutputBatch:
         _batch.reset(self._reset)
         try:
             if kind is None:
-                for path, tmp in self.staged.items():
-                    os.replace(tmp, path)
+                with _signals_held():   # Ctrl-C waits for the renames: all of them or none
+                    for path, tmp in self.staged.items():
+                        os.replace(tmp, path)
         finally:
             for tmp in self.staged.values():
                 if os.path.exists(tmp):
                     os.unlink(tmp)
         return False
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back within the block (on the main thread, where Python handles
+    them); one that came meanwhile is delivered after it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def written_path(path) -> str:

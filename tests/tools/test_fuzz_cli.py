@@ -244,13 +244,15 @@ def test_ctrl_c_at_random_moments(tmp_path, capsys, command, report):
         err = capsys.readouterr().err
         now = {name: (tmp_path / name).read_bytes() for name in names}
         assert sorted(os.listdir(tmp_path)) == names, f"a temporary or partial file after SIGINT at {delay:.2f} s"
+        fresh = all(now[n] != previous[n] for n in names)
         if rc == 130:
             assert err == "interrupted\n", err
-            assert now == previous, f"SIGINT at {delay:.2f} s changed an output"
+            # the renames hold Ctrl-C back: a SIGINT during them is taken once all are done
+            assert now == previous or fresh, f"SIGINT at {delay:.2f} s changed some outputs"
             assert took < delay + 2.0, f"SIGINT at {delay:.2f} s stopped the run only after {took:.2f} s"
         else:
             assert rc in (0, "escaped"), (rc, err)   # finished before the signal, or it came on the way out
-            assert all(now[n] != previous[n] for n in names), f"only some outputs new after SIGINT at {delay:.2f} s"
+            assert fresh, f"only some outputs new after SIGINT at {delay:.2f} s"
         outcomes.append(rc)
     report(f"Ctrl-C {command}: {len(outcomes)} runs of {duration:.2f} s, SIGINT at random: "
            f"{outcomes.count(130)} interrupted (130), {len(outcomes) - outcomes.count(130)} finished first")
