@@ -7,13 +7,16 @@ Tiles: the default scene (cornell_box.toml) at SIZE², SPP spp, cut into TILE-pi
 16 tiles) on a LocalCluster of WORKERS worker processes (one thread each), against
 ``raytrace.render`` in this process with WORKERS threads; both after a warm-up (kernels compiled,
 the cluster started), so the figures are the steady state: tiles per second, the overhead in %
-of the threaded render's time, and the overhead per tile in ms. Frames: FRAMES frames of
+of the threaded render's time, and the overhead per tile in ms; also against the threaded render
+given its BVH (as the workers keep theirs between renders of a scene), and the cluster's render of
+a scene its workers have not seen (sent, and its BVH built on each). Frames: FRAMES frames of
 FRAME_SIZE², one task each, the same way. The cluster's start-up (seconds: worker processes,
 their imports and kernel loads) is reported apart. Both images are checked bit-identical.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -37,6 +40,7 @@ def main(argv=None):
 
     import raytrace
     from raytrace.scene.model import shipped_scene
+    from raytrace.accel.accel import Accel
     from raytrace.tools.cluster import DaskEngine
 
     scene = raytrace.load_scene(shipped_scene("cornell_box.toml"))
@@ -52,6 +56,8 @@ def main(argv=None):
 
     raytrace.render(scene, width=32, height=32, spp=1, threads=a.workers)  # compile here
     local_s, local = best(lambda: raytrace.render(scene, **img, threads=a.workers))
+    bvh = Accel(scene, "cpu")   # the BVH kept, as the cluster's workers keep theirs between renders
+    kept_s, kept = best(lambda: raytrace.render(scene, **img, threads=a.workers, accel=bvh))
     local_tiles_s, tiled = best(lambda: raytrace.render(scene, **img, tile=a.tile, threads=a.workers))
     lf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
                                            frames=f"0:{a.frames}", threads=a.workers))
@@ -62,6 +68,10 @@ def main(argv=None):
         raytrace.render(scene, width=32, height=32, spp=1, cluster=eng, tile=16)  # warm: workers load kernels
         warm_s = time.perf_counter() - t0
         cl_s, cl = best(lambda: raytrace.render(scene, **img, cluster=eng, tile=a.tile))
+        # a scene the workers have not seen (another key, the same image): sent, BVH built on each
+        fresh = iter(range(1000))
+        new_s, _ = best(lambda: raytrace.render(dataclasses.replace(scene, source=f"{scene.source}#{next(fresh)}"),
+                                                **img, cluster=eng, tile=a.tile))
         cf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
                                                frames=f"0:{a.frames}", cluster=eng))
         # the fixed cost of a task: 64 tiles of 4x4 pixels at 1 spp (next to no tracing)
@@ -71,13 +81,16 @@ def main(argv=None):
     n_tiny = tr.stats["cluster"]["tasks"]
     n_tiles = cl.stats["cluster"]["tasks"]
     assert np.array_equal(local.image, cl.image) and np.array_equal(local.image, tiled.image), "not bit-identical"
+    assert np.array_equal(local.image, kept.image), "not bit-identical"
     res = {
         "cpu_cores": len(os.sched_getaffinity(0)), "workers": a.workers,
         "tiles": {"image": f"{a.size}x{a.size}", "spp": a.spp, "tile": a.tile, "tiles": n_tiles,
                   "local_threaded_s": local_s, "local_tiled_s": local_tiles_s, "cluster_s": cl_s,
                   "tiles_per_s_cluster": n_tiles / cl_s, "tiles_per_s_local": n_tiles / local_s,
                   "overhead_pct": 100 * (cl_s - local_s) / local_s,
-                  "overhead_per_tile_ms": 1000 * (cl_s - local_s) / n_tiles, "bit_identical": True},
+                  "overhead_per_tile_ms": 1000 * (cl_s - local_s) / n_tiles, "bit_identical": True,
+                  "local_bvh_kept_s": kept_s, "overhead_bvh_kept_pct": 100 * (cl_s - kept_s) / kept_s,
+                  "cluster_new_scene_s": new_s, "overhead_new_scene_pct": 100 * (new_s - local_s) / local_s},
         "frames": {"image": f"{a.frame_size}x{a.frame_size}", "spp": a.frame_spp, "frames": a.frames,
                    "local_threaded_s": lf_s, "cluster_s": cf_s, "frames_per_s_cluster": a.frames / cf_s,
                    "frames_per_s_local": a.frames / lf_s, "overhead_pct": 100 * (cf_s - lf_s) / lf_s,
@@ -90,6 +103,9 @@ def main(argv=None):
     print(f"tiles : {n_tiles} of {a.tile}px at {a.size}², {a.spp} spp: local threaded {local_s:.2f} s "
           f"(tile by tile {local_tiles_s:.2f} s), cluster {cl_s:.2f} s = {t['tiles_per_s_cluster']:.2f} tiles/s; "
           f"overhead {t['overhead_pct']:+.1f}% ({t['overhead_per_tile_ms']:+.0f} ms/tile)")
+    print(f"        both keeping the BVH: local {kept_s:.2f} s, cluster {cl_s:.2f} s: overhead "
+          f"{t['overhead_bvh_kept_pct']:+.1f}%; a scene new to the workers: cluster {new_s:.2f} s, "
+          f"{t['overhead_new_scene_pct']:+.1f}% against the local render that builds its BVH")
     print(f"frames: {a.frames} of {a.frame_size}², {a.frame_spp} spp: local {lf_s:.2f} s, cluster {cf_s:.2f} s = "
           f"{f['frames_per_s_cluster']:.2f} frames/s; overhead {f['overhead_pct']:+.1f}% "
           f"({f['overhead_per_frame_ms']:+.0f} ms/frame)")
