@@ -84,6 +84,8 @@ def sidecar_path(path) -> str:
     return os.fspath(path) + ".crop.json"
 
 
+#: render settings whose PassSetup a process keeps for the scene it renders
+KEPT_SETUPS = 4
 #: this process's state of the scene it rendered last: ``scene key → {"scene": ..., "accel":
 #: {device: Accel}, "setups": {settings: PassSetup}}`` (one scene at a time)
 _worker_cache: dict = {}
@@ -120,6 +122,8 @@ def render_task(shared: dict, task):
         res = shared["render_pass"](scene, **kwargs, accel=state["accel"].get(device), crop=crop, setup=setup)
     state["accel"].setdefault(device, res.setup.accel)
     state["setups"][settings] = res.setup
+    while len(state["setups"]) > KEPT_SETUPS:   # the oldest settings' go first
+        state["setups"].pop(next(iter(state["setups"])))
     res.__dict__.pop("setup", None)   # not sent back
     res.stats["task_s"] = time.perf_counter() - t0
     return (frame, crop), res

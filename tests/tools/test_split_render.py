@@ -112,6 +112,21 @@ def test_tiles_on_a_local_cluster_are_bit_identical(engine, whole, tmp_path):
     assert r.stats["cluster"]["workers"] == 2 and r.stats["cluster"]["tasks"] == 6
 
 
+def test_a_scene_rendered_again_on_the_cluster_is_sent_once(engine, whole, monkeypatch):
+    sent = []
+    scatter = engine.client.scatter
+    monkeypatch.setattr(engine.client, "scatter", lambda *a, **k: sent.append(1) or scatter(*a, **k))
+    sc = raytrace.load_scene(shipped_scene("cornell_box.toml"))
+    sc = dataclasses.replace(sc, source=sc.source + "#again")   # a key of its own: no other test sent it
+    first = raytrace.render(sc, **SIZE, cluster=engine, tile=16)
+    again = raytrace.render(sc, **SIZE, cluster=engine, tile=16)
+    other = raytrace.render(sc, **{**SIZE, "spp": 1}, cluster=engine, tile=16)   # other settings, the same scene
+    assert len(sent) == 1
+    assert np.array_equal(first.image, whole) and np.array_equal(again.image, whole)
+    assert np.array_equal(other.image, raytrace.render(sc, **{**SIZE, "spp": 1}).image)
+    assert first.stats["build_s"] > 0 and other.stats["build_s"] == 0.0   # the workers' BVHs were kept
+
+
 def test_frames_on_a_local_cluster_equal_the_frames_here(engine, tmp_path):
     text = open(shipped_scene("spheres.toml")).read().replace("fov = 40\n", "fov = 40\nfps = 4\n", 1) + ANIM
     (tmp_path / "anim.toml").write_text(text)
