@@ -17,8 +17,8 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 import hashlib
+import os
 import pickle
 import time
 
@@ -152,7 +152,7 @@ def render_split(req, pass_kwargs: dict, render_pass, finish, *, crop=None, fram
     kwargs = {**pass_kwargs, "width": width, "height": height,
               "progress": progress and cluster is None and len(cams) * len(pieces) == 1}
     items = [(fi, p, cams[fi], kwargs) for fi in range(len(cams)) for p in pieces]
-    key = scene_key(scene)
+    key = scene_key(scene) if cluster is not None else "here"   # here the cache ends with the render
     shared = {"key": key, "scene": scene, "render_pass": render_pass}
     engine_info = None
     if cluster is None:
