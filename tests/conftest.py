@@ -90,4 +90,5 @@ def valid_gltf():
 
 def pytest_addoption(parser):
     parser.addoption("--fuzz-cases", type=int, default=500,
-                     help="cases of the scene fuzz test (tests/scene/test_fuzz.py)")
+                     help="cases of the scene fuzz test (tests/scene/test_fuzz.py); the CLI fuzz test "
+                          "(tests/tools/test_fuzz_cli.py) runs a third as many")

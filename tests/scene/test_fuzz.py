@@ -11,7 +11,8 @@ finite float, a 401-digit integer, a negative number, zero, a deeply nested arra
 with an index out of range, an empty or broken baked ``.npz``); or (one case in five) the scene's
 TOML text edited byte-wise (spans deleted, tokens such as ``nan``, a 401-digit number, 3,000 ``[``
 or a NUL inserted, lines repeated) and loaded as a file. Fixed seed; ``--fuzz-cases N``
-runs more (``pytest tests/scene/test_fuzz.py --fuzz-cases 5000``).
+runs more (``pytest tests/scene/test_fuzz.py --fuzz-cases 5000``). The command line's values,
+paths and interrupts are fuzzed in ``tests/tools/test_fuzz_cli.py``.
 """
 from __future__ import annotations
 
