@@ -9,7 +9,8 @@ Tiles: the default scene (cornell_box.toml) at SIZE², SPP spp, cut into TILE-pi
 the cluster started), so the figures are the steady state: tiles per second, the overhead in %
 of the threaded render's time, and the overhead per tile in ms; also against the threaded render
 given its BVH (as the workers keep theirs between renders of a scene), and the cluster's render of
-a scene its workers have not seen (sent, and its BVH built on each). Frames: FRAMES frames of
+a scene its workers have not seen (sent, and its BVH built on each); and the CPU seconds of each
+(this process and the workers: what the cluster adds when the cores are not shared). Frames: FRAMES frames of
 FRAME_SIZE², one task each, the same way. The cluster's start-up (seconds: worker processes,
 their imports and kernel loads) is reported apart. Both images are checked bit-identical.
 """
@@ -46,18 +47,28 @@ def main(argv=None):
     scene = raytrace.load_scene(shipped_scene("cornell_box.toml"))
     img = dict(width=a.size, height=a.size, spp=a.spp)
 
-    def best(fn):
+    def cpu(engine=None):
+        """CPU seconds so far of this process (its threads, and a LocalCluster's scheduler) and the
+        engine's worker processes."""
+        return time.process_time() + (sum(engine.client.run(time.process_time).values()) if engine else 0.0)
+
+    cpu_of = {}
+
+    def best(fn, engine=None, name=None):
         times, out = [], None
         for _ in range(a.repeat):
-            t0 = time.perf_counter()
+            c0, t0 = cpu(engine), time.perf_counter()
             out = fn()
-            times.append(time.perf_counter() - t0)
-        return min(times), out
+            times.append((time.perf_counter() - t0, cpu(engine) - c0))
+        wall, cpu_s = min(times)
+        if name:
+            cpu_of[name] = cpu_s   # of the fastest run
+        return wall, out
 
     raytrace.render(scene, width=32, height=32, spp=1, threads=a.workers)  # compile here
-    local_s, local = best(lambda: raytrace.render(scene, **img, threads=a.workers))
+    local_s, local = best(lambda: raytrace.render(scene, **img, threads=a.workers), name="local")
     bvh = Accel(scene, "cpu")   # the BVH kept, as the cluster's workers keep theirs between renders
-    kept_s, kept = best(lambda: raytrace.render(scene, **img, threads=a.workers, accel=bvh))
+    kept_s, kept = best(lambda: raytrace.render(scene, **img, threads=a.workers, accel=bvh), name="kept")
     local_tiles_s, tiled = best(lambda: raytrace.render(scene, **img, tile=a.tile, threads=a.workers))
     lf_s, _ = best(lambda: raytrace.render(scene, width=a.frame_size, height=a.frame_size, spp=a.frame_spp,
                                            frames=f"0:{a.frames}", threads=a.workers))
@@ -67,7 +78,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         raytrace.render(scene, width=32, height=32, spp=1, cluster=eng, tile=16)  # warm: workers load kernels
         warm_s = time.perf_counter() - t0
-        cl_s, cl = best(lambda: raytrace.render(scene, **img, cluster=eng, tile=a.tile))
+        cl_s, cl = best(lambda: raytrace.render(scene, **img, cluster=eng, tile=a.tile), eng, "cluster")
         # a scene the workers have not seen (another key, the same image): sent, BVH built on each
         fresh = iter(range(1000))
         new_s, _ = best(lambda: raytrace.render(dataclasses.replace(scene, source=f"{scene.source}#{next(fresh)}"),
@@ -90,7 +101,8 @@ def main(argv=None):
                   "overhead_pct": 100 * (cl_s - local_s) / local_s,
                   "overhead_per_tile_ms": 1000 * (cl_s - local_s) / n_tiles, "bit_identical": True,
                   "local_bvh_kept_s": kept_s, "overhead_bvh_kept_pct": 100 * (cl_s - kept_s) / kept_s,
-                  "cluster_new_scene_s": new_s, "overhead_new_scene_pct": 100 * (new_s - local_s) / local_s},
+                  "cluster_new_scene_s": new_s, "overhead_new_scene_pct": 100 * (new_s - local_s) / local_s,
+                  "cpu_s": cpu_of, "cpu_overhead_bvh_kept_pct": 100 * (cpu_of["cluster"] - cpu_of["kept"]) / cpu_of["kept"]},
         "frames": {"image": f"{a.frame_size}x{a.frame_size}", "spp": a.frame_spp, "frames": a.frames,
                    "local_threaded_s": lf_s, "cluster_s": cf_s, "frames_per_s_cluster": a.frames / cf_s,
                    "frames_per_s_local": a.frames / lf_s, "overhead_pct": 100 * (cf_s - lf_s) / lf_s,
@@ -106,6 +118,9 @@ def main(argv=None):
     print(f"        both keeping the BVH: local {kept_s:.2f} s, cluster {cl_s:.2f} s: overhead "
           f"{t['overhead_bvh_kept_pct']:+.1f}%; a scene new to the workers: cluster {new_s:.2f} s, "
           f"{t['overhead_new_scene_pct']:+.1f}% against the local render that builds its BVH")
+    print(f"        CPU seconds (all processes): local {cpu_of['local']:.2f}, with its BVH kept {cpu_of['kept']:.2f}, "
+          f"cluster {cpu_of['cluster']:.2f} ({t['cpu_overhead_bvh_kept_pct']:+.1f}%; on a busy machine the "
+          "wall-clock figures mostly measure the other jobs)")
     print(f"frames: {a.frames} of {a.frame_size}², {a.frame_spp} spp: local {lf_s:.2f} s, cluster {cf_s:.2f} s = "
           f"{f['frames_per_s_cluster']:.2f} frames/s; overhead {f['overhead_pct']:+.1f}% "
           f"({f['overhead_per_frame_ms']:+.0f} ms/frame)")
