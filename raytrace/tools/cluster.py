@@ -34,14 +34,24 @@ RETRIES = 2
 CONNECT_TIMEOUT_S = 5
 #: scenes an engine keeps on its workers between renders (``DaskEngine.map``'s ``key``)
 KEPT = 2
+#: Dask settings of a ``local`` cluster (its scheduler and workers): no statistical profiler (it
+#: samples every worker thread every 10 ms), a slower event-loop tick and memory and system
+#: monitors, no work stealing (the scheduler queues the tasks and hands each to the next free
+#: worker). Together they spent 0.10 CPU seconds a second, idle, of a LocalCluster of 2 workers and
+#: its client, 5 % of a 2-core machine; with these 0.02.
+QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "500ms",
+         "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s",
+         "distributed.scheduler.work-stealing": False}
 
 
 def _distributed():
+    """The modules distributed and dask.config (a ValueError without the extra)."""
     try:
+        import dask.config
         import distributed
     except ImportError:
         raise ValueError("--cluster needs Dask: pip install 'warplight[cluster]' (dask[distributed])") from None
-    return distributed
+    return distributed, dask.config
 
 
 def parse_spec(spec: str) -> tuple[str, object]:
@@ -64,13 +74,14 @@ class DaskEngine:
 
     def __init__(self, spec: str, workers: int | None = None):
         kind, arg = parse_spec(spec)
-        d = _distributed()
+        d, config = _distributed()
         self.spec, self.cluster, self._kept = spec, None, {}
         if kind == "local":
             n = arg or workers or max(1, len(os.sched_getaffinity(0)))
-            self.cluster = d.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                          silence_logs=40)  # logging.ERROR
-            self.client = d.Client(self.cluster)
+            with config.set(QUIET):
+                self.cluster = d.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                              dashboard_address=":0", silence_logs=40)  # logging.ERROR
+                self.client = d.Client(self.cluster)
         else:
             try:
                 self.client = d.Client(arg, timeout=f"{CONNECT_TIMEOUT_S}s")
