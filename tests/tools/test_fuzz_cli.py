@@ -200,8 +200,8 @@ def interrupted(main, argv, delay: float):
     previous = signal.signal(signal.SIGINT, on_sigint)
     timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
-    timer.start()
     try:
+        timer.start()   # within the try: a SIGINT at once must not reach pytest
         rc = main(argv)
     except KeyboardInterrupt:
         rc = "escaped"
@@ -245,14 +245,14 @@ def test_ctrl_c_at_random_moments(tmp_path, capsys, command, report):
         now = {name: (tmp_path / name).read_bytes() for name in names}
         assert sorted(os.listdir(tmp_path)) == names, f"a temporary or partial file after SIGINT at {delay:.2f} s"
         fresh = all(now[n] != previous[n] for n in names)
+        # "escaped": the signal came just before or after main's guard (a window of a few bytecodes)
+        assert rc in (130, 0, "escaped"), (rc, err)
         if rc == 130:
             assert err == "interrupted\n", err
-            # the renames hold Ctrl-C back: a SIGINT during them is taken once all are done
-            assert now == previous or fresh, f"SIGINT at {delay:.2f} s changed some outputs"
             assert took < delay + 2.0, f"SIGINT at {delay:.2f} s stopped the run only after {took:.2f} s"
-        else:
-            assert rc in (0, "escaped"), (rc, err)   # finished before the signal, or it came on the way out
-            assert fresh, f"only some outputs new after SIGINT at {delay:.2f} s"
+        # every output as it was, or every one new (the renames hold Ctrl-C back until all are done)
+        assert now == previous or fresh, f"SIGINT at {delay:.2f} s changed only some outputs"
+        assert rc != 0 or fresh
         outcomes.append(rc)
     report(f"Ctrl-C {command}: {len(outcomes)} runs of {duration:.2f} s, SIGINT at random: "
            f"{outcomes.count(130)} interrupted (130), {len(outcomes) - outcomes.count(130)} finished first")
