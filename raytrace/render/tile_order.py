@@ -5,7 +5,8 @@ longest-first rule of list scheduling). Only the order changes, never a pixel.
 A piece's estimate is its pixel count, plus, for each mirror or glass object, the pixels of the
 piece inside the object's bounding box as the camera sees it, times the extra rays such a pixel
 starts. On the default scene at 512², 16 spp in 16 tiles, the two tiles over the glass sphere
-trace half of all rays; in row order they come last and one worker ran alone for the last one.
+take half of the time (a third of the rays); in row order they came last and one worker ran alone
+for the last one.
 """
 from __future__ import annotations
 
