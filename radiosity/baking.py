@@ -12,7 +12,6 @@ import sys
 from dataclasses import replace
 
 from raytrace import limits
-from raytrace.limits import FLOAT32_MAX, MAX_INTEGER
 from raytrace.parallel import using_threads
 from raytrace.render.film import OutputBatch, check_output_paths, write_json, written_path
 from raytrace.render.host import check_device, check_image_paths, check_settings
@@ -141,7 +140,8 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         extras=_gltf_extras(st, tonemap))
     st["output"] = [str(w) for w in written]
     if preview:
-        res = render_image(preview_scene(scene, written_path(out)), width=preview_size, height=preview_size, spp=4, device=device,
+        shown = preview_scene(scene, written_path(out))   # the mesh as written, before the batch renames it
+        res = render_image(shown, width=preview_size, height=preview_size, spp=4, device=device,
                            seed=seed, progress=progress, out=preview, exposure=exposure)
         st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]
@@ -152,10 +152,10 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
 
 def _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error):
     """A ValueError, before any work, for a setting out of its range (the preview's image budget too)."""
-    check_setting("max_patch_area (--max-patch-area)", max_patch_area, 0.0, FLOAT32_MAX, lo_open=True)
+    check_setting("max_patch_area (--max-patch-area)", max_patch_area, 0.0, limits.FLOAT32_MAX, lo_open=True)
     check_setting("tol (--tol)", tol, 0.0, 1.0, lo_open=True)
     for name, v in (("samples", samples), ("max_iters", max_iters), ("preview_size", preview_size)):
-        check_setting(f"{name} (--{name.replace('_', '-')})", v, 1, MAX_INTEGER, integer=True)
+        check_setting(f"{name} (--{name.replace('_', '-')})", v, 1, limits.MAX_INTEGER, integer=True)
     check_settings(exposure=exposure, seed=seed, time_budget=time_budget, target_error=target_error)
     limits.check_memory(preview_size ** 2 * limits.BYTES_PER_PIXEL,
                         f"preview_size: {preview_size} × {preview_size} = {limits.count(preview_size ** 2)} pixels")
