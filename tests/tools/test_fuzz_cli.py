@@ -239,7 +239,7 @@ def test_ctrl_c_at_random_moments(tmp_path, capsys, command, report):
         for name in names:
             (tmp_path / name).write_bytes(f"previous {i} {name}".encode())
             previous[name] = (tmp_path / name).read_bytes()
-        delay = rng.uniform(0.0, 1.1 * duration)
+        delay = rng.uniform(0.0, 1.1 * duration) if i else 0.3 * duration   # the first surely within the run
         rc, took = interrupted(main, argv, delay)
         err = capsys.readouterr().err
         now = {name: (tmp_path / name).read_bytes() for name in names}
