@@ -13,12 +13,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from raytrace import limits
 from raytrace.parallel import using_threads
-from raytrace.render.film import write_json
-from raytrace.render.host import check_device, check_image_paths
+from raytrace.render.film import OutputBatch, check_output_paths, write_json, written_path
+from raytrace.render.host import check_device, check_image_paths, check_settings
 from raytrace.render.host import render as render_image
 from raytrace.scene.model import Scene
 from raytrace.scene.loading import load_scene
+from raytrace.scene.schema import check_setting
 
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
@@ -106,7 +108,7 @@ def bake(scene, out, max_patch_area: float | None = None, form_factors: str = "a
         ``exposure``, ``scene``, and ``preview`` and ``preview_s`` with a preview. An unconverged
         solve is still written (``converged`` False; ``radiosity bake`` exits 3).
     """
-    with using_threads(threads):
+    with using_threads(threads), OutputBatch():   # the bake, its .npz, the preview and the stats: all or none
         return _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_iters, matrix, exposure,
                      tonemap, preview, preview_size, quality, time_budget, target_error, stats, device, seed, progress,
                      cluster, camera, method, error, min_area, wireframe)
@@ -120,6 +122,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     out = os.fspath(out)
     if os.path.splitext(out)[1].lower() not in MESH_SUFFIXES:
         raise ValueError(f"{out}: the baked mesh must be .glb, .gltf or .ply")
+    _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error)
     check_image_paths(preview)
     if method not in METHODS:
         raise ValueError(f"--method {method!r}: use {' or '.join(METHODS)}")
@@ -134,6 +137,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
             raise ValueError(f"{', '.join(given)}: not settings of --method hierarchical")
     if wireframe and not (preview and preview.lower().endswith(".png")):
         raise ValueError("--wireframe draws over the preview: give --preview OUT.png too")
+    check_output_paths(out, os.path.splitext(out)[0] + ".npz", preview, stats)
     check_device(device)
     unit = getattr(scene, "unit", "m") or "m"  # "" (the scene does not say): metres
     gltf.metres_per_unit(unit)  # an unknown unit fails here, before the solve
@@ -179,7 +183,8 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         object_names=[o.name for o in scene.objects])
     st["output"] = [str(w) for w in written]
     if preview:
-        res = render_image(preview_scene(scene, out), width=preview_size, height=preview_size, spp=4, device=device,
+        shown = preview_scene(scene, written_path(out))   # the mesh as written, before the batch renames it
+        res = render_image(shown, width=preview_size, height=preview_size, spp=4, device=device,
                            seed=seed, progress=progress, out=preview, exposure=exposure)
         st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]
@@ -204,6 +209,17 @@ def bake_mesh(scene: Scene, sol):
     part = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     w = part / np.maximum(pt.area[leaf], 1e-300) * weights[leaf]
     return vertex_bake.bake_vertices(tris, sol.radiance[leaf], groups[leaf], pt.normal[leaf], w)
+
+
+def _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error):
+    """A ValueError, before any work, for a setting out of its range (the preview's image budget too)."""
+    check_setting("max_patch_area (--max-patch-area)", max_patch_area, 0.0, limits.FLOAT32_MAX, lo_open=True)
+    check_setting("tol (--tol)", tol, 0.0, 1.0, lo_open=True)
+    for name, v in (("samples", samples), ("max_iters", max_iters), ("preview_size", preview_size)):
+        check_setting(f"{name} (--{name.replace('_', '-')})", v, 1, limits.MAX_INTEGER, integer=True)
+    check_settings(exposure=exposure, seed=seed, time_budget=time_budget, target_error=target_error)
+    limits.check_memory(preview_size ** 2 * limits.BYTES_PER_PIXEL,
+                        f"preview_size: {preview_size} × {preview_size} = {limits.count(preview_size ** 2)} pixels")
 
 
 def _gltf_extras(st: dict, tonemap: str) -> dict:
