@@ -240,7 +240,15 @@ def test_ctrl_c_at_start_is_one_line_status_130(tmp_path):
     """A real SIGINT from outside as soon as the interpreter has started (Python's own start-up,
     before any of our code, still ends in a traceback): it lands in the imports, or in the render
     after them on a fast machine."""
-    code = "import sys; print('started', flush=True); import warplight_entry; sys.exit(warplight_entry.raytrace())"
+    # 'started' is printed as the entry point begins importing the command, inside its guard: a
+    # signal sent before that lands in Python's or the wrapper's own lines, which no code can guard
+    code = ("import importlib, sys, warplight_entry\n"
+            "real = importlib.import_module\n"
+            "def started(name):\n"
+            "    print('started', flush=True)\n"
+            "    return real(name)\n"
+            "importlib.import_module = started\n"
+            "sys.exit(warplight_entry.raytrace())\n")
     p = subprocess.Popen([sys.executable, "-c", code, "render", "-o", str(tmp_path / "x.png")], cwd=ROOT,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
