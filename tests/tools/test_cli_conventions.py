@@ -190,7 +190,7 @@ def test_ctrl_c_is_one_line_status_130_and_no_partial_file(tmp_path):
     out = tmp_path / "box.png"
     out.write_bytes(b"the previous image")
     p = subprocess.Popen([sys.executable, "-m", "raytrace.tools.cli", "render", "scenes/cornell_box.toml",
-                          "--spp", "64", "-o", str(out)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+                          "--spp", "256", "-o", str(out)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
     try:
         first = p.stderr.readline()          # the first progress line: the render is under way
         if first.startswith("render: 100%"):
