@@ -8,7 +8,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from raytrace.accel.accel import trace
-from raytrace.render.film import atomic_write
+from raytrace.render.film import atomic_write, written_path
 
 #: the lines' colour (8-bit sRGB) and the share of an edge's distance a hit may fall short of it
 #: and still count as the edge itself (the surface the edge lies on)
@@ -67,7 +67,7 @@ def draw_wireframe(image_path: str, scene, corners: np.ndarray, size: int) -> in
     x, y, z = project(cam, edges.reshape(-1, 3), size, size)
     x, y, z = (v.reshape(-1, 2) for v in (x, y, z))
     seen &= (z > 0).all(axis=1)
-    img = Image.open(image_path).convert("RGB")
+    img = Image.open(written_path(image_path)).convert("RGB")   # within an OutputBatch: its staged file
     draw = ImageDraw.Draw(img)
     for (x0, x1), (y0, y1) in zip(x[seen], y[seen]):
         draw.line([(x0, y0), (x1, y1)], fill=COLOUR, width=1)

@@ -18,6 +18,10 @@ from raytrace.accel.intersect import Bvh
 
 from radiosity.ff_kernels import clipped_target, lambert_clipped, visible
 
+# No kernel here is differentiated: without the adjoint code the module compiles several times
+# faster on a user's first run (docs/performance.md, Start-up).
+wp.set_module_options({"enable_backward": False})
+
 
 @wp.kernel
 def link_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),

@@ -262,9 +262,9 @@ def finish_render(result: RenderResult, req: RenderRequest, out=None, hdr=None, 
     exposure = req.scene.render["exposure"] if exposure is None else float(exposure)
     s["scene"], s["output"], s["exposure"] = req.source, (os.fspath(out) if out else None), exposure
     if out:
-        save_image(out, result.image, exposure)
+        save_image(out, result.image, exposure, result.display_at(exposure))
     if hdr:
-        save_image(hdr, result.image, exposure)
+        save_image(hdr, result.image, exposure, result.display_at(exposure))
     if stats:
         write_json(stats, s)
     return result

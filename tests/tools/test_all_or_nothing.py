@@ -114,10 +114,10 @@ def _failing_png_writer(monkeypatch):
     """Make the next .png written fail at write time, as a full disk would."""
     real = film.save_image
 
-    def save_image(path, image, exposure=0.0):
+    def save_image(path, image, exposure=0.0, display=None):
         if os.fspath(path).endswith(".png"):
             raise OSError(28, "No space left on device")
-        real(path, image, exposure)
+        real(path, image, exposure, display)
     monkeypatch.setattr(host, "save_image", save_image)
 
 
