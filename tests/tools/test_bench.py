@@ -1,17 +1,54 @@
 """The benchmark commands run and write their figures (no timing is asserted)."""
 import json
 
+import numpy as np
+import pytest
+
 from radiosity.tools.cli import main as radiosity_main
+from raytrace.tools import bench
 from raytrace.tools.cli import main as raytrace_main
+from raytrace.tools.embree_ref import EmbreeReference
 
 
 def test_raytrace_bench_writes_ratios(tmp_path, capsys):
     out = tmp_path / "b.json"
-    assert raytrace_main(["bench", "--rays", "2000", "--repeat", "1", "--json", str(out)]) == 0
-    res = json.loads(out.read_text())["results"]
-    assert {r["mesh"] for r in res} == {"sphere_torus_100k", "cornell_box"}
-    assert all(r["closest_ratio"] > 0 and r["anyhit_ratio"] > 0 for r in res)
-    assert "ours/Embree" in capsys.readouterr().out
+    # the 1.3M-triangle mesh is left out: its build alone takes seconds
+    assert raytrace_main(["bench", "--rays", "2000", "--repeat", "1", "--threads", "2", "--mesh", "sphere_torus_100k",
+                          "--mesh", "cornell_box", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    res = doc["results"]
+    assert [(r["mesh"], r["rays"]) for r in res] == [(m, k) for m in ("sphere_torus_100k", "cornell_box")
+                                                     for k in ("camera", "random")]
+    assert doc["threads"] == 2 and all(r["embree_threads"] == 2 for r in res)
+    for r in res:
+        for q in ("closest", "anyhit"):
+            ours, one, many = r[f"ours_{q}_mrays"], r[f"embree_{q}_mrays"], r[f"embree_threads_{q}_mrays"]
+            assert 0 < ours < 1e4 and 0 < one < 1e4 and 0 < many < 1e4
+            assert r[f"{q}_ratio"] == pytest.approx(ours / one)
+            assert r[f"{q}_ratio_same_threads"] == pytest.approx(ours / many)
+            assert r[f"embree_{q}_thread_scaling"] == pytest.approx(many / one)
+    printed = capsys.readouterr().out
+    assert "ours/Embree " in printed and "ours/Embree×2 " in printed
+
+
+def test_bench_mesh_list_has_a_million_triangle_mesh():
+    assert bench.MESHES == ("sphere_torus_100k", "cornell_box", "bumpy_sphere_1m")
+
+
+def test_embree_threads_cover_every_ray_in_order():
+    """Embree from several threads answers each ray as one call does, chunks in ray order."""
+    mesh = bench._sphere_torus()
+    emb = EmbreeReference(mesh.vertices[mesh.faces].astype(np.float32))
+    rng = np.random.default_rng(3)
+    o = (rng.random((1001, 3)) * 2 - 1).astype(np.float32)
+    d = rng.normal(size=(1001, 3))
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    one = emb.closest(o, d)
+    chunks = emb.run_threads(o, d, "INTERSECT", threads=3)
+    assert len(chunks) > 3  # several chunks per thread
+    assert np.array_equal(np.concatenate([c["primID"] for c in chunks]), one["triangle"])
+    hit = np.concatenate(emb.run_threads(o, d, "OCCLUDED", threads=3))
+    assert np.array_equal(hit != -1, one["triangle"] >= 0) and 0 < (one["triangle"] >= 0).sum() < 1001
 
 
 def test_radiosity_bench_writes_rows(tmp_path):
