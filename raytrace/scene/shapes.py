@@ -269,7 +269,7 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
         mesh = trimesh.load(path, force="mesh", process=False)
     except ImportError as e:  # trimesh falls back on optional decoders for files that are not UTF-8
         t.fail(f"cannot read '{path}': not a readable {os.path.splitext(path)[1] or 'mesh'} file (trimesh needs "
-               f"the missing module '{e.name}' to go on with it)", "file")
+               f"the missing module '{e.name or str(e).rsplit(' ', 1)[-1].strip(chr(39))}' to go on with it)", "file")
     except Exception as e:  # trimesh raises many kinds; the user needs one line
         t.fail(f"cannot read '{path}': {type(e).__name__}: {e}".splitlines()[0], "file")
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
