@@ -11,7 +11,11 @@ time that setting took, and whether the 20,000-patch bake met its one-minute tar
 shipped classic box it also compares with the shipped path-traced reference (Mitsuba 3, 8192 spp):
 the bake alone, the split render (indirect light baked, direct light per pixel) and the
 final-gather render (``GATHER_RENDER``), emitter pixels left out, and whether either reached 1.3 %
-in 3.3 s (bake + render).
+in 3.3 s (bake + render); and for each bake alone the seconds that path tracer needs for the same
+error, from the shipped spp sweep (``radiosity.tools.reference.path_seconds_for``), with their ratio
+to the bake's seconds (above 1: the bake is sooner). Both are CPU seconds over the cores
+(``bake_cpu_s``; the sweep's ``seconds``): on an idle machine the wall seconds of work on every
+core, and comparable on a shared one, where wall seconds are not.
 """
 from __future__ import annotations
 
@@ -27,7 +31,7 @@ from radiosity import vertex_bake
 from radiosity.baking import bake_mesh, preview_scene
 from radiosity.hierarchy.solve import solve_hierarchical
 from radiosity.pipeline import diffuse_objects, solve
-from radiosity.tools.reference import emitter_free_pixels, path_reference
+from radiosity.tools.reference import emitter_free_pixels, path_reference, path_seconds_for, path_sweep
 from radiosity.two_pass import baked_scene
 from raytrace.render.film import write_json
 from raytrace.scene.model import shipped_scene, with_shadow_samples
@@ -96,6 +100,30 @@ def _against_path(scene, sol, ref, mask, device):
             "mean_ratio_gather": ratio(gathered)}
 
 
+def _cpu_s(c0):
+    """This process's CPU seconds since ``c0`` (``time.process_time``) over the cores: the wall
+    seconds on an idle machine of work that keeps every core busy, and what the path tracer's
+    sweep records, so that the two compare on a shared machine too."""
+    return (time.process_time() - c0) / (os.cpu_count() or 1)
+
+
+def _path_time(pr, bake_s, sweep):
+    """Add to ``pr`` (a row's ``path_reference``) the path tracer's spp and seconds for the bake
+    alone's error (None below the sweep's noise floor), their ratio to ``bake_s`` (the bake's CPU
+    seconds over the cores, as the sweep's are) and whether the sweep's fit was extrapolated;
+    returns the text for the row's line."""
+    need = path_seconds_for(pr["rel_rmse_bake"], sweep)
+    pr["path_tracer_spp"] = pr["path_tracer_s"] = pr["path_tracer_ratio"] = None
+    pr["path_tracer_extrapolated"] = None
+    if need is None:
+        return "path tracer: never (below the reference's noise)"
+    pr.update(path_tracer_spp=need["spp"], path_tracer_s=need["seconds"], path_tracer_ratio=need["seconds"] / bake_s,
+              path_tracer_extrapolated=need["extrapolated"])
+    return (f"path tracer for this error {need['seconds']:.2f} s ({need['spp']:.0f} spp"
+            f"{', extrapolated' if need['extrapolated'] else ''}), {pr['path_tracer_ratio']:.2f}× the bake's "
+            f"{bake_s:.2f} s (CPU seconds over the cores, both)")
+
+
 def _render_mesh(scene, sol, size, spp, device):
     """The bake alone as ``radiosity bake --preview`` draws it: the vertex-coloured mesh
     (:func:`radiosity.baking.bake_mesh`), Gouraud-interpolated radiance, from the scene's camera."""
@@ -106,7 +134,7 @@ def _render_mesh(scene, sol, size, spp, device):
         return raytrace.render(preview_scene(scene, path), width=size, height=size, spp=spp, device=device).image
 
 
-def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out):
+def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out, sweep=None):
     """Rows of hierarchical bakes (``--method hierarchical --error E``, its default samples): elements,
     links, time, the
     bake's relative RMSE against the reference bake and, with the path-traced reference, of the
@@ -114,16 +142,16 @@ def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out):
     rows = []
     objects = diffuse_objects(scene)
     for e in errors:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = solve_hierarchical(scene, error=e, device=device, objects=objects)
-        bake_s = time.perf_counter() - t0
+        bake_s, bake_cpu_s = time.perf_counter() - t0, _cpu_s(c0)
         s = sol.stats
         img = _render_mesh(scene, sol, ref_img.shape[0], 1, device)
         rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
         row = {"method": "hierarchical", "error": e, "elements": s["elements"], "links": s["links"],
                "levels": s["levels"], "refinements": s["refinements"], "link_mib": s["link_mib"],
                "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "bake_s": bake_s,
-               "rel_rmse_vs_reference": rmse}
+               "bake_cpu_s": bake_cpu_s, "rel_rmse_vs_reference": rmse}
         line = (f"hierarchical --error {e:g}: {s['elements']:>6} elements, {s['links']} links, {s['levels']} levels, "
                 f"{s['link_mib']:.1f} MiB of links: links {s['form_factor_s']:.2f} s, solve {s['solve_s']:.3f} s, "
                 f"bake {bake_s:.2f} s, rel. RMSE {rmse:.4f}")
@@ -132,6 +160,7 @@ def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out):
             row["path_reference"] = {"rel_rmse_bake": float(np.sqrt(np.mean((bake[mask] - path_ref[mask]) ** 2)
                                                                     / np.mean(path_ref[mask] ** 2)))}
             line += f"; against path tracing, bake alone {row['path_reference']['rel_rmse_bake']:.4f}"
+            line += "; " + _path_time(row["path_reference"], bake_cpu_s, sweep or path_sweep())
         rows.append(row)
         out(line)
     return rows
@@ -147,17 +176,21 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
     ref_s = time.perf_counter() - t0
     ref_img = _render_bake(scene, ref, size, device)
     out(f"reference: {ref.stats['patches']} patches, bake {ref_s:.2f} s")
-    path_ref = path_info = mask = None
+    path_ref = path_info = mask = sweep = None
     if scene_path is None:   # the shipped classic box: also against the shipped path-traced reference
         path_ref, path_info = path_reference()
+        sweep = path_sweep()
         mask = emitter_free_pixels(scene, path_ref.shape[0], device)
         out(f"path-traced reference: {path_info['made_by']}; {int(mask.sum())} of {mask.size} pixels "
             f"see no emitter; its own noise there {path_info['noise'].split('; ')[-1]}")
+        fe, ft = sweep["fit"]["error"], sweep["fit"]["seconds"]
+        out(f"its path tracer's spp sweep ({sweep['date']}, {sweep['cores']} cores): error² = {fe['noise']:.4f}² + "
+            f"{fe['c']:.3f}/spp, seconds = {ft['s0']:.3f} + {ft['s1']:.4f}·spp")
     rows = []
     for a in areas:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = solve(scene, max_patch_area=a, device=device, matrix=matrix, samples=samples)
-        bake_s = time.perf_counter() - t0
+        bake_s, bake_cpu_s = time.perf_counter() - t0, _cpu_s(c0)
         t1 = time.perf_counter()
         img = _render_bake(scene, sol, size, device)
         render_s = time.perf_counter() - t1
@@ -176,7 +209,7 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
                "rows_per_s": n / s["form_factor_s"], "form_factors_nonzero": nonzero,
                "visibility_rays_per_s": traced * s["samples"] / s["form_factor_s"],
                "form_factor_mib": s["form_factor_mib"], "dense_matrix_mib": n * n * 8 / 2 ** 20,
-               "rel_rmse_vs_reference": rmse}
+               "bake_cpu_s": bake_cpu_s, "rel_rmse_vs_reference": rmse}
         if path_ref is not None:
             row["path_reference"] = _against_path(scene, sol, path_ref, mask, device)
         rows.append(row)
@@ -191,8 +224,9 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
             out(f"        against path tracing (no emitter pixels): bake alone {pr['rel_rmse_bake']:.4f}, "
                 f"split (direct per pixel) {pr['rel_rmse_split']:.4f} in {bake_s + pr['split_render_s']:.2f} s "
                 f"(mean ours/reference {pr['mean_ratio_split']:.3f}), final gather {pr['rel_rmse_gather']:.4f} in "
-                f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f})")
-    hier = hierarchical_rows(scene, hierarchical or (), ref_img, path_ref, mask, device, out)
+                f"{bake_s + pr['gather_render_s']:.2f} s (mean {pr['mean_ratio_gather']:.3f}); "
+                + _path_time(pr, bake_cpu_s, sweep))
+    hier = hierarchical_rows(scene, hierarchical or (), ref_img, path_ref, mask, device, out, sweep)
     big = [r for r in rows if r["patches"] >= TARGET_PATCHES]
     target = None
     if big:
@@ -202,7 +236,8 @@ def run(scene_path=None, areas=DEFAULT_AREAS, reference_area=300.0, size=128, de
             f"({'meets' if target['met'] else 'misses'} the {TARGET_S:g} s target for {TARGET_PATCHES} patches)")
     return {"machine": platform.machine(), "scene": scene.source, "reference_patches": ref.stats["patches"],
             "reference_bake_s": ref_s, "results": rows, "hierarchical": hier, "target_20k": target,
-            "path_reference": path_info, "target_rmse": _rmse_target(rows, out) if path_ref is not None else None}
+            "path_reference": path_info, "path_sweep": sweep and {k: sweep[k] for k in ("made_by", "date", "fit")},
+            "target_rmse": _rmse_target(rows, out) if path_ref is not None else None}
 
 
 def _rmse_target(rows, out):

@@ -1,6 +1,7 @@
 """The shipped path-traced reference of the classic Cornell box, and the pixels its error figures
 leave out: what ``radiosity bench``, ``radiosity study`` and ``raytrace study --knob gather``
-measure against."""
+measure against; and the sweep of the same path tracer's samples per pixel beside it, which turns an
+error into the seconds the path tracer needs for it."""
 from __future__ import annotations
 
 import json
@@ -16,6 +17,11 @@ PATH_REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__
                               "cornell_box_classic_path_96.npz")
 
 
+#: the path tracer of the reference at 1 … 2048 spp, its errors against the reference and its seconds,
+#: with the fits :func:`path_seconds_for` uses (``benchmarks/path_sweep.py`` made it)
+PATH_SWEEP = os.path.splitext(PATH_REFERENCE)[0] + "_sweep.json"
+
+
 def path_reference():
     """(radiance (96, 96, 3), metadata) of the shipped path-traced reference of the classic box."""
     path = PATH_REFERENCE
@@ -23,6 +29,28 @@ def path_reference():
         ref = z["radiance"].astype(np.float64)
     with open(os.path.splitext(path)[0] + ".json") as f:
         return ref, json.load(f)
+
+
+def path_sweep():
+    """The shipped spp sweep of the reference's path tracer (``PATH_SWEEP``, as a dict)."""
+    with open(PATH_SWEEP) as f:
+        return json.load(f)
+
+
+def path_seconds_for(rel_rmse, sweep=None):
+    """What the reference's path tracer needs to reach ``rel_rmse`` against the shipped reference
+    (no emitter pixels, 96 × 96): ``{"spp", "seconds", "extrapolated"}`` from the sweep's fits,
+    error² = noise² + c/spp and seconds = s0 + s1·spp; None where ``rel_rmse`` is at or below the
+    noise floor (the reference's own noise: no spp reaches it). ``extrapolated``: the spp lies
+    outside the swept range."""
+    sweep = sweep or path_sweep()
+    e, t = sweep["fit"]["error"], sweep["fit"]["seconds"]
+    excess = float(rel_rmse) ** 2 - e["noise"] ** 2
+    if excess <= 0:
+        return None
+    spp = e["c"] / excess
+    swept = [r["spp"] for r in sweep["sweep"]]
+    return {"spp": spp, "seconds": t["s0"] + t["s1"] * spp, "extrapolated": not min(swept) <= spp <= max(swept)}
 
 
 def emitter_free_pixels(scene, size, device=None):
