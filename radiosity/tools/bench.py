@@ -109,15 +109,18 @@ def _cpu_s(c0):
 
 def _path_time(pr, bake_s, sweep):
     """Add to ``pr`` (a row's ``path_reference``) the path tracer's spp and seconds for the bake
-    alone's error (None below the sweep's noise floor), their ratio to ``bake_s`` (the bake's CPU
-    seconds over the cores, as the sweep's are) and whether the sweep's fit was extrapolated;
-    returns the text for the row's line."""
+    alone's error (None below the sweep's noise floor, seconds on the sweep's machine), their ratio
+    to ``bake_s`` (the bake's CPU seconds over the cores, as the sweep's are; the ratio of the CPU
+    seconds themselves) and whether the sweep's fit was extrapolated; returns the text for the
+    row's line."""
     need = path_seconds_for(pr["rel_rmse_bake"], sweep)
     pr["path_tracer_spp"] = pr["path_tracer_s"] = pr["path_tracer_ratio"] = None
     pr["path_tracer_extrapolated"] = None
     if need is None:
         return "path tracer: never (below the reference's noise)"
-    pr.update(path_tracer_spp=need["spp"], path_tracer_s=need["seconds"], path_tracer_ratio=need["seconds"] / bake_s,
+    # CPU seconds against CPU seconds where this machine has other cores than the sweep's
+    ratio = need["seconds"] * sweep["cores"] / (bake_s * (os.cpu_count() or 1))
+    pr.update(path_tracer_spp=need["spp"], path_tracer_s=need["seconds"], path_tracer_ratio=ratio,
               path_tracer_extrapolated=need["extrapolated"])
     return (f"path tracer for this error {need['seconds']:.2f} s ({need['spp']:.0f} spp"
             f"{', extrapolated' if need['extrapolated'] else ''}), {pr['path_tracer_ratio']:.2f}× the bake's "

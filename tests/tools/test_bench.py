@@ -1,5 +1,6 @@
 """The benchmark commands run and write their figures (no timing is asserted)."""
 import json
+import os
 import re
 
 import numpy as np
@@ -33,7 +34,9 @@ def test_radiosity_bench_writes_rows(tmp_path):
     assert 0 < pr["rel_rmse_gather"] < pr["rel_rmse_split"] and pr["gather_render_s"] > 0
     assert res["path_reference"]["spp"] == 8192 and res["target_rmse"]["met"] is False
     # the path tracer's seconds for the bake alone's error, and their ratio to the bake's
-    assert pr["path_tracer_s"] > 0 and pr["path_tracer_ratio"] == pytest.approx(pr["path_tracer_s"] / row["bake_cpu_s"])
+    cpu = lambda s, cores: s * cores  # noqa: E731  (CPU seconds from CPU seconds over the cores)
+    assert pr["path_tracer_s"] > 0 and pr["path_tracer_ratio"] == pytest.approx(
+        cpu(pr["path_tracer_s"], path_sweep()["cores"]) / cpu(row["bake_cpu_s"], os.cpu_count()))
 
 
 def test_radiosity_bench_clustered_rows(tmp_path):
