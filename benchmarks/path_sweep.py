@@ -97,7 +97,8 @@ def main(argv=None) -> int:
         row = {"spp": spp, "seconds": min(secs), "wall_s": min(walls), "rel_rmse": float(np.mean(errs)),
                "rel_rmse_each": errs}
         rows.append(row)
-        print(f"{spp:>6} spp: {row['seconds']:7.3f} s (wall {row['wall_s']:7.3f} s), rel. RMSE {row['rel_rmse']:.4f}", flush=True)
+        print(f"{spp:>6} spp: {row['seconds']:7.3f} s (wall {row['wall_s']:7.3f} s), "
+              f"rel. RMSE {row['rel_rmse']:.4f}", flush=True)
     f = fit(rows)
     print(f"fit: rel_rmse² = {f['error']['noise']:.4f}² + {f['error']['c']:.4g}/spp "
           f"(largest misfit {f['error']['largest_relative_misfit']:.1%}); "

@@ -61,12 +61,14 @@ def test_path_seconds_for_follows_the_shipped_sweep():
         assert need["spp"] == pytest.approx(row["spp"], rel=0.3)
         assert need["seconds"] == pytest.approx(row["seconds"], rel=0.3)
         assert need["extrapolated"] is False or row in (rows[0], rows[-1])
-    assert path_seconds_for(0.95, sweep)["extrapolated"] and path_seconds_for(rows[-1]["rel_rmse"] * 0.9, sweep)["extrapolated"]
+    assert path_seconds_for(0.95, sweep)["extrapolated"]
+    assert path_seconds_for(rows[-1]["rel_rmse"] * 0.9, sweep)["extrapolated"]
     noise = sweep["fit"]["error"]["noise"]
     # the noise floor the fit finds is the reference's own noise, as its 8 passes' spread gave it
     own = float(re.search(r"([0-9.]+) % without emitter", path_reference()[1]["noise"]).group(1)) / 100
     assert own == pytest.approx(noise, rel=0.25)
     e = 0.03
-    ratio = path_seconds_for(np.sqrt(noise ** 2 + (e ** 2 - noise ** 2) / 4), sweep)["spp"] / path_seconds_for(e, sweep)["spp"]
+    quarter = np.sqrt(noise ** 2 + (e ** 2 - noise ** 2) / 4)
+    ratio = path_seconds_for(quarter, sweep)["spp"] / path_seconds_for(e, sweep)["spp"]
     assert ratio == pytest.approx(4.0)
     assert path_seconds_for(noise, sweep) is None and path_seconds_for(noise / 2, sweep) is None
