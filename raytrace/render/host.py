@@ -34,6 +34,12 @@ from raytrace.scene.schema import check_setting
 from raytrace.limits import MAX_INTEGER
 
 
+#: The most camera samples one CPU launch takes (about half a second of a core on the default
+#: scene): a Ctrl-C ends the render once the running launches return, so at high spp the image is
+#: cut into more launches than ``16 × threads``. Results never depend on the cut.
+SAMPLES_PER_LAUNCH = 1 << 19
+
+
 @dataclass
 class RenderResult:
     image: np.ndarray                 # (height, width, 3) float32 linear radiance
@@ -309,7 +315,7 @@ def render_pass(scene, width: int | None = None, height: int | None = None, spp:
     display = wp.zeros(npix, dtype=wp.vec3, device=device)
     counts = wp.zeros((npix, len(RAY_KINDS)), dtype=wp.int32, device=device)
     on_cpu = not device.startswith("cuda")
-    chunk = chunk_size(npix, 16 * worker_count(), 64) if on_cpu else npix
+    chunk = chunk_size(npix, 16 * worker_count(), 64, max(64, SAMPLES_PER_LAUNCH // setup.spp)) if on_cpu else npix
     stacks = setup.stacks(chunk)
     s = setup
 
