@@ -47,9 +47,8 @@ class PixelSample:
 
 
 @wp.func
-def lattice_step(n: int) -> int:
-    """The step g, coprime with n and near n/φ, of the rank-1 lattice (i, i·g mod n)."""
-    p = wp.max(int(float(n) * 0.6180339887), 1)
+def first_coprime(p: int, n: int) -> int:
+    """The first integer ≥ p coprime with n (Euclid's gcd, p upwards)."""
     done = bool(False)
     while not done:
         a = p
@@ -63,6 +62,12 @@ def lattice_step(n: int) -> int:
         else:
             p += 1
     return p
+
+
+@wp.func
+def lattice_step(n: int) -> int:
+    """The step g, coprime with n and near n/φ, of the rank-1 lattice (i, i·g mod n)."""
+    return first_coprime(wp.max(int(float(n) * 0.6180339887), 1), n)
 
 
 @wp.func
@@ -90,19 +95,7 @@ def scramble_multiplier(n: int) -> int:
     """The first integer p ≥ n·433/1024 coprime with n (``GATHER_LIGHT_SCRAMBLE``)."""
     p = wp.max((n * wp.static(GATHER_LIGHT_SCRAMBLE[0]) + wp.static(GATHER_LIGHT_SCRAMBLE[1] - 1))
                / wp.static(GATHER_LIGHT_SCRAMBLE[1]), 1)
-    done = bool(False)
-    while not done:
-        a = p
-        b = n
-        while b != 0:
-            t = a % b
-            a = b
-            b = t
-        if a == 1:
-            done = True
-        else:
-            p += 1
-    return p
+    return first_coprime(p, n)
 
 
 @wp.func
