@@ -31,8 +31,8 @@ def _normalize(n: np.ndarray) -> np.ndarray:
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Unnormalised face normals (length 2 × area)."""
-    tri = vertices[faces]
-    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    p0, p1, p2 = (vertices[faces[:, k]] for k in range(3))
+    return np.cross(p1 - p0, p2 - p0)
 
 
 def unique_rows(a: np.ndarray):
@@ -51,56 +51,85 @@ def unique_rows(a: np.ndarray):
     return order[new], inverse
 
 
+def _slot_normals(vertices, faces, slot, n_slots):
+    """Area-weighted unit normals per slot (a (position, group) id per corner, (F·3,)), summed
+    face by face in corner order."""
+    fn = face_normals(vertices, faces)
+    k = np.tile(fn, (3, 1))                          # corner 0 of every face, then 1, then 2
+    s = slot.reshape(-1, 3).T.ravel()
+    acc = np.stack([np.bincount(s, k[:, c], n_slots) for c in range(3)], -1)
+    return _normalize(acc)
+
+
 def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     """(vertices, faces, unit normals, uvs) with one vertex per (position, group, UV) of the corners.
 
     ``corner_uv`` (F, 3, 2); ``groups`` (F,) int smoothing groups (default one group);
-    ``corner_normals`` (F, 3, 3), analytic normals, else area-weighted per position and group.
-    The faces keep their order and their corners' positions.
+    ``corner_normals`` (F, 3, 3), analytic normals (equal on corners of one position, group and
+    UV), else area-weighted per position and group. The faces keep their order and their corners'
+    positions; the vertices are ordered by (position, group, UV).
+
+    A (position, group) is one slot of a dense index; a slot whose corners all have one UV (all but
+    the few at seams and poles) is one vertex, and only the corners of the other slots are
+    de-duplicated (:func:`unique_rows`).
     """
     vertices = np.asarray(vertices, np.float64)
     faces = np.asarray(faces, np.int64)
     f = len(faces)
     groups = np.zeros(f, np.int64) if groups is None else np.asarray(groups, np.int64)
     vid = faces.ravel()
-    g = np.repeat(groups, 3)
-    vg = vid * (int(g.max()) + 1) + g          # one integer per (position, group)
-    if corner_normals is None:
-        _, inv_vg = np.unique(vg, return_inverse=True)
-        inv_vg = inv_vg.reshape(f, 3)
-        fn = face_normals(vertices, faces)
-        acc = np.zeros((int(inv_vg.max()) + 1, 3))
-        for k in range(3):
-            np.add.at(acc, inv_vg[:, k], fn)
-        cn = _normalize(acc)[inv_vg].reshape(-1, 3)
-    else:
-        cn = _normalize(np.asarray(corner_normals, np.float64).reshape(-1, 3))
+    n_groups = int(groups.max()) + 1
+    vg = vid * n_groups + np.repeat(groups, 3)       # one integer per (position, group)
+    n_slots = len(vertices) * n_groups
     uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
-    key = np.column_stack([vg, (uv + 0.0).view(np.int64)])
-    first, inv = unique_rows(key)
-    return vertices[vid[first]], inv.reshape(f, 3), cn[first], uv[first]
+    bits = (uv + 0.0).view(np.int64)                 # UVs compared bit for bit, −0 as +0
+    slot_bits = np.empty((n_slots, 2), np.int64)
+    slot_bits[vg] = bits                             # one of each slot's UVs
+    many = np.zeros(n_slots, bool)                   # slots whose corners have more than one UV
+    many[vg[np.any(bits != slot_bits[vg], axis=1)]] = True
+    count = np.zeros(n_slots, np.int64)
+    count[vg] = 1
+    split = np.flatnonzero(many[vg])                 # the corners of those slots
+    first, inv_split = unique_rows(np.column_stack([vg[split], bits[split]]))
+    split_slot = vg[split[first]]                    # ascending
+    count += np.bincount(split_slot, minlength=n_slots) - many
+    start = np.cumsum(count) - count                 # each slot's first vertex
+    rank = np.arange(len(first)) - np.searchsorted(split_slot, split_slot)
+    inv = start[vg]
+    inv[split] = (start[split_slot] + rank)[inv_split]
+    rep = np.empty(int(count.sum()), np.int64)       # a corner of each vertex
+    rep[inv] = np.arange(len(inv))
+    if corner_normals is None:
+        cn = _slot_normals(vertices, faces, vg, n_slots)[vg[rep]]
+    else:
+        cn = _normalize(np.asarray(corner_normals, np.float64).reshape(-1, 3)[rep])
+    return vertices[vid[rep]], inv.reshape(f, 3), cn, uv[rep]
 
 
 def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
     """Per-corner periodic coordinates ``u`` (F, 3) in [0, 1] made continuous across each face:
     where a face spans more than ½, its corners at u = 1 become 0 (a vertex on the meridian), or
     else its corners below ½ get + 1; pole corners (``poles`` (F, 3) bool) get the mean of the
-    face's other corners."""
+    face's other corners. Only the faces that span the meridian or touch a pole are rewritten."""
     u = np.array(u, np.float64)
-    poles = np.zeros(u.shape, bool) if poles is None else poles
-    real = np.where(poles, np.nan, u)
-    with np.errstate(invalid="ignore"):
-        span = np.nanmax(real, 1) - np.nanmin(real, 1)
-    wraps = (span > 0.5)[:, None] & ~poles
+    if poles is None:
+        span = u.max(1) - u.min(1)
+        poles = np.zeros(u.shape, bool)
+    else:   # the span of the face's other corners (−∞ where all three are poles)
+        span = np.where(poles, -np.inf, u).max(1) - np.where(poles, np.inf, u).min(1)
+    at = np.flatnonzero(span > 0.5)
+    w, p = u[at], poles[at]
+    wraps = ~p
     # a face whose high corners sit on the meridian at u = 1 takes them to 0; any other that spans
     # it takes its low corners to u + 1 (beyond 1 where the meridian cuts the face's inside)
-    high_on_seam = np.all(np.where(wraps & (u >= 0.5), u >= 1.0 - 1e-9, True), 1, keepdims=True)
-    u = np.where(wraps & high_on_seam & (u >= 0.5), u - 1.0,
-                 np.where(wraps & ~high_on_seam & (u < 0.5), u + 1.0, u))
-    if poles.any():
-        others = np.where(poles, 0.0, u)
-        n = np.maximum((~poles).sum(1, keepdims=True), 1)
-        u = np.where(poles, others.sum(1, keepdims=True) / n, u)
+    high_on_seam = np.all(np.where(wraps & (w >= 0.5), w >= 1.0 - 1e-9, True), 1, keepdims=True)
+    u[at] = np.where(wraps & high_on_seam & (w >= 0.5), w - 1.0,
+                     np.where(wraps & ~high_on_seam & (w < 0.5), w + 1.0, w))
+    at = np.flatnonzero(poles.any(1))
+    if len(at):
+        w, p = u[at], poles[at]
+        n = np.maximum((~p).sum(1, keepdims=True), 1)
+        u[at] = np.where(p, np.where(p, 0.0, w).sum(1, keepdims=True) / n, w)
     return u
 
 
@@ -111,10 +140,10 @@ def _longitude(p: np.ndarray) -> np.ndarray:
 def spherical(vertices, faces, groups=None):
     """Longitude/latitude UVs of a sphere about the origin (poles on ±z, v = 1 at +z), seam and
     poles split."""
-    d = _normalize(vertices)[faces]                 # (F, 3, 3)
-    poles = np.abs(d[..., 2]) >= 1.0 - 1e-12
-    u = wrap_faces(_longitude(d), poles)
-    v = 1.0 - np.arccos(np.clip(d[..., 2], -1, 1)) / np.pi
+    d = _normalize(np.asarray(vertices, np.float64))
+    poles = (np.abs(d[:, 2]) >= 1.0 - 1e-12)[faces]
+    u = wrap_faces(_longitude(d)[faces], poles)
+    v = (1.0 - np.arccos(np.clip(d[:, 2], -1, 1)) / np.pi)[faces]
     return split_corners(vertices, faces, np.stack([u, v], -1), groups)
 
 
@@ -168,10 +197,9 @@ def torus(major: float, minor: float, major_sections: int, minor_sections: int):
     mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=major_sections,
                                   minor_sections=minor_sections)
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    p = v[f]
-    rho = np.linalg.norm(p[..., :2], axis=-1)
-    u = wrap_faces(_longitude(p))
-    w = wrap_faces(0.5 + np.arctan2(p[..., 2], rho - major) / (2 * np.pi))
+    rho = np.linalg.norm(v[:, :2], axis=-1)
+    u = wrap_faces(_longitude(v)[f])
+    w = wrap_faces((0.5 + np.arctan2(v[:, 2], rho - major) / (2 * np.pi))[f])
     return split_corners(v, f, np.stack([u, w], -1))
 
 
