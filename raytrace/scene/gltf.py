@@ -19,13 +19,14 @@ from PIL import Image
 
 from raytrace.scene import node_tree
 from raytrace.scene.gltf_data import Container
+from raytrace.scene.gltf_texture_transform import EXTENSION as TEXTURE_TRANSFORM, flipped_v
 from raytrace.scene.imported import DEFAULT_MATERIAL, DEFAULT_WIDTH, Imported, finish_standalone, make_mesh
 from raytrace.scene.schema import SceneError
 from raytrace.scene.textures import WRAP_CLAMP, WRAP_REPEAT, Texture
 
 #: extensions this reader maps (a file may require these)
 SUPPORTED = ("KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_transmission",
-             "KHR_materials_ior", "KHR_mesh_quantization")
+             "KHR_materials_ior", "KHR_mesh_quantization", TEXTURE_TRANSFORM)
 #: attributes read, or not needed (tangents are rebuilt from the UVs)
 ATTRIBUTES = {"POSITION", "NORMAL", "TEXCOORD_0", "TANGENT"}
 UNIT = "m"
@@ -52,11 +53,17 @@ class _Reader(Container):
     def texture(self, info: dict, where: str, srgb: bool) -> Texture:
         if not isinstance(info, dict) or "index" not in info:
             self.fail(where, "a texture reference needs an index")
-        if info.get("texCoord", 0) != 0:
+        ext = info.get("extensions", {})
+        tt = ext.get(TEXTURE_TRANSFORM, {})
+        tw = f"{where}.extensions.{TEXTURE_TRANSFORM}"
+        scale, rotation, offset = flipped_v(self.numbers(tt, "offset", 2, [0, 0], tw), float(
+            self.numbers(tt, "rotation", 0, 0.0, tw)), self.numbers(tt, "scale", 2, [1, 1], tw))
+        if tt.get("texCoord", info.get("texCoord", 0)) != 0:
             self.note("texCoord other than 0 (TEXCOORD_0 used)")
-        for e in info.get("extensions", {}):
-            self.note(e)
-        key = (info["index"], srgb)
+        for e in ext:
+            if e != TEXTURE_TRANSFORM:
+                self.note(e)
+        key = (info["index"], srgb, *scale, rotation, *offset)
         if key not in self.textures:
             tex = self.get("textures", info["index"], where)
             src = tex.get("source")
@@ -76,7 +83,7 @@ class _Reader(Container):
             if len(wraps) > 1:
                 self.note("different wrapS and wrapT (clamp used)")
             self.textures[key] = Texture(lin[::-1].copy(), WRAP_CLAMP if 33071 in wraps else WRAP_REPEAT,
-                                         sampler.get("magFilter") == 9728, np.ones(2), img.get("name", iw))
+                                         sampler.get("magFilter") == 9728, scale, img.get("name", iw), offset, rotation)
         return self.textures[key]
 
     def material(self, i: int) -> dict:
@@ -270,11 +277,6 @@ class _Reader(Container):
             self.fail("meshes", "the file has no triangles")
         chosen, render = self.pick(imp.cameras, camera)
         imp.nodes = node_tree.from_gltf(doc, roots, worlds, obj_nodes, cam_nodes[self.picked] if cam_nodes else None)
-        if chosen is not None and chosen.pop("_znear", 0.0) > 0:
-            near = min(float(np.min(np.linalg.norm(o["mesh"].vertices - chosen["position"], axis=1)))
-                       for o in data["objects"])
-            if near < self.znear:
-                self.note("camera znear (geometry nearer than it is drawn)")
         if standalone:
             finish_standalone(imp, chosen, render, "file")
         if self.unmapped:
@@ -312,7 +314,9 @@ class _Reader(Container):
             d.update(type="perspective", fov=math.degrees(float(self.numbers(p, "yfov", 0, None, f"{w}.perspective", 1e-6, math.pi - 1e-6))))
             if "aspectRatio" in p:
                 aspect = float(self.numbers(p, "aspectRatio", 0, None, f"{w}.perspective", 1e-6))
-            d["_znear"] = float(self.numbers(p, "znear", 0, 0.0, f"{w}.perspective", 0))
+            d["near"] = float(self.numbers(p, "znear", 0, 0.0, f"{w}.perspective", 0))
+            if "zfar" in p:
+                d["far"] = float(self.numbers(p, "zfar", 0, None, f"{w}.perspective", d["near"] + 1e-12))
         elif cam.get("type") == "orthographic":
             o = cam.get("orthographic", {})
             xmag = float(self.numbers(o, "xmag", 0, None, f"{w}.orthographic", 1e-12))
@@ -342,9 +346,6 @@ class _Reader(Container):
         else:
             self.fail("cameras", f"no camera named '{which}' (cameras: {', '.join(names)})")
         cam, self.picked = dict(cameras[k][1]), k
-        self.znear = cam.get("_znear", 0.0)
-        for _, c in cameras:
-            c.pop("_znear", None)
         aspect = cam.pop("_aspect", None)
         for _, c in cameras:
             c.pop("_aspect", None)

@@ -223,11 +223,11 @@ def test_punctual_lights_convert_photometric_units(tmp_path):
 
 def test_unmapped_extensions_are_named_in_one_warning(tmp_path, capsys):
     g = quad_file(tmp_path, material={"extensions": {"KHR_materials_clearcoat": {"clearcoatFactor": 1}}})
-    g.doc["extensionsUsed"] = ["KHR_materials_clearcoat", "KHR_texture_transform"]
+    g.doc["extensionsUsed"] = ["KHR_materials_clearcoat", "KHR_materials_sheen"]
     g.doc["animations"] = [{"channels": [], "samplers": []}]
     sc = load(g, tmp_path)
     line = next(w for w in sc.warnings if w.startswith("not mapped"))
-    for what in ("KHR_materials_clearcoat", "KHR_texture_transform", "animations"):
+    for what in ("KHR_materials_clearcoat", "KHR_materials_sheen", "animations"):
         assert what in line
     assert sum("not mapped" in x for x in capsys.readouterr().err.splitlines()) == 1
 
@@ -315,19 +315,16 @@ def test_sparse_and_normalized_accessors(tmp_path):
     assert not any(w.startswith("not mapped") for w in sc.warnings)   # the quantized file maps fully
 
 
-def test_sampler_wrap_and_znear(tmp_path):
+def test_sampler_wrap(tmp_path):
     g = Gltf()
     tex = g.image(np.full((2, 2, 3), 128))
     g.doc["samplers"] = [{"wrapS": 33071, "wrapT": 33071, "magFilter": 9728}]
     g.doc["textures"][tex]["sampler"] = 0
     mat = g.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": tex}}})
     g.node(mesh=g.mesh(QUAD_V, QUAD_F, uvs=QUAD_UV, material=mat))
-    g.add("cameras", {"type": "perspective", "perspective": {"yfov": 1.0, "znear": 10.0}})
-    g.node(camera=0, translation=[0, 0, 3])
     sc = load(g, tmp_path)
     t = sc.textures[sc.materials[0].kd_tex]
     assert t.wrap == 1 and t.nearest
-    assert "znear" in sc.warnings[0]
 
 
 def test_json_of_the_wrong_shape_is_one_line(tmp_path):
