@@ -30,9 +30,14 @@ def _normalize(n: np.ndarray) -> np.ndarray:
 
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Unnormalised face normals (length 2 × area)."""
-    p0, p1, p2 = (vertices[faces[:, k]] for k in range(3))
-    return np.cross(p1 - p0, p2 - p0)
+    """Unnormalised face normals (length 2 × area): (p1 − p0) × (p2 − p0), component by component
+    over contiguous columns (the products and differences of ``np.cross``, in less memory)."""
+    vertices, faces = np.asarray(vertices), np.asarray(faces)
+    x, y, z = (np.ascontiguousarray(vertices[:, c]) for c in range(3))
+    i, j, k = (np.ascontiguousarray(faces[:, c]) for c in range(3))
+    ax, ay, az = x[j] - x[i], y[j] - y[i], z[j] - z[i]
+    bx, by, bz = x[k] - x[i], y[k] - y[i], z[k] - z[i]
+    return np.column_stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def unique_rows(a: np.ndarray):
@@ -83,10 +88,11 @@ def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     n_slots = len(vertices) * n_groups
     uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
     bits = (uv + 0.0).view(np.int64)                 # UVs compared bit for bit, −0 as +0
-    slot_bits = np.empty((n_slots, 2), np.int64)
-    slot_bits[vg] = bits                             # one of each slot's UVs
+    pair = bits.view(np.complex128).ravel()          # (u, v) as one number: equal iff both bits are
+    slot_uv = np.empty(n_slots, np.complex128)
+    slot_uv[vg] = pair                               # one of each slot's UVs
     many = np.zeros(n_slots, bool)                   # slots whose corners have more than one UV
-    many[vg[np.any(bits != slot_bits[vg], axis=1)]] = True
+    many[vg[slot_uv[vg] != pair]] = True
     count = np.zeros(n_slots, np.int64)
     count[vg] = 1
     split = np.flatnonzero(many[vg])                 # the corners of those slots
@@ -113,10 +119,12 @@ def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
     face's other corners. Only the faces that span the meridian or touch a pole are rewritten."""
     u = np.array(u, np.float64)
     if poles is None:
-        span = u.max(1) - u.min(1)
+        hi = lo = u
         poles = np.zeros(u.shape, bool)
     else:   # the span of the face's other corners (−∞ where all three are poles)
-        span = np.where(poles, -np.inf, u).max(1) - np.where(poles, np.inf, u).min(1)
+        hi, lo = np.where(poles, -np.inf, u), np.where(poles, np.inf, u)
+    span = (np.maximum(np.maximum(hi[:, 0], hi[:, 1]), hi[:, 2])
+            - np.minimum(np.minimum(lo[:, 0], lo[:, 1]), lo[:, 2]))
     at = np.flatnonzero(span > 0.5)
     w, p = u[at], poles[at]
     wraps = ~p
@@ -125,7 +133,7 @@ def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
     high_on_seam = np.all(np.where(wraps & (w >= 0.5), w >= 1.0 - 1e-9, True), 1, keepdims=True)
     u[at] = np.where(wraps & high_on_seam & (w >= 0.5), w - 1.0,
                      np.where(wraps & ~high_on_seam & (w < 0.5), w + 1.0, w))
-    at = np.flatnonzero(poles.any(1))
+    at = np.flatnonzero(poles[:, 0] | poles[:, 1] | poles[:, 2])
     if len(at):
         w, p = u[at], poles[at]
         n = np.maximum((~p).sum(1, keepdims=True), 1)
