@@ -88,7 +88,7 @@ def split_corners(vertices, faces, corner_uv, groups=None, corner_normals=None):
     n_slots = len(vertices) * n_groups
     uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
     bits = (uv + 0.0).view(np.int64)                 # UVs compared bit for bit, −0 as +0
-    pair = bits.view(np.complex128).ravel()          # (u, v) as one number: equal iff both bits are
+    pair = bits.view(np.complex128).ravel()          # (u, v) as one number: finite, so equal iff the bits are
     slot_uv = np.empty(n_slots, np.complex128)
     slot_uv[vg] = pair                               # one of each slot's UVs
     many = np.zeros(n_slots, bool)                   # slots whose corners have more than one UV
