@@ -55,6 +55,8 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
+from raytrace.render.camera import camera_basis  # noqa: E402  (after the path is set)
+
 
 def import_mitsuba(variant: str = "scalar_rgb"):
     """Import Mitsuba 3 and select ``variant``; exit with one line if it is not installed."""
@@ -184,11 +186,7 @@ def diffuse_mask(scene, accel, width, height):
     surfaces (no mirror, glass or emitter), through our camera convention (``raytrace/render/camera.py``)."""
     import raytrace
     cam = scene.camera
-    f = cam.look_at - cam.position
-    f = f / np.linalg.norm(f)
-    r = np.cross(f, cam.up)
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
+    f, r, u = camera_basis(cam)
     th = math.tan(math.radians(cam.fov_deg) / 2)
     ok = np.ones((height, width), bool)
     diffuse = np.array([kind_is_diffuse(m) for m in scene.materials])

@@ -44,15 +44,21 @@ class CameraParams:
     crop_height: int
 
 
-def camera_params(cam, width: int, height: int, center: np.ndarray, crop=None) -> CameraParams:
-    """Build the kernel struct from a :class:`raytrace.scene.model.Camera` and the scene's centre;
-    ``crop`` (x0, y0, x1, y1), x1 and y1 exclusive, is the part of the image rendered (default: all)."""
-    x0, y0, x1, y1 = (0, 0, width, height) if crop is None else (int(c) for c in crop)
+def camera_basis(cam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(forward, right, up) unit vectors of a :class:`raytrace.scene.model.Camera`: the frame the
+    kernel's ``camera_ray`` spans the film in (host code that aims rays as the camera does uses it)."""
     f = cam.look_at - cam.position
     f = f / np.linalg.norm(f)
     r = np.cross(f, cam.up)
     r /= np.linalg.norm(r)
-    u = np.cross(r, f)
+    return f, r, np.cross(r, f)
+
+
+def camera_params(cam, width: int, height: int, center: np.ndarray, crop=None) -> CameraParams:
+    """Build the kernel struct from a :class:`raytrace.scene.model.Camera` and the scene's centre;
+    ``crop`` (x0, y0, x1, y1), x1 and y1 exclusive, is the part of the image rendered (default: all)."""
+    x0, y0, x1, y1 = (0, 0, width, height) if crop is None else (int(c) for c in crop)
+    f, r, u = camera_basis(cam)
     p = CameraParams()
     p.kind = CAMERA_PERSPECTIVE if cam.kind == "perspective" else CAMERA_ORTHOGRAPHIC
     p.origin = wp.vec3(*(cam.position - center).astype(np.float32))

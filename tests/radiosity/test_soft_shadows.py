@@ -16,6 +16,7 @@ import raytrace
 from radiosity.hierarchy.solve import solve_hierarchical
 from radiosity.tools.bench import REFERENCE_SPP, _render_mesh
 from radiosity.tools.reference import path_reference
+from raytrace.render.camera import camera_basis
 from raytrace.scene.model import shipped_scene
 
 #: the blocks' footprints on the floor (x, z), from scenes/cornell_box_classic.toml
@@ -29,11 +30,7 @@ def _floor_points(scene, size):
     """(size·SUB)² camera rays through a sub-pixel grid (raytrace/render/camera.py's convention):
     whether each hits the floor, and its hit point's (x, z)."""
     cam = scene.camera
-    f = cam.look_at - cam.position
-    f = f / np.linalg.norm(f)
-    r = np.cross(f, cam.up)
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
+    f, r, u = camera_basis(cam)
     h = np.tan(np.radians(cam.fov_deg) / 2)
     g = (np.arange(size * SUB) + 0.5) / SUB
     x, y = np.meshgrid(g, g)
