@@ -38,29 +38,34 @@ def _grid(n: int):
     return w, np.array(tris, np.int64)
 
 
-def subdivide(vertices, faces, normals, uvs, n: int):
-    """Every triangle cut into n²; vertices shared where they coincide in position, normal and UV."""
+def subdivide(vertices, faces, normals, uvs, n: int, colors=None):
+    """Every triangle cut into n²; vertices shared where they coincide in position, normal, UV and
+    colour. Returns (vertices, faces, normals, uvs, colors); ``colors`` (V, 3) per-vertex colours, or
+    None, are interpolated like the UVs."""
     if n <= 1:
-        return vertices, faces, normals, uvs
+        return vertices, faces, normals, uvs, colors
     w, tris = _grid(n)
-    attrs = np.concatenate([vertices, normals, uvs], 1)            # (V, 8)
-    corners = attrs[faces]                                         # (F, 3, 8)
+    attrs = np.concatenate([vertices, normals, uvs] + ([] if colors is None else [colors]), 1)   # (V, 8 or 11)
+    k = attrs.shape[1]
+    corners = attrs[faces]                                         # (F, 3, k)
     # w·corners with each weight an exact k/n and the terms summed in a fixed order: a point on an
     # edge gets the same bits from both triangles that share the edge
     pts = (w[None, :, 0, None] * corners[:, None, 0] + w[None, :, 1, None] * corners[:, None, 1]
            + w[None, :, 2, None] * corners[:, None, 2])
-    pts = pts.reshape(-1, 8)
+    pts = pts.reshape(-1, k)
     new_faces = (tris[None] + (np.arange(len(faces)) * len(w))[:, None, None]).reshape(-1, 3)
     first, inv = unique_rows(pts)
     uniq = pts[first]
     n_hat = uniq[:, 3:6] / np.maximum(np.linalg.norm(uniq[:, 3:6], axis=1, keepdims=True), 1e-300)
-    return uniq[:, :3], inv.reshape(-1)[new_faces], n_hat, uniq[:, 6:8]
+    return uniq[:, :3], inv.reshape(-1)[new_faces], n_hat, uniq[:, 6:8], None if colors is None else uniq[:, 8:]
 
 
-def displace(vertices, faces, normals, uvs, tex: Texture, scale: float, resolution: int):
-    """(vertices, faces, normals, uvs) of the displaced, re-normalled surface."""
-    v, f, n, uv = subdivide(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
-                            np.asarray(normals, np.float64), np.asarray(uvs, np.float64), int(resolution))
+def displace(vertices, faces, normals, uvs, tex: Texture, scale: float, resolution: int, colors=None):
+    """(vertices, faces, normals, uvs, colors) of the displaced, re-normalled surface (``colors``,
+    per-vertex, or None, interpolated over the subdivision)."""
+    v, f, n, uv, colors = subdivide(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
+                                    np.asarray(normals, np.float64), np.asarray(uvs, np.float64), int(resolution),
+                                    None if colors is None else np.asarray(colors, np.float64))
     h = sample(tex, uv)[:, 0]
     moved = v + (scale * h)[:, None] * n
     point = unique_rows(np.concatenate([v, n], 1))[1]
@@ -71,4 +76,4 @@ def displace(vertices, faces, normals, uvs, tex: Texture, scale: float, resoluti
     new_n = acc[point]
     length = np.linalg.norm(new_n, axis=1, keepdims=True)
     new_n = np.where(length > 0, new_n / np.where(length > 0, length, 1.0), n)
-    return moved, f, new_n, uv
+    return moved, f, new_n, uv, colors

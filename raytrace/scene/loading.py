@@ -313,8 +313,9 @@ def _unit(t: Table, k: str, required=False) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _displaced(t: Table, m: Material, kind: str, vertices, faces, normals, uvs, baked: bool):
-    """The object's geometry moved by its material's displacement map (raytrace.scene.displacement)."""
+def _displaced(t: Table, m: Material, kind: str, vertices, faces, normals, uvs, colors, baked: bool):
+    """The object's geometry (and per-vertex colours) moved by its material's displacement map
+    (raytrace.scene.displacement)."""
     if uvs is None:
         t.fail(f"material '{m.name}' has a displacement_texture but this {kind} has no texture coordinates",
                "material")
@@ -325,7 +326,7 @@ def _displaced(t: Table, m: Material, kind: str, vertices, faces, normals, uvs, 
                                    f"{len(faces)} triangles × {n}²", len(faces) * n * n)
     if msg:
         t.fail(msg.split(": ", 1)[1], "material")
-    return displacement.displace(vertices, faces, normals, uvs, m.displacement, m.displacement_scale, n)
+    return displacement.displace(vertices, faces, normals, uvs, m.displacement, m.displacement_scale, n, colors)
 
 
 def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_list: list) -> Object:
@@ -349,11 +350,8 @@ def _object(i: int, t: Table, materials: dict, base_dir: str | None, material_li
         vertices, faces, normals, uvs, colors = vertex_colors.split_faces(vertices, faces, normals, uvs, colors)
     emission = shapes.baked_radiance(t, base_dir, len(vertices)) if baked else None
     if material_list[materials[mat]].displacement is not None:
-        if colors is not None:
-            t.fail(f"material '{mat}' has a displacement_texture: an object with vertex colours cannot be "
-                   "displaced", "material")
-        vertices, faces, normals, uvs = _displaced(t, material_list[materials[mat]], kind, vertices, faces,
-                                                   normals, uvs, baked)
+        vertices, faces, normals, uvs, colors = _displaced(t, material_list[materials[mat]], kind, vertices, faces,
+                                                           normals, uvs, colors, baked)
     m = transforms.transform_matrix(t)
     lin = m[:3, :3]
     with np.errstate(all="ignore"):

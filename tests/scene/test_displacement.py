@@ -49,7 +49,7 @@ def test_displaced_plane_silhouette_matches_texture_times_scale(tmp_path):
 def test_subdivision_keeps_a_closed_mesh_closed():
     import trimesh
     v, f, n, uv = primitives.icosphere(1.0, 1)
-    v2, f2, n2, uv2 = displacement.subdivide(v, f, n, uv, 3)
+    v2, f2, n2, uv2, _ = displacement.subdivide(v, f, n, uv, 3)
     assert len(f2) == 9 * len(f)
     m = trimesh.Trimesh(v2, f2, process=False)
     m.merge_vertices(merge_tex=True, merge_norm=True)
@@ -81,3 +81,19 @@ def test_displacement_budget_is_checked_before_the_cut(monkeypatch):
     with pytest.raises(SceneError, match=r"objects\[0\]\.material: material 'm': displacement_resolution 4096: "
                                          r"7680 triangles × 4096² = 129 G triangles"):
         raytrace.load_scene(sc)
+
+
+def test_displacement_interpolates_vertex_colours(tmp_path):
+    """Per-vertex colours go through the subdivision as the UVs do: a colour linear in (x, y) on
+    the quad's corners is that linear function at every new vertex (the ramp moves only z)."""
+    sc = raytrace.load_scene(ramp_scene(tmp_path), base_dir=str(tmp_path))
+    v = np.array([[-1.0, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    n = np.tile([0.0, 0, 1], (4, 1))
+    uv = (v[:, :2] + 1) / 2
+    colour = lambda p: np.stack([(p[:, 0] + 1) / 2, (p[:, 1] + 1) / 4, np.full(len(p), 0.5)], 1)  # noqa: E731
+    m = sc.materials[0]
+    moved, f2, _, uv2, c2 = displacement.displace(v, f, n, uv, m.displacement, SCALE, 8, colour(v))
+    assert len(f2) == 2 * 64 and len(c2) == len(moved)
+    np.testing.assert_allclose(c2, colour(moved), atol=1e-12)
+    np.testing.assert_allclose(moved[:, 2], height(moved[:, 0]), atol=1e-12)
