@@ -103,8 +103,7 @@ def pass_settings(shared: RenderSettings, exposure_scale: float, cone_width: flo
     """A copy of a setup's settings with what one piece may change: the display exposure and the
     camera's ray cone (its field of view can change from frame to frame)."""
     st = RenderSettings()
-    for k in ("spp", "max_depth", "cutoff", "seed", "ambient", "background", "environment", "offset_scale", "gather",
-              "gather_near"):
+    for k in RenderSettings.vars:   # every field, so one added to the struct is never left unset
         setattr(st, k, getattr(shared, k))
     st.exposure_scale, st.cone_width, st.cone_spread = exposure_scale, cone_width, cone_spread
     return st
