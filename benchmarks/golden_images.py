@@ -5,8 +5,10 @@ A refactor that must not change results runs ``--record`` before and ``--check``
     python benchmarks/golden_images.py --record golden.json   # on the old code
     python benchmarks/golden_images.py --check golden.json    # on the new code; exit 1 on a change
 
-Images are hashed as the exact float32 bytes of the linear radiance, bakes as the float64 bytes of
-the patch radiosity, so "same" means bit for bit.
+Images are hashed as the exact float32 bytes of the linear radiance, bakes as the float32 bytes of
+the patch radiosity, so "same" means bit for bit in float32. The bake is rounded to float32 because
+its float64 last bits depend on the CPU's BLAS kernels (an Intel and an AMD machine differed there
+while every float32 image was identical).
 """
 from __future__ import annotations
 
@@ -48,7 +50,7 @@ def results() -> dict:
     out["render:cornell_box_classic+radiosity"] = _digest(
         _render(SCENES / "cornell_box_classic.toml", effects={"radiosity": True}, gather=4).astype(np.float32))
     sol = radiosity.solve(str(SCENES / "cornell_box_classic.toml"))
-    out["bake:cornell_box_classic"] = _digest(np.asarray(sol.radiance, np.float64))
+    out["bake:cornell_box_classic"] = _digest(np.asarray(sol.radiance, np.float64).astype(np.float32))
     return out
 
 
