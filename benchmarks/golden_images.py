@@ -7,7 +7,7 @@ A refactor that must not change results runs ``--record`` before and ``--check``
 
 Images are hashed as the exact float32 bytes of the linear radiance, bakes as the float32 bytes of
 the patch radiosity, so "same" means bit for bit in float32. The bake is rounded to float32 because
-its float64 last bits depend on the CPU's BLAS kernels (an Intel and an AMD machine differed there
+its float64 last bits depend on the machine (two CPUs gave different float64 bytes, each deterministically,
 while every float32 image was identical).
 """
 from __future__ import annotations
