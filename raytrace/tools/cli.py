@@ -9,7 +9,6 @@ import argparse
 import os
 import sys
 
-import radiosity
 import raytrace
 from raytrace.accel.accel import Accel
 from raytrace.render import effects
@@ -124,7 +123,11 @@ def _render(args) -> int:
     kw["out"] = args.out or (stem + ("_{:04d}" if args.frames is not None else "") + ".png")
     scene = raytrace.load_scene(path, camera=kw.pop("camera"))
     # radiosity.render is the layer above raytrace.render: the command picks it, the renderer cannot
-    render = radiosity.render if radiosity_requested(scene, kw["effects"]) else raytrace.render
+    # (and imports it only then: a plain render does not load the radiosity package)
+    render = raytrace.render
+    if radiosity_requested(scene, kw["effects"]):
+        import radiosity
+        render = radiosity.render
     s = render(scene, **kw).stats
     if not args.quiet:
         on = [k for k, v in s["effects"].items() if isinstance(v, dict) and v.get("on")]

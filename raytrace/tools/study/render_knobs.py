@@ -8,10 +8,7 @@ import time
 
 import numpy as np
 
-import radiosity
 import raytrace
-from radiosity.tools.reference import emitter_free_pixels, path_reference
-from radiosity.two_pass import GATHER_FF_SAMPLES, baked_scene, emitters_without_area_light
 from raytrace import numerics
 from raytrace.accel.accel import Accel
 from raytrace.fits import describe_fit, fit_linear, fit_power, fit_saturating, relative_rmse
@@ -243,6 +240,11 @@ def study_gather(scene=None, values=None, reference=None, width=None, height=Non
     """Final-gather rays per sample of the radiosity pass: one bake (default settings, as the
     radiosity pass makes it), rendered with each gather count; error against the shipped
     path-traced reference for the shipped classic box, else against many gather rays."""
+    # the radiosity layer, imported by this study alone: every raytrace command builds the study's
+    # parser from this module, and a plain render should not pay for loading radiosity
+    import radiosity
+    from radiosity.tools.reference import emitter_free_pixels, path_reference
+    from radiosity.two_pass import GATHER_FF_SAMPLES, baked_scene, emitters_without_area_light
     path = scene or shipped_scene(DEFAULT_SCENES["gather"])
     sc = raytrace.load_scene(path)
     if emitters_without_area_light(sc) or not any(x.kind == "area" for x in sc.lights):
