@@ -314,19 +314,24 @@ class _Reader(Container):
             d.update(type="perspective", fov=math.degrees(float(self.numbers(p, "yfov", 0, None, f"{w}.perspective", 1e-6, math.pi - 1e-6))))
             if "aspectRatio" in p:
                 aspect = float(self.numbers(p, "aspectRatio", 0, None, f"{w}.perspective", 1e-6))
-            d["near"] = float(self.numbers(p, "znear", 0, 0.0, f"{w}.perspective", 0))
-            if "zfar" in p:
-                d["far"] = float(self.numbers(p, "zfar", 0, None, f"{w}.perspective", d["near"] + 1e-12))
+            self.clip_depths(p, d, f"{w}.perspective")
         elif cam.get("type") == "orthographic":
             o = cam.get("orthographic", {})
             xmag = float(self.numbers(o, "xmag", 0, None, f"{w}.orthographic", 1e-12))
             ymag = float(self.numbers(o, "ymag", 0, None, f"{w}.orthographic", 1e-12))
             d.update(type="orthographic", view_height=2 * ymag)
             aspect = xmag / ymag
+            self.clip_depths(o, d, f"{w}.orthographic")
         else:
             self.fail(f"{w}.type", f"{cam.get('type')!r} is not perspective or orthographic")
         d["_aspect"] = aspect
         return str(cam.get("name") or f"camera{ci}"), d
+
+    def clip_depths(self, p: dict, d: dict, where: str):
+        """``znear``/``zfar`` of a camera's projection as its ``near``/``far`` (no zfar: none)."""
+        d["near"] = float(self.numbers(p, "znear", 0, 0.0, where, 0))
+        if "zfar" in p:
+            d["far"] = float(self.numbers(p, "zfar", 0, None, where, d["near"] + 1e-12))
 
     def pick(self, cameras: list, which):
         """The chosen camera dict (None: none in the file) and the render size its aspect gives."""

@@ -1,5 +1,5 @@
 """glTF mappings onto warplight's texture transform (KHR_texture_transform) and camera clip depths
-(perspective znear/zfar), checked on mapped values and rendered pixels."""
+(znear/zfar, perspective and orthographic), checked on mapped values and rendered pixels."""
 import math
 
 import numpy as np
@@ -80,9 +80,11 @@ def test_texture_transform_texcoord_is_warned(tmp_path):
 
 @pytest.mark.parametrize("clip, seen", [({"znear": 1.0, "zfar": 10.0}, True), ({"znear": 6.0}, False),
                                         ({"znear": 1.0, "zfar": 4.0}, False)])
-def test_perspective_znear_and_zfar_are_the_clip_depths(tmp_path, clip, seen):
+@pytest.mark.parametrize("kind, lens", [("perspective", {"yfov": 1.0, "aspectRatio": 1.0}),
+                                        ("orthographic", {"xmag": 1.0, "ymag": 1.0})])
+def test_znear_and_zfar_are_the_clip_depths(tmp_path, clip, seen, kind, lens):
     # the quad lies 5 in front of the camera: seen only between the clip depths
-    cam = {"type": "perspective", "perspective": {"yfov": 1.0, "aspectRatio": 1.0, **clip}}
+    cam = {"type": kind, kind: {**lens, **clip}}
     sc = raytrace.load_scene(textured_quad(camera=cam).write(tmp_path / "q.glb"))
     assert sc.camera.near == clip["znear"] and sc.camera.far == clip.get("zfar", math.inf)
     assert not any("znear" in w for w in sc.warnings)
