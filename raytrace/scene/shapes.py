@@ -266,7 +266,7 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     if t.boolean("baked", False) and path.lower().endswith((".glb", ".gltf")):
         return _baked_gltf(path)
     try:
-        mesh = trimesh.load(path, force="mesh", process=False)
+        mesh = _read_ply(path) if path.lower().endswith(".ply") else trimesh.load(path, force="mesh", process=False)
     except ImportError as e:  # trimesh falls back on optional decoders for files that are not UTF-8
         t.fail(f"cannot read '{path}': not a readable {os.path.splitext(path)[1] or 'mesh'} file (trimesh needs "
                f"the missing module '{e.name or str(e).rsplit(' ', 1)[-1].strip(chr(39))}' to go on with it)", "file")
@@ -275,6 +275,16 @@ def _load_mesh_file(t: Table, base_dir: str | None) -> trimesh.Trimesh:
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         t.fail(f"'{path}' holds no triangles", "file")
     return mesh
+
+
+def _read_ply(path: str) -> trimesh.Trimesh:
+    """A PLY file through trimesh's own parser, the mesh made here: ``trimesh.load`` copies a mesh
+    with face colours through scipy.sparse (their vertex colours), and scipy is no dependency."""
+    with open(path, "rb") as f:
+        kw = trimesh.exchange.ply.load_ply(f)
+    if kw.get("faces") is None:
+        kw["faces"] = np.zeros((0, 3), np.int64)
+    return trimesh.Trimesh(**kw, process=False)
 
 
 def _baked_gltf(path: str) -> trimesh.Trimesh:

@@ -4,7 +4,7 @@ Where they come from (docs/scene-format.md "Vertex colours"):
 
 * inline on a ``type = "mesh"`` object: ``colors`` (one linear [r, g, b] in [0, 1] per vertex) or
   ``face_colors`` (one per face);
-* a mesh file trimesh reads with colours (PLY, OBJ ``v x y z r g b``, ...) or an in-memory
+* a mesh file trimesh reads with colours (PLY vertex or face colours, OBJ ``v x y z r g b``, ...) or an in-memory
   ``trimesh.Trimesh`` with vertex or face colours: trimesh holds them as 8-bit sRGB, decoded to
   linear here;
 * the glTF and OBJ importers (:mod:`raytrace.scene.gltf`'s ``COLOR_0``, linear by the glTF spec;

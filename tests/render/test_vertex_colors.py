@@ -1,5 +1,7 @@
 """Per-vertex and per-face colours multiply k_d: inline keys, PLY and OBJ files, and the radiosity
 pass's patch reflectance."""
+import struct
+
 import numpy as np
 import pytest
 import trimesh
@@ -53,6 +55,33 @@ def test_ply_vertex_colours_are_srgb_decoded(tmp_path):
     obj = {"type": "mesh", "material": "m", "file": str(tmp_path / "t.ply")}
     expect = 0.8 * srgb_decode(np.array([255, 128, 0]) / 255.0)
     np.testing.assert_allclose(pixel(at((0.25, 0.25), obj)), expect, rtol=1e-5)
+
+
+QUAD_V = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+QUAD_F = [[0, 1, 2], [0, 2, 3]]
+FACE_RGB = [[255, 128, 0], [0, 64, 255]]
+
+
+def face_coloured_ply(encoding: str) -> bytes:
+    """The unit quad's two triangles, each with its own uchar red, green, blue (written here, not by trimesh)."""
+    head = (f"ply\nformat {encoding} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 2\nproperty list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\n"
+            "property uchar blue\nend_header\n").encode()
+    if encoding == "ascii":
+        return head + "".join(" ".join(map(str, v)) + "\n" for v in QUAD_V).encode() + "".join(
+            f"3 {' '.join(map(str, f))} {' '.join(map(str, c))}\n" for f, c in zip(QUAD_F, FACE_RGB)).encode()
+    body = b"".join(struct.pack("<3f", *v) for v in QUAD_V)
+    return head + body + b"".join(struct.pack("<B3i3B", 3, *f, *c) for f, c in zip(QUAD_F, FACE_RGB))
+
+
+@pytest.mark.parametrize("encoding", ["ascii", "binary_little_endian"])
+def test_ply_face_colours_are_flat_per_face_and_srgb_decoded(tmp_path, encoding):
+    # trimesh.load would need scipy for face colours; the PLY is read through trimesh's parser
+    (tmp_path / "q.ply").write_bytes(face_coloured_ply(encoding))
+    obj = {"type": "mesh", "material": "m", "file": str(tmp_path / "q.ply")}
+    expect = srgb_decode(np.array(FACE_RGB) / 255.0)
+    np.testing.assert_allclose(pixel(at((0.8, 0.2), obj, kd=1.0)), expect[0], rtol=1e-5)
+    np.testing.assert_allclose(pixel(at((0.2, 0.8), obj, kd=1.0)), expect[1], rtol=1e-5)
 
 
 def test_obj_vertex_colours(tmp_path):
