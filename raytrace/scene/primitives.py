@@ -8,6 +8,8 @@ final vertices: one per (position, group, UV), so that
   normal: smooth shading keeps their crease;
 - a face that crosses the wrap meridian of a periodic coordinate (u ≈ 0 → 1) gets its own copies
   of the vertices there, with u + 1 (the seam is split, no face interpolates across the texture);
+  where the meridian passes between a face's corners (icosphere, torus) the face is cut at u = 1
+  (:func:`cut_past_one`), so every u is in [0, 1];
 - a pole (a vertex where u is undefined) gets, per face, the mean u of the face's other corners.
 
 Vertex normals are area-weighted over the faces of one group at one position (or analytic where a
@@ -141,6 +143,75 @@ def wrap_faces(u: np.ndarray, poles: np.ndarray | None = None) -> np.ndarray:
     return u
 
 
+def cut_past_one(vertices, faces, corner_uv, corner_normals, groups, k: int = 0):
+    """Faces whose periodic coordinate ``k`` (continued past 1 by :func:`wrap_faces`) crosses 1 cut
+    along the line where it is 1 (a straight line: the coordinate is linear over the face), so that
+    every corner is in [0, 1]: the part beyond takes the coordinate − 1, a face wholly at or beyond
+    1 is moved down by 1. The texture reads as before; only the faces the meridian crosses are cut
+    (a triangle into a triangle and a quad, or into two where the meridian meets a corner), their
+    pieces appended in place of them. A point on an edge is one new position (shared by the faces
+    on both sides), its UV and normal interpolated along the edge. Returns (vertices, faces,
+    corner_uv, corner_normals, groups)."""
+    uv = np.array(corner_uv, np.float64)
+    c = uv[..., k]
+    beyond = c > 1.0
+    whole = beyond.any(1) & np.all(c >= 1.0, 1)
+    uv[whole, :, k] -= 1.0
+    cut = np.flatnonzero(beyond.any(1) & ~whole)
+    if not len(cut):
+        return vertices, faces, uv, corner_normals, groups
+    b = beyond[cut]
+    lone_beyond = b.sum(1) == 1
+    lone = np.where(lone_beyond, np.argmax(b, 1), np.argmin(b, 1))
+    rows = np.arange(len(cut))[:, None]
+    order = (lone[:, None] + np.arange(3)) % 3        # the lone corner L first, then P, Q (winding kept)
+    f, cc = faces[cut][rows, order], c[cut][rows, order]
+    cuv, cn = uv[cut][rows, order], np.asarray(corner_normals, np.float64)[cut][rows, order]
+    r = rows[:, 0]
+    ends, t_of, at_end = [], [], []
+    for j in (1, 2):                                  # X on edge L–P, Y on edge L–Q, from the lower vertex id
+        lo = np.where(f[:, 0] < f[:, j], 0, j)
+        hi = j - lo
+        ends.append(np.column_stack([f[r, lo], f[r, hi]]))
+        t = (1.0 - cc[r, lo]) / (cc[r, hi] - cc[r, lo])
+        t_of.append((t, lo, hi))
+        at_end.append(cc[:, j] == 1.0)               # the meridian meets corner j: no new point
+    key = np.concatenate(ends)
+    first, inv = unique_rows(key)
+    tt = np.concatenate([t for t, _, _ in t_of])[first][:, None]
+    a, e = vertices[key[first, 0]], vertices[key[first, 1]]
+    new_pos = a + tt * (e - a)
+    ids = len(vertices) + inv.reshape(2, -1)
+    pts_uv, pts_n = [], []
+    for j, (t, lo, hi) in zip((1, 2), t_of):
+        on = at_end[j - 1]
+        ids[j - 1][on] = f[on, j]
+        p_uv = cuv[r, lo] + t[:, None] * (cuv[r, hi] - cuv[r, lo])
+        p_uv[on] = cuv[on, j]
+        p_uv[:, k] = 1.0
+        pts_uv.append(p_uv)
+        p_n = _normalize(cn[r, lo] + t[:, None] * (cn[r, hi] - cn[r, lo]))
+        p_n[on] = cn[on, j]
+        pts_n.append(p_n)
+    (X, Y), (uX, uY), (nX, nY) = ids, pts_uv, pts_n
+    L, P, Q = f[:, 0], f[:, 1], f[:, 2]
+    tris = [np.column_stack([L, X, Y]), np.column_stack([X, P, Q]), np.column_stack([X, Q, Y])]
+    tuv = [np.stack([cuv[:, 0], uX, uY], 1), np.stack([uX, cuv[:, 1], cuv[:, 2]], 1), np.stack([uX, cuv[:, 2], uY], 1)]
+    tn = [np.stack([cn[:, 0], nX, nY], 1), np.stack([nX, cn[:, 1], cn[:, 2]], 1), np.stack([nX, cn[:, 2], nY], 1)]
+    keep = [np.ones(len(cut), bool), ~at_end[0], ~at_end[1]]
+    side = [lone_beyond, ~lone_beyond, ~lone_beyond]  # the pieces beyond 1 move down by 1
+    for q in range(3):
+        tuv[q][side[q], :, k] -= 1.0
+    rest = np.ones(len(faces), bool)
+    rest[cut] = False
+    g = np.asarray(groups)
+    return (np.concatenate([vertices, new_pos]),
+            np.concatenate([faces[rest]] + [tris[q][keep[q]] for q in range(3)]),
+            np.concatenate([uv[rest]] + [tuv[q][keep[q]] for q in range(3)]),
+            np.concatenate([np.asarray(corner_normals)[rest]] + [tn[q][keep[q]] for q in range(3)]),
+            np.concatenate([g[rest]] + [np.broadcast_to(g[cut], len(cut))[keep[q]] for q in range(3)]))
+
+
 def _longitude(p: np.ndarray) -> np.ndarray:
     return 0.5 + np.arctan2(p[..., 1], p[..., 0]) / (2 * np.pi)
 
@@ -152,7 +223,24 @@ def spherical(vertices, faces, groups=None):
     poles = (np.abs(d[:, 2]) >= 1.0 - 1e-12)[faces]
     u = wrap_faces(_longitude(d)[faces], poles)
     v = (1.0 - np.arccos(np.clip(d[:, 2], -1, 1)) / np.pi)[faces]
-    return split_corners(vertices, faces, np.stack([u, v], -1), groups)
+    return _split_within_one(vertices, faces, np.stack([u, v], -1), groups)
+
+
+def _split_within_one(vertices, faces, corner_uv, groups=None, corner_normals=None, periodic=(0,)):
+    """:func:`split_corners` after :func:`cut_past_one` of each periodic coordinate, the normals
+    (area-weighted over the uncut faces, unless given) carried onto the cut."""
+    if not any(np.any(corner_uv[..., k] > 1.0) for k in periodic):
+        return split_corners(vertices, faces, corner_uv, groups, corner_normals)
+    vertices, faces = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+    groups = np.zeros(len(faces), np.int64) if groups is None else np.asarray(groups, np.int64)
+    if corner_normals is None:
+        n_groups = int(groups.max()) + 1
+        slot = faces.ravel() * n_groups + np.repeat(groups, 3)
+        corner_normals = _slot_normals(vertices, faces, slot, len(vertices) * n_groups)[slot].reshape(-1, 3, 3)
+    for k in periodic:
+        vertices, faces, corner_uv, corner_normals, groups = cut_past_one(vertices, faces, corner_uv,
+                                                                          corner_normals, groups, k)
+    return split_corners(vertices, faces, corner_uv, groups, corner_normals)
 
 
 def uv_sphere(radius: float, rings: int, segments: int):
@@ -208,7 +296,7 @@ def torus(major: float, minor: float, major_sections: int, minor_sections: int):
     rho = np.linalg.norm(v[:, :2], axis=-1)
     u = wrap_faces(_longitude(v)[f])
     w = wrap_faces((0.5 + np.arctan2(v[:, 2], rho - major) / (2 * np.pi))[f])
-    return split_corners(v, f, np.stack([u, w], -1))
+    return _split_within_one(v, f, np.stack([u, w], -1), periodic=(0, 1))
 
 
 def planar_axes(normal: np.ndarray):

@@ -180,3 +180,40 @@ def test_the_gallery_scene_of_the_docs_loads():
                 "octahedron", "pyramid", "bezier_curve", "quad", "polygons"} == kinds
     displaced = next(o for o in sc.objects if o.name == "displaced")
     assert len(displaced.faces) == 2 * 64 * 64 and np.ptp(displaced.vertices[:, 1]) == pytest.approx(0.15)
+
+
+@pytest.mark.parametrize("make", [lambda: primitives.icosphere(1.0, 1), lambda: primitives.icosphere(1.0, 3),
+                                  lambda: primitives.torus(1.0, 0.3, 7, 5)])
+def test_seam_cut_keeps_uvs_in_zero_one(make):
+    # faces the meridian crosses inside (no vertex on it: an icosphere's, a torus of odd sections)
+    # are cut where u = 1: every corner in [0, 1], no face spanning the meridian, the surface unchanged
+    v, f, n, uv = make()
+    assert uv.min() >= 0.0 and uv.max() <= 1.0
+    assert np.ptp(uv[f][..., 0], axis=1).max() < 0.5
+    area = np.linalg.norm(primitives.face_normals(v, f), axis=1) / 2
+    assert area.min() > 0
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, pos = primitives.unique_rows(v)            # edges between positions, not vertices
+    _, count = np.unique(np.sort(pos[edges], axis=1), axis=0, return_counts=True)
+    assert np.all(count == 2)                     # closed, no T-junction where a face was cut
+    # u ∈ {0, 1} only near the meridian (the cut follows the interpolated u, not the exact longitude)
+    seam = ((uv[:, 0] == 0) | (uv[:, 0] == 1)) & (np.hypot(v[:, 0], v[:, 1]) > 1e-9)
+    lon = 0.5 + np.arctan2(v[seam, 1], v[seam, 0]) / (2 * np.pi)
+    assert seam.sum() >= 4 and np.all(np.minimum(lon, 1 - lon) < 0.03)
+
+
+def test_icosphere_seam_reads_a_clamped_texture_across_the_meridian(tmp_path):
+    # u < ⅛ blue, u > ⅞ green, red between, clamped; seen from −x, where the meridian runs down the
+    # middle: east of it (image right, y < 0) u is just above 0, west just below 1. A face running
+    # past u = 1 reads the clamped edge (green) on the east side
+    px = np.full((8, 64, 3), RED, np.uint8)
+    px[:, :8], px[:, 56:] = BLUE, GREEN
+    Image.fromarray(px).save(tmp_path / "edges.png")
+    sc = raytrace.load_scene(sphere_scene({"type": "icosphere", "subdivisions": 1}, {"kd_texture": "edges.png",
+                                          "texture_wrap": "clamp"}, position=(-5, 0, 0),
+                                          lights=[{"type": "directional", "direction": [1, 0, 0], "intensity": np.pi}]),
+                             base_dir=str(tmp_path))
+    img = raytrace.render(sc, width=64, height=64, spp=1).image
+    band = img[np.r_[7:13, 51:57]]                # 0.64 < |z| < 0.85: the faces (at subdivisions 1) the meridian cuts
+    west, east = band[:, 23:30].reshape(-1, 3), band[:, 34:41].reshape(-1, 3)
+    assert {dominant(c) for c in west} == {"green"} and {dominant(c) for c in east} == {"blue"}
