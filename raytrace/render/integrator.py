@@ -79,7 +79,7 @@ def make_render_kernel(effects: Effects):
     final_gather, push_secondary = stage.final_gather, stage.push_secondary
     REFLECT, REFRACT, JITTER = effects.reflection, effects.refraction, effects.supersampling
     BAKED, GATHER, CULL = effects.baked, effects.final_gather, effects.backface_culling
-    TEX = effects.textures
+    CONES = effects.textures or effects.bump   # rays carry their cones (mip-mapped lookups)
 
     def render_kernel(bvh: Bvh, mesh: Mesh, mats: Materials, tex: TextureTable, lights: Lights, cam: CameraParams,
                       st: RenderSettings, offset: int, stack: RayStack, image: wp.array(dtype=wp.vec3),
@@ -129,7 +129,7 @@ def make_render_kernel(effects: Effects):
             stack.weight[tid, 0] = wp.vec3(1.0)
             stack.depth[tid, 0] = 0
             stack.kind[tid, 0] = RAY_PRIMARY
-            if wp.static(TEX):
+            if wp.static(CONES):
                 stack.cone[tid, 0] = wp.vec2(st.cone_width, st.cone_spread)
             sp = int(1)
             radiance = wp.vec3(0.0)
@@ -141,7 +141,7 @@ def make_render_kernel(effects: Effects):
                 depth = stack.depth[tid, sp]
                 kind = stack.kind[tid, sp]
                 cone = wp.vec2(0.0)
-                if wp.static(TEX):
+                if wp.static(CONES):
                     cone = stack.cone[tid, sp]
                 t_max = float(wp.static(numerics.INF_DISTANCE))
                 if kind == RAY_PRIMARY:

@@ -113,6 +113,7 @@ def make_stages(effects) -> SimpleNamespace:
     SMOOTH, BAKED, AREA, GOURAUD = effects.smooth, effects.baked, effects.area_lights, effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
     VCOL, GLASS_SHADOWS = effects.vertex_colors, effects.shadows_through_glass
+    CONES = TEX or BUMP   # rays carry their cones for mip-mapped colour, height and normal maps
 
     def miss(st: RenderSettings, d: wp.vec3) -> wp.vec3:
         """Radiance along a ray that leaves the scene."""
@@ -148,13 +149,13 @@ def make_stages(effects) -> SimpleNamespace:
                     p_light = terminator_point(p, v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
                                                mesh.normals[f[2]], b0, h.u, h.v, ng)
         m = mesh.tri_material[h.tri]
+        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(BUMP):
             if mats.bump_tex[m] >= 0 or mats.normal_tex[m] >= 0:
-                ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng)
+                ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng, d, width)
         kd = mats.kd[m]
         ks = mats.ks[m]
         kr = mats.kr[m]
-        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(TEX):
             kd_t = mats.kd_tex[m]
             ks_t = mats.ks_tex[m]
@@ -320,7 +321,7 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_r
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFLECTION
-                if wp.static(TEX):
+                if wp.static(CONES):
                     stack.cone[tid, sp] = s.cone
                 sp += 1
         if wp.static(REFRACT):
@@ -330,7 +331,7 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_t
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFRACTION
-                if wp.static(TEX):
+                if wp.static(CONES):
                     stack.cone[tid, sp] = s.cone
                 sp += 1
         return sp

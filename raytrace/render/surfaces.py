@@ -7,7 +7,8 @@ from raytrace import numerics
 from raytrace.accel.intersect import Bvh, Hit, any_hit_where, closest_hit
 from raytrace.accel.mesh import Mesh
 from raytrace.render.shading import Materials
-from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_texture
+from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_footprint, uv_footprint
+from raytrace.scene.textures import FILTER_TRILINEAR
 
 
 @wp.func
@@ -109,10 +110,11 @@ def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: 
 
 @wp.func
 def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
-                  n: wp.vec3, ng: wp.vec3) -> wp.vec3:
+                  n: wp.vec3, ng: wp.vec3, d: wp.vec3, width: float) -> wp.vec3:
     """The shading normal perturbed by a height map (Blinn: n − s·(h_u·T + h_v·B)) or set from a
     tangent-space normal map (T·x + B·y + n·z with (x, y, z) = 2·texel − 1). T and B are the
-    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n."""
+    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n. A mip-mapped map (trilinear,
+    anisotropic) is read over the footprint of the ray d's cone of diameter ``width`` at the hit."""
     p0 = mesh.vertices[f[0]]
     p1 = mesh.vertices[f[1]]
     p2 = mesh.vertices[f[2]]
@@ -131,17 +133,21 @@ def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.
     tu = tu - wp.dot(tu, n) * n
     tv = tv - wp.dot(tv, n) * n
     uv = (1.0 - bu - bv) * t0 + bu * t1 + bv * t2
+    k = wp.max(mats.bump_tex[m], mats.normal_tex[m])
+    axis_a = wp.vec2(0.0)
+    axis_b = wp.vec2(0.0)
+    if tex.filter[k] >= wp.static(FILTER_TRILINEAR):
+        axis_a, axis_b = uv_footprint(p0, p1, p2, t0, t1, t2, d, ng, width)
     out = n
     if mats.bump_tex[m] >= 0:
-        gr = height_gradient(tex, mats.bump_tex[m], uv)
+        gr = height_gradient(tex, k, uv, axis_a, axis_b)
         s = mats.bump_scale[m]
         # ∂p/∂u has length |∂p/∂u|: the height gradient per unit length is h_u / |∂p/∂u|²·∂p/∂u
         lu = wp.max(wp.dot(tu, tu), 1.0e-30)
         lv = wp.max(wp.dot(tv, tv), 1.0e-30)
         out = n - s * (gr[0] / lu * tu + gr[1] / lv * tv)
     else:
-        k = mats.normal_tex[m]
-        c = sample_texture(tex, k, uv)
+        c = sample_footprint(tex, k, uv, axis_a, axis_b)
         x = 2.0 * c[0] - 1.0
         y = 2.0 * c[1] - 1.0
         z = 2.0 * c[2] - 1.0

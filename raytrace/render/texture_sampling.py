@@ -10,7 +10,8 @@ surface in an ellipse: half-axes W/2 across the ray's direction and W/(2|cos θ|
 (:func:`uv_footprint`), mapped to texture space by the triangle's UV Jacobian. Trilinear filtering
 reads the mip level of the ellipse's longer axis (log2 of its length in texels), blending two
 levels; anisotropic reads the level of its shorter axis at up to ``MAX_ANISOTROPY`` points spread
-along the longer one.
+along the longer one. Height and normal maps with these filters are read over the same footprint
+(:func:`height_gradient`: central differences of footprint-filtered heights).
 """
 from __future__ import annotations
 
@@ -73,19 +74,6 @@ def sample_texture(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec3:
     a = (1.0 - fx) * _texel(tt, k, x0, y0) + fx * _texel(tt, k, x0 + 1, y0)
     b = (1.0 - fx) * _texel(tt, k, x0, y0 + 1) + fx * _texel(tt, k, x0 + 1, y0 + 1)
     return (1.0 - fy) * a + fy * b
-
-
-@wp.func
-def height_gradient(tt: TextureTable, k: int, uv: wp.vec2) -> wp.vec2:
-    """(∂h/∂u, ∂h/∂v) of height map k (its red channel) by central differences of one texel."""
-    a = tt.uv_matrix[k]
-    w = float(tt.width[k])
-    h = float(tt.height[k])
-    du = 1.0 / wp.length(wp.vec2(a[0, 0] * w, a[1, 0] * h))   # a step in u that moves one texel
-    dv = 1.0 / wp.length(wp.vec2(a[0, 1] * w, a[1, 1] * h))
-    hu = sample_texture(tt, k, uv + wp.vec2(du, 0.0))[0] - sample_texture(tt, k, uv - wp.vec2(du, 0.0))[0]
-    hv = sample_texture(tt, k, uv + wp.vec2(0.0, dv))[0] - sample_texture(tt, k, uv - wp.vec2(0.0, dv))[0]
-    return wp.vec2(hu / (2.0 * du), hv / (2.0 * dv))
 
 
 @wp.func
@@ -162,6 +150,30 @@ def sample_footprint(tt: TextureTable, k: int, uv: wp.vec2, axis_a: wp.vec2, axi
         t = (2.0 * (float(i) + 0.5) / float(n) - 1.0)
         acc += _trilinear(tt, k, uv + t * axis, lod)
     return acc / float(n)
+
+
+@wp.func
+def height_gradient(tt: TextureTable, k: int, uv: wp.vec2, axis_a: wp.vec2, axis_b: wp.vec2) -> wp.vec2:
+    """(∂h/∂u, ∂h/∂v) of height map k (its red channel) by central differences: of one texel
+    (nearest, bilinear), or, mip-mapped, of the footprint (half-axes ``axis_a``, ``axis_b``) read
+    through :func:`sample_footprint` at steps of the level's texel, so bumps finer than the
+    footprint average out."""
+    a = tt.uv_matrix[k]
+    w = float(tt.width[k])
+    h = float(tt.height[k])
+    du = 1.0 / wp.length(wp.vec2(a[0, 0] * w, a[1, 0] * h))   # a step in u that moves one texel
+    dv = 1.0 / wp.length(wp.vec2(a[0, 1] * w, a[1, 1] * h))
+    if tt.filter[k] >= FILTER_TRILINEAR:
+        size = wp.vec2(w, h)
+        major = wp.max(wp.length(wp.cw_mul(a * axis_a, size)), wp.length(wp.cw_mul(a * axis_b, size)))
+        texel = wp.max(2.0 * major, 1.0)                       # the footprint's level, in texels of level 0
+        du = du * texel
+        dv = dv * texel
+    hu = sample_footprint(tt, k, uv + wp.vec2(du, 0.0), axis_a, axis_b)[0] - sample_footprint(
+        tt, k, uv - wp.vec2(du, 0.0), axis_a, axis_b)[0]
+    hv = sample_footprint(tt, k, uv + wp.vec2(0.0, dv), axis_a, axis_b)[0] - sample_footprint(
+        tt, k, uv - wp.vec2(0.0, dv), axis_a, axis_b)[0]
+    return wp.vec2(hu / (2.0 * du), hv / (2.0 * dv))
 
 
 @wp.func

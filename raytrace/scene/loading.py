@@ -251,7 +251,7 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
     disp = load_texture(t, "displacement_texture", base_dir, srgb=False) if t.has("displacement_texture") else None
     if t.has("texture_filter"):
         name = t.string("texture_filter", choices=tuple(FILTERS))
-        for key in ("kd_texture", "ks_texture", "kr_texture"):
+        for key in ("kd_texture", "ks_texture", "kr_texture", "bump_texture", "normal_texture"):
             if key in tex:
                 set_filter(textures[tex[key]], name)
     for key in ("texture_wrap", "texture_scale", "texture_offset", "texture_rotation", "checker_squares",

@@ -96,3 +96,43 @@ def test_the_cone_carries_on_through_a_mirror(checker):
     assert 0.005 < ref.var() < 0.1          # partly filtered: the level depends on the distance
     np.testing.assert_allclose(seen, ref, atol=2e-3)
     assert abs(render(near).var() - ref.var()) > 0.01   # the mirror-to-wall distance alone would not do
+
+
+@pytest.fixture(scope="module")
+def bumps(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bumps")
+    x = np.arange(64) * 2 * np.pi / 8                                  # 8 bumps of 8 texels across
+    h = 0.5 + 0.5 * np.outer(np.sin(x), np.sin(x))
+    Image.fromarray(np.round(255 * h).astype(np.uint8)).save(folder / "h.png")
+    return folder
+
+
+@pytest.mark.parametrize("key", ["bump_texture", "normal_texture"])
+def test_distant_bumps_average_out_when_mip_mapped(bumps, key, tmp_path):
+    # the floor lit at a slant, its normals perturbed by 0.1 × a height map of bumps (or the map
+    # read as normals): far away a pixel covers hundreds of bumps; read at one point (bilinear) each
+    # pixel shows a random slope, read over the footprint (trilinear) the slopes average out
+    if key == "normal_texture":
+        px = np.asarray(Image.open(bumps / "h.png"), np.float64) / 255
+        nx, ny = 0.4 * (px - 0.5), 0.4 * (px[::-1].T - 0.5)              # tilts of up to ±0.2
+        rgb = np.stack([0.5 + nx / 2, 0.5 + ny / 2, np.full_like(px, 1.0)], -1)
+        Image.fromarray(np.round(255 * rgb).astype(np.uint8)).save(tmp_path / "n.png")
+        folder = tmp_path
+    else:
+        folder = bumps
+    far, near = {}, {}
+    for f in ("bilinear", "trilinear"):
+        d = floor_scene(f)
+        d["ambient"] = 0.0
+        d["lights"] = [{"type": "directional", "direction": [1, -1, 0], "intensity": np.pi}]
+        d["materials"]["floor"] = {"kd": 0.8, key: "h.png" if key == "bump_texture" else "n.png",
+                                   "texture_scale": [50, 50], "texture_filter": f}
+        if key == "bump_texture":
+            d["materials"]["floor"]["bump_scale"] = 0.1
+        img = raytrace.render(raytrace.load_scene(d, base_dir=str(folder)), width=160, height=100, spp=1).image
+        far[f], near[f] = img[52:60, ..., 0], img[90:100, ..., 0]
+    flat = 0.8 * np.cos(np.pi / 4)                                     # an unbumped floor's value
+    assert far["bilinear"].var() > 0.001
+    assert far["trilinear"].var() < 0.1 * far["bilinear"].var()
+    assert abs(float(far["trilinear"].mean()) - flat) < 0.02
+    assert near["trilinear"].var() > 0.5 * near["bilinear"].var() > 0    # near bumps stay
