@@ -32,7 +32,8 @@ from raytrace.render.bake_lookup import baked_direct, baked_radiance
 from raytrace.render.lighting import direct_light, environment_lookup, gathered_light
 from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, scrambled_index, tangent_frame
 from raytrace.render.shading import Lights, Materials, fresnel_dielectric, reflect, refract
-from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
+from raytrace.render.surfaces import (bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point,
+                                      triangle_curvature)
 from raytrace.render.texture_sampling import TextureTable, sample_footprint, uv_footprint
 from raytrace.scene.textures import FILTER_TRILINEAR
 from raytrace.scene.model import BAKE_REFLECTED
@@ -92,6 +93,7 @@ class Surface:
     ks: wp.vec3
     kr: wp.vec3
     cone: wp.vec2       # the ray cone at the hit (width, spread angle): what secondary rays start with
+    curvature: float    # of the smooth surface along the footprint, convex towards the ray > 0 (flat: 0)
 
 
 _cache: dict[tuple, SimpleNamespace] = {}
@@ -138,12 +140,17 @@ def make_stages(effects) -> SimpleNamespace:
             ng = -ng  # ng now faces the incoming ray
         ns = ng
         p_light = p  # where shadow rays start
+        curvature = float(0.0)
         if wp.static(SMOOTH):
             if mesh.tri_shading[h.tri] == SHADE_PHONG:
                 b0 = 1.0 - h.u - h.v
                 nn = b0 * mesh.normals[f[0]] + h.u * mesh.normals[f[1]] + h.v * mesh.normals[f[2]]
+                if wp.static(CONES):
+                    curvature = triangle_curvature(v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
+                                                   mesh.normals[f[2]])
                 if wp.dot(nn, ng) < 0.0:
                     nn = -nn
+                    curvature = -curvature
                 if wp.length(nn) > 0.0 and wp.dot(nn, d) < 0.0:
                     ns = wp.normalize(nn)
                     p_light = terminator_point(p, v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
@@ -195,6 +202,7 @@ def make_stages(effects) -> SimpleNamespace:
         s.ks = ks
         s.kr = kr
         s.cone = wp.vec2(width, cone[1])
+        s.curvature = curvature
         return s
 
     def emitted(mesh: Mesh, mats: Materials, st: RenderSettings, s: Surface, h: Hit) -> wp.vec3:
@@ -321,8 +329,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_r
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFLECTION
-                if wp.static(CONES):
-                    stack.cone[tid, sp] = s.cone
+                if wp.static(CONES):   # a curved mirror turns the footprint's normals by κ·W: the rays by twice that
+                    stack.cone[tid, sp] = wp.vec2(s.cone[0], s.cone[1] + 2.0 * s.curvature * s.cone[0])
                 sp += 1
         if wp.static(REFRACT):
             if max3(w_t) > st.cutoff and wp.dot(t_dir, s.ng) < 0.0:
@@ -331,8 +339,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_t
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFRACTION
-                if wp.static(CONES):
-                    stack.cone[tid, sp] = s.cone
+                if wp.static(CONES):   # refracted rays turn by (η − 1) times the normals' turn
+                    stack.cone[tid, sp] = wp.vec2(s.cone[0], s.cone[1] + (eta - 1.0) * s.curvature * s.cone[0])
                 sp += 1
         return sp
 

@@ -164,6 +164,22 @@ def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.
 
 
 @wp.func
+def _edge_curvature(pa: wp.vec3, pb: wp.vec3, na: wp.vec3, nb: wp.vec3) -> float:
+    e = pb - pa
+    return wp.dot(nb - na, e) / wp.max(wp.dot(e, e), 1.0e-30)
+
+
+@wp.func
+def triangle_curvature(v0: wp.vec3, v1: wp.vec3, v2: wp.vec3, n0: wp.vec3, n1: wp.vec3, n2: wp.vec3) -> float:
+    """The normal curvature of the smooth surface the vertex normals describe, the mean over the
+    triangle's edges of Δn·e/|e|²: 1/R on a sphere of radius R with radial normals (convex on the
+    normals' side > 0, concave < 0, 0 where the normals agree). Ray cones spread by it at mirrors
+    and glass (Akenine-Möller et al.)."""
+    return (_edge_curvature(v0, v1, n0, n1) + _edge_curvature(v1, v2, n1, n2)
+            + _edge_curvature(v2, v0, n2, n0)) / 3.0
+
+
+@wp.func
 def terminator_point(p: wp.vec3, v0: wp.vec3, v1: wp.vec3, v2: wp.vec3, n0: wp.vec3, n1: wp.vec3, n2: wp.vec3,
                      b0: float, b1: float, b2: float, ng: wp.vec3) -> wp.vec3:
     """The shading point lifted onto the smooth surface the vertex normals describe (Hanika,

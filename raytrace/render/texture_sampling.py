@@ -4,8 +4,8 @@ trilinear (mip-mapped) or anisotropic sample.
 Trilinear and anisotropic lookups need the footprint of the ray at the hit: a ray cone (Akenine-Möller
 et al., *Texture level of detail strategies for real-time ray tracing*) starts at the camera with
 the width of a sample's share of a pixel and spreads by a fixed angle; at a hit of distance t its
-width is W = w + γ·t, and reflected and refracted rays carry on from there with the same spread
-(flat mirrors and glass are exact; curvature is ignored). The cone's circle of diameter W meets the
+width is W = w + γ·t, and reflected and refracted rays carry on from there, their spread turned
+by the surface's curvature κ (+2κ·W reflected, +(η − 1)κ·W refracted: ``stages.push_secondary``). The cone's circle of diameter W meets the
 surface in an ellipse: half-axes W/2 across the ray's direction and W/(2|cos θ|) along it
 (:func:`uv_footprint`), mapped to texture space by the triangle's UV Jacobian. Trilinear filtering
 reads the mip level of the ellipse's longer axis (log2 of its length in texels), blending two

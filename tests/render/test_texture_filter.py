@@ -136,3 +136,53 @@ def test_distant_bumps_average_out_when_mip_mapped(bumps, key, tmp_path):
     assert far["trilinear"].var() < 0.1 * far["bilinear"].var()
     assert abs(float(far["trilinear"].mean()) - flat) < 0.02
     assert near["trilinear"].var() > 0.5 * near["bilinear"].var() > 0    # near bumps stay
+
+
+@pytest.fixture(scope="module")
+def dot(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("dot")
+    px = np.zeros((256, 256, 3), np.uint8)
+    px[127:129, 127:129] = 255              # white on the 2 × 2 texels at the centre: level L reads 4^−L there
+    Image.fromarray(px).save(folder / "dot.png")
+    return folder
+
+
+def level_read(value: float) -> float:
+    """The mip level (fractional: trilinear) whose blend reads ``value`` at the dot's centre."""
+    lo = np.floor(-np.log(value) / np.log(4) + 1e-9)
+    return float(lo + (1 - value * 4 ** lo) / 0.75)
+
+
+@pytest.mark.parametrize("mirror, kind", [("sphere", "reflect"), ("flat", "reflect"), ("sphere", "refract")])
+def test_a_curved_mirror_or_lens_turns_the_cone(dot, mirror, kind):
+    # an orthographic pixel of width H looks down at the top of a mirror (z = 1); the reflected ray
+    # goes back up to a textured wall at distance D = 3.5 of size 128·H (the dot texture, 256
+    # texels): seen in a flat mirror the footprint there is H, level log2(H·256/(128·H)) = 1; in
+    # a convex mirror of radius R = 1 the cone spreads by 2·W/R, W = H, to H·(1 + 2D/R) = 8H: level 4.
+    # A glass ball (ior 1.5) seen through from below: the cone narrows by (1/1.5 − 1)·W/R where it
+    # enters and again by (1.5 − 1)·(−1/R)·W' where it leaves: the ball focuses
+    h, d_wall = 0.01, 3.5
+    wall = {"name": "wall", "type": "quad", "material": "wall", "size": [128 * h, 128 * h],
+            "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1 + d_wall]}]}
+    if mirror == "sphere":
+        obj = {"type": "uv_sphere", "rings": 32, "segments": 62, "smooth": True,
+               "transforms": [{"rotate": [1, 0, 0], "degrees": 90}]}
+    else:
+        obj = {"type": "quad", "size": [2, 2], "transforms": [{"translate": [0, 0, 1]}]}
+    glass = kind == "refract"
+    mats = {"wall": {"kd_texture": "dot.png", "texture_filter": "trilinear"},
+            "m": {"kd": 0.0, "kt": 1.0, "ior": 1.5} if glass else {"kd": 0.0, "kr": 1.0}}
+    cam = {"type": "orthographic", "position": [0, 0, -2] if glass else [0, 0, 2], "look_at": [0, 0, 0],
+           "up": [0, 1, 0], "view_height": h}
+    sc = raytrace.load_scene({"camera": cam, "ambient": 1.0, "materials": mats,
+                              "objects": [wall, dict(obj, name="mirror", material="m")]}, base_dir=str(dot))
+    value = float(raytrace.render(sc, width=1, height=1, spp=1, max_depth=3).image[0, 0, 0])
+    if glass:
+        value /= (1 - ((1.5 - 1) / (1.5 + 1)) ** 2) ** 2       # the two interfaces' Fresnel transmittance
+        # entering at the bottom, W = H: spread (1/1.5 − 1)·H/R; at the top, 2 further on, W' =
+        # H(1 − 2/3) = H/3, leaving (concave seen from inside): spread −H/3 + (1.5 − 1)(−1)(H/3) =
+        # −H/2; at the wall, 3.5 on: H/3 − 1.75·H, |·| = 1.417·H
+        w = abs(h / 3 - h / 2 * d_wall)
+    else:
+        w = h * (1 + 2 * d_wall) if mirror == "sphere" else h
+    assert level_read(value) == pytest.approx(np.log2(w * 256 / (128 * h)), abs=0.05)
