@@ -243,9 +243,28 @@ def _split_within_one(vertices, faces, corner_uv, groups=None, corner_normals=No
     return split_corners(vertices, faces, corner_uv, groups, corner_normals)
 
 
+def revolved(make, **kw):
+    """(vertices, faces) of trimesh's revolved shape ``make`` (``trimesh.creation.uv_sphere``,
+    ``cylinder``, ``cone``, ``torus``), made unprocessed and merged here as trimesh's processing
+    merges them (positions rounded to ``tol.merge``'s digits, equal ones one vertex, in the order of
+    first use), bit for bit, by one :func:`unique_rows` instead of trimesh's hashing and sorts."""
+    mesh = make(**kw, process=False)
+    v, f = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64)
+    used = np.zeros(len(v), bool)
+    used[f] = True
+    at = np.flatnonzero(used)
+    key = (v[at] * 10 ** trimesh.util.decimal_to_digits(trimesh.tol.merge)).round().astype(np.int64)
+    first, group = unique_rows(key)
+    by_use = np.argsort(first, kind="stable")         # the groups in the order of their first vertex
+    new_id = np.empty(len(first), np.int64)
+    new_id[by_use] = np.arange(len(first))
+    inverse = np.zeros(len(v), np.int64)
+    inverse[at] = new_id[group]
+    return v[at[first[by_use]]], inverse[f]
+
+
 def uv_sphere(radius: float, rings: int, segments: int):
-    mesh = trimesh.creation.uv_sphere(radius=radius, count=[rings, segments])
-    return spherical(mesh.vertices, mesh.faces)
+    return spherical(*revolved(trimesh.creation.uv_sphere, radius=radius, count=[rings, segments]))
 
 
 def icosphere(radius: float, subdivisions: int):
@@ -278,21 +297,20 @@ def _caps_and_side(vertices, faces, radius, z0, height, cone: bool):
 
 
 def cylinder(radius: float, height: float, sections: int):
-    mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=sections)
-    return _caps_and_side(np.asarray(mesh.vertices), np.asarray(mesh.faces), radius, -height / 2, height, False)
+    v, f = revolved(trimesh.creation.cylinder, radius=radius, height=height, sections=sections)
+    return _caps_and_side(v, f, radius, -height / 2, height, False)
 
 
 def cone(radius: float, height: float, sections: int):
-    mesh = trimesh.creation.cone(radius=radius, height=height, sections=sections)
-    return _caps_and_side(np.asarray(mesh.vertices), np.asarray(mesh.faces), radius, 0.0, height, True)
+    v, f = revolved(trimesh.creation.cone, radius=radius, height=height, sections=sections)
+    return _caps_and_side(v, f, radius, 0.0, height, True)
 
 
 def torus(major: float, minor: float, major_sections: int, minor_sections: int):
     """Parametric UVs: u the angle about z (east), v the angle about the tube (0.5 on the outer
     equator, increasing towards +z there)."""
-    mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=major_sections,
-                                  minor_sections=minor_sections)
-    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    v, f = revolved(trimesh.creation.torus, major_radius=major, minor_radius=minor, major_sections=major_sections,
+                    minor_sections=minor_sections)
     rho = np.linalg.norm(v[:, :2], axis=-1)
     u = wrap_faces(_longitude(v)[f])
     w = wrap_faces((0.5 + np.arctan2(v[:, 2], rho - major) / (2 * np.pi))[f])

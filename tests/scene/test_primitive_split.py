@@ -1,7 +1,9 @@
 """The split of primitive corners into vertices (``primitives.split_corners``) against the plain
-de-duplication of every corner's (position, group, UV) by ``primitives.unique_rows``."""
+de-duplication of every corner's (position, group, UV) by ``primitives.unique_rows``, and the merge of
+trimesh's revolved shapes (``primitives.revolved``) against trimesh's processing."""
 import numpy as np
 import pytest
+import trimesh
 
 from raytrace.scene import primitives
 
@@ -41,3 +43,16 @@ def test_primitives_have_one_vertex_per_corner_key(make):
     key = np.column_stack([v, n, uv])
     assert len(np.unique(key, axis=0)) == len(v)               # no two vertices alike
     assert len(np.unique(f)) == len(v)                         # every vertex used
+
+
+@pytest.mark.parametrize("make, kw", [
+    (trimesh.creation.uv_sphere, {"radius": 0.37, "count": [7, 9]}), (trimesh.creation.uv_sphere, {"count": [64, 128]}),
+    (trimesh.creation.cylinder, {"radius": 2.5, "height": 0.3, "sections": 7}),
+    (trimesh.creation.cone, {"radius": 1e-3, "height": 7.0, "sections": 1001}),
+    (trimesh.creation.torus, {"major_radius": 3.0, "minor_radius": 1.1, "major_sections": 7, "minor_sections": 5})])
+def test_revolved_shapes_are_trimeshs_processed_ones_bit_for_bit(make, kw):
+    # the merge of the unprocessed shape by unique_rows against trimesh's own processing
+    ref = make(**kw)
+    v, f = primitives.revolved(make, **kw)
+    assert v.tobytes() == np.asarray(ref.vertices, np.float64).tobytes()
+    np.testing.assert_array_equal(f, ref.faces)
