@@ -1,11 +1,11 @@
-"""The split of primitive corners into vertices (``primitives.split_corners``) against the plain
-de-duplication of every corner's (position, group, UV) by ``primitives.unique_rows``, and the merge of
+"""The split of primitive corners into vertices (``corners.split_corners``) against the plain
+de-duplication of every corner's (position, group, UV) by ``corners.unique_rows``, and the merge of
 trimesh's revolved shapes (``primitives.revolved``) against trimesh's processing."""
 import numpy as np
 import pytest
 import trimesh
 
-from raytrace.scene import primitives
+from raytrace.scene import corners, primitives
 
 
 def split_by_deduplication(vertices, faces, corner_uv, groups):
@@ -13,7 +13,7 @@ def split_by_deduplication(vertices, faces, corner_uv, groups):
     vid = np.asarray(faces, np.int64).ravel()
     g = np.repeat(groups, 3)
     uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
-    first, inv = primitives.unique_rows(np.column_stack([vid * (int(g.max()) + 1) + g, (uv + 0.0).view(np.int64)]))
+    first, inv = corners.unique_rows(np.column_stack([vid * (int(g.max()) + 1) + g, (uv + 0.0).view(np.int64)]))
     return np.asarray(vertices)[vid[first]], inv.reshape(-1, 3), uv[first]
 
 
@@ -27,7 +27,7 @@ def test_split_matches_the_deduplication_of_corners(seed):
     uv = rng.choice([0.0, 0.25, 1.0], size=(200, 3, 2))
     uv[rng.random((200, 3)) < 0.7] = 0.5   # most corners agree
     groups = rng.integers(0, 3, 200)
-    v, f, n, u = primitives.split_corners(vertices, faces, uv, groups)
+    v, f, n, u = corners.split_corners(vertices, faces, uv, groups)
     rv, rf, ru = split_by_deduplication(vertices, faces, uv, groups)
     np.testing.assert_array_equal(f, rf)
     np.testing.assert_array_equal(v, rv)

@@ -31,6 +31,10 @@ def dominant(c):
     return ("red", "green", "blue")[int(np.argmax(c))]
 
 
+def normalize_rows(a):
+    return a / np.linalg.norm(a, axis=1, keepdims=True)
+
+
 def sphere_scene(obj, material, position=(5, 0, 0), lights=LIGHT_FROM_X):
     return {"camera": {"type": "orthographic", "position": list(position), "look_at": [0, 0, 0], "up": [0, 0, 1],
                        "view_height": 2.2},
@@ -182,14 +186,17 @@ def test_the_gallery_scene_of_the_docs_loads():
     assert len(displaced.faces) == 2 * 64 * 64 and np.ptp(displaced.vertices[:, 1]) == pytest.approx(0.15)
 
 
-@pytest.mark.parametrize("make", [lambda: primitives.icosphere(1.0, 1), lambda: primitives.icosphere(1.0, 3),
-                                  lambda: primitives.torus(1.0, 0.3, 7, 5)])
+@pytest.mark.parametrize("make", [lambda: primitives.icosphere(1.0, 0), lambda: primitives.icosphere(1.0, 1),
+                                  lambda: primitives.icosphere(1.0, 3), lambda: primitives.torus(1.0, 0.3, 7, 5),
+                                  lambda: primitives.cylinder(1.0, 2.0, 7), lambda: primitives.cone(1.0, 2.0, 9)])
 def test_seam_cut_keeps_uvs_in_zero_one(make):
-    # faces the meridian crosses inside (no vertex on it: an icosphere's, a torus of odd sections)
-    # are cut where u = 1: every corner in [0, 1], no face spanning the meridian, the surface unchanged
+    # faces the meridian crosses inside (no vertex on it: an icosphere's, those of odd sections)
+    # are cut where u = 1: every corner in [0, 1], no side face spanning the meridian (the caps'
+    # disks span 0..1), the surface unchanged and closed (a cap's rim edge split where the side's is)
     v, f, n, uv = make()
     assert uv.min() >= 0.0 and uv.max() <= 1.0
-    assert np.ptp(uv[f][..., 0], axis=1).max() < 0.5
+    side = np.abs(normalize_rows(primitives.face_normals(v, f))[:, 2]) < 0.999
+    assert np.ptp(uv[f[side]][..., 0], axis=1).max() < 0.5
     area = np.linalg.norm(primitives.face_normals(v, f), axis=1) / 2
     assert area.min() > 0
     edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
@@ -197,9 +204,11 @@ def test_seam_cut_keeps_uvs_in_zero_one(make):
     _, count = np.unique(np.sort(pos[edges], axis=1), axis=0, return_counts=True)
     assert np.all(count == 2)                     # closed, no T-junction where a face was cut
     # u ∈ {0, 1} only near the meridian (the cut follows the interpolated u, not the exact longitude)
-    seam = ((uv[:, 0] == 0) | (uv[:, 0] == 1)) & (np.hypot(v[:, 0], v[:, 1]) > 1e-9)
+    on_side = np.zeros(len(v), bool)
+    on_side[f[side]] = True
+    seam = on_side & ((uv[:, 0] == 0) | (uv[:, 0] == 1)) & (np.hypot(v[:, 0], v[:, 1]) > 1e-9)
     lon = 0.5 + np.arctan2(v[seam, 1], v[seam, 0]) / (2 * np.pi)
-    assert seam.sum() >= 4 and np.all(np.minimum(lon, 1 - lon) < 0.03)
+    assert seam.sum() >= 2 and np.all(np.minimum(lon, 1 - lon) < 0.03)
 
 
 def test_icosphere_seam_reads_a_clamped_texture_across_the_meridian(tmp_path):
