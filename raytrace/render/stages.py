@@ -32,7 +32,8 @@ from raytrace.render.bake_lookup import baked_direct, baked_radiance
 from raytrace.render.lighting import direct_light, environment_lookup, gathered_light
 from raytrace.render.sampling import PixelSample, cosine_in_frame, lattice_point, scrambled_index, tangent_frame
 from raytrace.render.shading import Lights, Materials, fresnel_dielectric, reflect, refract
-from raytrace.render.surfaces import bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point
+from raytrace.render.surfaces import (bumped_normal, coincident_dielectric, max3, offset_origin, terminator_point,
+                                      triangle_curvature)
 from raytrace.render.texture_sampling import TextureTable, sample_footprint, uv_footprint
 from raytrace.scene.textures import FILTER_TRILINEAR
 from raytrace.scene.model import BAKE_REFLECTED
@@ -92,6 +93,7 @@ class Surface:
     ks: wp.vec3
     kr: wp.vec3
     cone: wp.vec2       # the ray cone at the hit (width, spread angle): what secondary rays start with
+    curvature: float    # of the smooth surface along the footprint, convex towards the ray > 0 (flat: 0)
 
 
 _cache: dict[tuple, SimpleNamespace] = {}
@@ -113,6 +115,7 @@ def make_stages(effects) -> SimpleNamespace:
     SMOOTH, BAKED, AREA, GOURAUD = effects.smooth, effects.baked, effects.area_lights, effects.gouraud
     ENV, TEX, BUMP, CONTACT = effects.environment, effects.textures, effects.bump, effects.glass_contact
     VCOL, GLASS_SHADOWS = effects.vertex_colors, effects.shadows_through_glass
+    CONES = TEX or BUMP   # rays carry their cones for mip-mapped colour, height and normal maps
 
     def miss(st: RenderSettings, d: wp.vec3) -> wp.vec3:
         """Radiance along a ray that leaves the scene."""
@@ -137,24 +140,29 @@ def make_stages(effects) -> SimpleNamespace:
             ng = -ng  # ng now faces the incoming ray
         ns = ng
         p_light = p  # where shadow rays start
+        curvature = float(0.0)
         if wp.static(SMOOTH):
             if mesh.tri_shading[h.tri] == SHADE_PHONG:
                 b0 = 1.0 - h.u - h.v
                 nn = b0 * mesh.normals[f[0]] + h.u * mesh.normals[f[1]] + h.v * mesh.normals[f[2]]
+                if wp.static(CONES):
+                    curvature = triangle_curvature(v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
+                                                   mesh.normals[f[2]])
                 if wp.dot(nn, ng) < 0.0:
                     nn = -nn
+                    curvature = -curvature
                 if wp.length(nn) > 0.0 and wp.dot(nn, d) < 0.0:
                     ns = wp.normalize(nn)
                     p_light = terminator_point(p, v0, v1, v2, mesh.normals[f[0]], mesh.normals[f[1]],
                                                mesh.normals[f[2]], b0, h.u, h.v, ng)
         m = mesh.tri_material[h.tri]
+        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(BUMP):
             if mats.bump_tex[m] >= 0 or mats.normal_tex[m] >= 0:
-                ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng)
+                ns = bumped_normal(mesh, mats, tex, m, f, h.u, h.v, ns, ng, d, width)
         kd = mats.kd[m]
         ks = mats.ks[m]
         kr = mats.kr[m]
-        width = cone[0] + cone[1] * h.t   # the cone's width at the hit
         if wp.static(TEX):
             kd_t = mats.kd_tex[m]
             ks_t = mats.ks_tex[m]
@@ -194,6 +202,7 @@ def make_stages(effects) -> SimpleNamespace:
         s.ks = ks
         s.kr = kr
         s.cone = wp.vec2(width, cone[1])
+        s.curvature = curvature
         return s
 
     def emitted(mesh: Mesh, mats: Materials, st: RenderSettings, s: Surface, h: Hit) -> wp.vec3:
@@ -320,8 +329,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_r
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFLECTION
-                if wp.static(TEX):
-                    stack.cone[tid, sp] = s.cone
+                if wp.static(CONES):   # a curved mirror turns the footprint's normals by κ·W: the rays by twice that
+                    stack.cone[tid, sp] = wp.vec2(s.cone[0], s.cone[1] + 2.0 * s.curvature * s.cone[0])
                 sp += 1
         if wp.static(REFRACT):
             if max3(w_t) > st.cutoff and wp.dot(t_dir, s.ng) < 0.0:
@@ -330,8 +339,8 @@ def make_stages(effects) -> SimpleNamespace:
                 stack.weight[tid, sp] = w_t
                 stack.depth[tid, sp] = depth + 1
                 stack.kind[tid, sp] = RAY_REFRACTION
-                if wp.static(TEX):
-                    stack.cone[tid, sp] = s.cone
+                if wp.static(CONES):   # refracted rays turn by (η − 1) times the normals' turn
+                    stack.cone[tid, sp] = wp.vec2(s.cone[0], s.cone[1] + (eta - 1.0) * s.curvature * s.cone[0])
                 sp += 1
         return sp
 

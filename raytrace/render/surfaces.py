@@ -7,7 +7,8 @@ from raytrace import numerics
 from raytrace.accel.intersect import Bvh, Hit, any_hit_where, closest_hit
 from raytrace.accel.mesh import Mesh
 from raytrace.render.shading import Materials
-from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_texture
+from raytrace.render.texture_sampling import TextureTable, height_gradient, sample_footprint, uv_footprint
+from raytrace.scene.textures import FILTER_TRILINEAR
 
 
 @wp.func
@@ -109,10 +110,11 @@ def coincident_dielectric(bvh: Bvh, mesh: Mesh, mats: Materials, p: wp.vec3, d: 
 
 @wp.func
 def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.vec3i, bu: float, bv: float,
-                  n: wp.vec3, ng: wp.vec3) -> wp.vec3:
+                  n: wp.vec3, ng: wp.vec3, d: wp.vec3, width: float) -> wp.vec3:
     """The shading normal perturbed by a height map (Blinn: n − s·(h_u·T + h_v·B)) or set from a
     tangent-space normal map (T·x + B·y + n·z with (x, y, z) = 2·texel − 1). T and B are the
-    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n."""
+    triangle's ∂p/∂u and ∂p/∂v from its UVs, made orthogonal to n. A mip-mapped map (trilinear,
+    anisotropic) is read over the footprint of the ray d's cone of diameter ``width`` at the hit."""
     p0 = mesh.vertices[f[0]]
     p1 = mesh.vertices[f[1]]
     p2 = mesh.vertices[f[2]]
@@ -131,17 +133,21 @@ def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.
     tu = tu - wp.dot(tu, n) * n
     tv = tv - wp.dot(tv, n) * n
     uv = (1.0 - bu - bv) * t0 + bu * t1 + bv * t2
+    k = wp.max(mats.bump_tex[m], mats.normal_tex[m])
+    axis_a = wp.vec2(0.0)
+    axis_b = wp.vec2(0.0)
+    if tex.filter[k] >= wp.static(FILTER_TRILINEAR):
+        axis_a, axis_b = uv_footprint(p0, p1, p2, t0, t1, t2, d, ng, width)
     out = n
     if mats.bump_tex[m] >= 0:
-        gr = height_gradient(tex, mats.bump_tex[m], uv)
+        gr = height_gradient(tex, k, uv, axis_a, axis_b)
         s = mats.bump_scale[m]
         # ∂p/∂u has length |∂p/∂u|: the height gradient per unit length is h_u / |∂p/∂u|²·∂p/∂u
         lu = wp.max(wp.dot(tu, tu), 1.0e-30)
         lv = wp.max(wp.dot(tv, tv), 1.0e-30)
         out = n - s * (gr[0] / lu * tu + gr[1] / lv * tv)
     else:
-        k = mats.normal_tex[m]
-        c = sample_texture(tex, k, uv)
+        c = sample_footprint(tex, k, uv, axis_a, axis_b)
         x = 2.0 * c[0] - 1.0
         y = 2.0 * c[1] - 1.0
         z = 2.0 * c[2] - 1.0
@@ -155,6 +161,22 @@ def bumped_normal(mesh: Mesh, mats: Materials, tex: TextureTable, m: int, f: wp.
     if wp.dot(out, ng) <= 0.0:
         return n  # never turn the shading normal below the surface
     return out
+
+
+@wp.func
+def _edge_curvature(pa: wp.vec3, pb: wp.vec3, na: wp.vec3, nb: wp.vec3) -> float:
+    e = pb - pa
+    return wp.dot(nb - na, e) / wp.max(wp.dot(e, e), 1.0e-30)
+
+
+@wp.func
+def triangle_curvature(v0: wp.vec3, v1: wp.vec3, v2: wp.vec3, n0: wp.vec3, n1: wp.vec3, n2: wp.vec3) -> float:
+    """The normal curvature of the smooth surface the vertex normals describe, the mean over the
+    triangle's edges of Δn·e/|e|²: 1/R on a sphere of radius R with radial normals (convex on the
+    normals' side > 0, concave < 0, 0 where the normals agree). Ray cones spread by it at mirrors
+    and glass (Akenine-Möller et al.)."""
+    return (_edge_curvature(v0, v1, n0, n1) + _edge_curvature(v1, v2, n1, n2)
+            + _edge_curvature(v2, v0, n2, n0)) / 3.0
 
 
 @wp.func

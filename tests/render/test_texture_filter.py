@@ -96,3 +96,93 @@ def test_the_cone_carries_on_through_a_mirror(checker):
     assert 0.005 < ref.var() < 0.1          # partly filtered: the level depends on the distance
     np.testing.assert_allclose(seen, ref, atol=2e-3)
     assert abs(render(near).var() - ref.var()) > 0.01   # the mirror-to-wall distance alone would not do
+
+
+@pytest.fixture(scope="module")
+def bumps(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bumps")
+    x = np.arange(64) * 2 * np.pi / 8                                  # 8 bumps of 8 texels across
+    h = 0.5 + 0.5 * np.outer(np.sin(x), np.sin(x))
+    Image.fromarray(np.round(255 * h).astype(np.uint8)).save(folder / "h.png")
+    return folder
+
+
+@pytest.mark.parametrize("key", ["bump_texture", "normal_texture"])
+def test_distant_bumps_average_out_when_mip_mapped(bumps, key, tmp_path):
+    # the floor lit at a slant, its normals perturbed by 0.1 × a height map of bumps (or the map
+    # read as normals): far away a pixel covers hundreds of bumps; read at one point (bilinear) each
+    # pixel shows a random slope, read over the footprint (trilinear) the slopes average out
+    if key == "normal_texture":
+        px = np.asarray(Image.open(bumps / "h.png"), np.float64) / 255
+        nx, ny = 0.4 * (px - 0.5), 0.4 * (px[::-1].T - 0.5)              # tilts of up to ±0.2
+        rgb = np.stack([0.5 + nx / 2, 0.5 + ny / 2, np.full_like(px, 1.0)], -1)
+        Image.fromarray(np.round(255 * rgb).astype(np.uint8)).save(tmp_path / "n.png")
+        folder = tmp_path
+    else:
+        folder = bumps
+    far, near = {}, {}
+    for f in ("bilinear", "trilinear"):
+        d = floor_scene(f)
+        d["ambient"] = 0.0
+        d["lights"] = [{"type": "directional", "direction": [1, -1, 0], "intensity": np.pi}]
+        d["materials"]["floor"] = {"kd": 0.8, key: "h.png" if key == "bump_texture" else "n.png",
+                                   "texture_scale": [50, 50], "texture_filter": f}
+        if key == "bump_texture":
+            d["materials"]["floor"]["bump_scale"] = 0.1
+        img = raytrace.render(raytrace.load_scene(d, base_dir=str(folder)), width=160, height=100, spp=1).image
+        far[f], near[f] = img[52:60, ..., 0], img[90:100, ..., 0]
+    flat = 0.8 * np.cos(np.pi / 4)                                     # an unbumped floor's value
+    assert far["bilinear"].var() > 0.001
+    assert far["trilinear"].var() < 0.1 * far["bilinear"].var()
+    assert abs(float(far["trilinear"].mean()) - flat) < 0.02
+    assert near["trilinear"].var() > 0.5 * near["bilinear"].var() > 0    # near bumps stay
+
+
+@pytest.fixture(scope="module")
+def dot(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("dot")
+    px = np.zeros((256, 256, 3), np.uint8)
+    px[127:129, 127:129] = 255              # white on the 2 × 2 texels at the centre: level L reads 4^−L there
+    Image.fromarray(px).save(folder / "dot.png")
+    return folder
+
+
+def level_read(value: float) -> float:
+    """The mip level (fractional: trilinear) whose blend reads ``value`` at the dot's centre."""
+    lo = np.floor(-np.log(value) / np.log(4) + 1e-9)
+    return float(lo + (1 - value * 4 ** lo) / 0.75)
+
+
+@pytest.mark.parametrize("mirror, kind", [("sphere", "reflect"), ("flat", "reflect"), ("sphere", "refract")])
+def test_a_curved_mirror_or_lens_turns_the_cone(dot, mirror, kind):
+    # an orthographic pixel of width H looks down at the top of a mirror (z = 1); the reflected ray
+    # goes back up to a textured wall at distance D = 3.5 of size 128·H (the dot texture, 256
+    # texels): seen in a flat mirror the footprint there is H, level log2(H·256/(128·H)) = 1; in
+    # a convex mirror of radius R = 1 the cone spreads by 2·W/R, W = H, to H·(1 + 2D/R) = 8H: level 4.
+    # A glass ball (ior 1.5) seen through from below: the cone narrows by (1/1.5 − 1)·W/R where it
+    # enters and again by (1.5 − 1)·(−1/R)·W' where it leaves: the ball focuses
+    h, d_wall = 0.01, 3.5
+    wall = {"name": "wall", "type": "quad", "material": "wall", "size": [128 * h, 128 * h],
+            "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0, 0, 1 + d_wall]}]}
+    if mirror == "sphere":
+        obj = {"type": "uv_sphere", "rings": 32, "segments": 62, "smooth": True,
+               "transforms": [{"rotate": [1, 0, 0], "degrees": 90}]}
+    else:
+        obj = {"type": "quad", "size": [2, 2], "transforms": [{"translate": [0, 0, 1]}]}
+    glass = kind == "refract"
+    mats = {"wall": {"kd_texture": "dot.png", "texture_filter": "trilinear"},
+            "m": {"kd": 0.0, "kt": 1.0, "ior": 1.5} if glass else {"kd": 0.0, "kr": 1.0}}
+    cam = {"type": "orthographic", "position": [0, 0, -2] if glass else [0, 0, 2], "look_at": [0, 0, 0],
+           "up": [0, 1, 0], "view_height": h}
+    sc = raytrace.load_scene({"camera": cam, "ambient": 1.0, "materials": mats,
+                              "objects": [wall, dict(obj, name="mirror", material="m")]}, base_dir=str(dot))
+    value = float(raytrace.render(sc, width=1, height=1, spp=1, max_depth=3).image[0, 0, 0])
+    if glass:
+        value /= (1 - ((1.5 - 1) / (1.5 + 1)) ** 2) ** 2       # the two interfaces' Fresnel transmittance
+        # entering at the bottom, W = H: spread (1/1.5 − 1)·H/R; at the top, 2 further on, W' =
+        # H(1 − 2/3) = H/3, leaving (concave seen from inside): spread −H/3 + (1.5 − 1)(−1)(H/3) =
+        # −H/2; at the wall, 3.5 on: H/3 − 1.75·H, |·| = 1.417·H
+        w = abs(h / 3 - h / 2 * d_wall)
+    else:
+        w = h * (1 + 2 * d_wall) if mirror == "sphere" else h
+    assert level_read(value) == pytest.approx(np.log2(w * 256 / (128 * h)), abs=0.05)
