@@ -24,6 +24,7 @@ from raytrace.scene.schema import check_setting
 
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
+from radiosity.grouping import element_view
 from radiosity.hierarchy.mesh import crack_free_triangles
 from radiosity.hierarchy.solve import DEFAULT_ERROR, DEFAULT_SAMPLES, solve_hierarchical
 from radiosity.pipeline import diffuse_objects, solve
@@ -179,7 +180,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
     written = vertex_bake.write_baked_mesh(
         out, verts, faces, values, colors, vertex_bake.display_linear(values, exposure, tonemap), unit=unit,
         camera=scene.camera, aspect=scene.render["width"] / scene.render["height"], name=name,
-        extras=_gltf_extras(st, tonemap), nodes=getattr(scene, "nodes", None), face_object=pt.object,
+        extras=_gltf_extras(st, tonemap), nodes=getattr(scene, "nodes", None), face_object=element_view(pt)[0].object,
         object_names=[o.name for o in scene.objects])
     st["output"] = [str(w) for w in written]
     if preview:
@@ -189,7 +190,7 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
         st["preview"] = os.fspath(preview)
         st["preview_s"] = res.stats["time_s"]
         if wireframe:
-            draw_wireframe(preview, scene, pt.corners, preview_size)
+            draw_wireframe(preview, scene, element_view(pt)[0].corners, preview_size)
     if stats:
         write_json(stats, st)
     return st
@@ -204,7 +205,9 @@ def bake_mesh(scene: Scene, sol):
     groups = pt.object * (len(scene.materials) + 1) + pt.material
     weights = vertex_bake.vertex_weights(sol)
     if getattr(sol, "elements", None) is None:
-        return vertex_bake.bake_vertices(pt.corners, sol.radiance, groups, pt.normal, weights)
+        # a merged patch (radiosity.grouping) is drawn as its triangles, each with its value
+        el, radiance, groups, weights, share = element_view(pt, sol.radiance, groups, weights)
+        return vertex_bake.bake_vertices(el.corners, radiance, groups, el.normal, weights * share)
     tris, leaf = crack_free_triangles(pt.corners, groups)
     part = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     w = part / np.maximum(pt.area[leaf], 1e-300) * weights[leaf]

@@ -19,6 +19,7 @@ from raytrace.accel.accel import Accel, trace
 from raytrace.parallel import chunk_size, launch_chunked
 from raytrace.progress import Progress
 
+from radiosity import grouping
 from radiosity import patches as patches_mod
 from radiosity.ff_kernels import analytic_kernel
 
@@ -37,6 +38,8 @@ class ScenePatches:
     max_area: float
     cluster: np.ndarray | None = None        # (P,) cluster of each patch (clustered form factors)
     clusters: "ScenePatches | None" = None   # the clusters, themselves triangles cut into patches
+    elements: "ScenePatches | None" = None   # merged patches (radiosity.grouping): the triangles,
+    element_patch: np.ndarray | None = None  # (E,) and the patch of each
 
     @property
     def count(self) -> int:
@@ -45,7 +48,13 @@ class ScenePatches:
 
 def patch_colors(scene, pt: ScenePatches) -> np.ndarray:
     """(P, 3) the mean of the scene's vertex colours over each patch (they multiply its
-    reflectance): the colour interpolated at the patch's centroid, colours being linear on a face."""
+    reflectance): the colour interpolated at the patch's centroid, colours being linear on a face;
+    a merged patch's, the area-weighted mean of its elements'."""
+    if pt.elements is not None:
+        el = pt.elements
+        c = patch_colors(scene, el) * el.area[:, None]
+        return np.stack([np.bincount(pt.element_patch, weights=c[:, k], minlength=pt.count) for k in range(3)],
+                        1) / pt.area[:, None]
     verts, faces = scene.flat()[:2]
     colors = scene.vertex_colors()
     f = faces[pt.triangle]
@@ -60,13 +69,16 @@ def patch_colors(scene, pt: ScenePatches) -> np.ndarray:
     return w[:, None] * colors[f[:, 0]] + u[:, None] * colors[f[:, 1]] + v[:, None] * colors[f[:, 2]]
 
 
-def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None) -> ScenePatches:
+def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None,
+                  merge: bool = False) -> ScenePatches:
     """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
 
     Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices. ``objects``
     (indices) limits the patches to those objects; the others still block visibility. With
     ``group``, patches are also gathered into clusters of about ``group`` patches
-    (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``.
+    (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``. With
+    ``merge`` (and no ``group``), the triangles no larger than a patch are merged into patches
+    of up to ``max_patch_area`` (:mod:`radiosity.grouping`; unchanged where none merge).
     """
     verts = scene.flat()[0]
     max_area = max_patch_area or patches_mod.default_max_area(verts)
@@ -88,6 +100,17 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
     if group is not None:
         fine.clusters = _gather([(cl, oi, m, b) for _, oi, m, b, cl, _ in parts], max_area)
         fine.cluster = np.concatenate([of for *_, of in parts])
+    elif merge:
+        whole = grouping.mergeable(fine.triangle, fine.area, max_area)
+        # one object's whole triangles: label (object, patch) apart by offsetting each object's labels
+        label = np.zeros(fine.count, np.int64)
+        for oi in np.unique(fine.object):
+            m = fine.object == oi
+            label[m] = grouping.merge_labels(fine.corners[m], fine.normal[m], fine.area[m], whole[m], max_area) \
+                + (label.max() + 1 if oi != fine.object[0] else 0)
+        if label.max() + 1 < fine.count:
+            _, label = np.unique(label, return_inverse=True)   # numbered in element order
+            return grouping.grouped(fine, label.reshape(-1))
     return fine
 
 
@@ -101,7 +124,10 @@ def _gather(parts, max_area) -> ScenePatches:
 
 
 def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
-    """(P, samples, 3) stratified points on each patch."""
+    """(P, samples, 3) stratified points on each patch (over a merged patch's elements,
+    :func:`radiosity.grouping.sample_points`)."""
+    if pt.elements is not None:
+        return grouping.sample_points(pt, samples, np.random.default_rng(seed))
     tmp = patches_mod.Patches(corners=pt.corners, parent_face=pt.triangle, area=pt.area, normal=pt.normal,
                               centroid=pt.centroid, dropped_faces=0)
     return tmp.sample_points(samples, np.random.default_rng(seed))
@@ -158,6 +184,9 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     n = pt.count
     if method == "montecarlo" and visibility:
         return shoot_form_factors(scene, pt, pts, accel or Accel(scene), seed, progress)
+    if pt.elements is not None:
+        return _merged_analytic(scene, pt, samples, accel or Accel(scene), visibility, progress, seed, pts, tgts,
+                                weights, engine)
     # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
     if engine is not None:
         rows = max(1, -(-n // (4 * max(1, engine.info().get("workers", 1)))))
@@ -171,6 +200,32 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     accel = accel or Accel(scene)
     F = _pairs(pt, pts, tgts, accel, visibility, 0, n * n, progress)
     return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights, whole=whole)
+
+
+def _merged_analytic(scene, pt, samples, accel, visibility, progress, seed, pts, tgts, weights, engine):
+    """Analytic form factors where patches are merged (:mod:`radiosity.grouping`; the kernel takes
+    one triangle per patch): every row is shot (:func:`shoot_form_factors`); a merged patch keeps
+    its shot row, and a one-triangle patch takes the analytic kernel's entries to the other
+    one-triangle patches and shares what its shot row says leaves it, less those, among the merged
+    patches in proportion to its hits on them. So each row sums to the share that leaves the
+    patch (exactly 1 in a closed scene), as the shot rows do, and flat surfaces keep the analytic
+    accuracy among themselves (the reciprocal of the merged rows measured rows 0.51 … 1.14 inside
+    a tessellated sphere: a small patch gets few of their rays)."""
+    n = pt.count
+    one = np.bincount(pt.element_patch, minlength=n) == 1
+    single, many = np.flatnonzero(one), np.flatnonzero(~one)
+    F = shoot_form_factors(scene, pt, pts, accel, seed, progress)
+    if len(single):
+        sub = ScenePatches(pt.corners[single], pt.area[single], pt.normal[single], pt.centroid[single],
+                           pt.object[single], pt.material[single], pt.triangle[single], pt.max_area)
+        A = compute_form_factors(scene, sub, "analytic", samples, accel, visibility, progress, seed, pts[single],
+                                 tgts[single], weights[single], engine)
+        shot = F[single][:, many]
+        hits = shot.sum(axis=1)
+        rest = np.clip(F[single].sum(axis=1) - A.sum(axis=1), 0.0, None)
+        F[np.ix_(single, single)] = A
+        F[np.ix_(single, many)] = shot * np.where(hits > 0, rest / np.where(hits > 0, hits, 1.0), 0.0)[:, None]
+    return F
 
 
 #: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
@@ -335,7 +390,7 @@ class PatchLocator:
 
 
 def shoot_form_factors(scene, pt: ScenePatches, pts: np.ndarray, accel: Accel, seed: int = 0,
-                       progress: bool = False, rays_per_point: int = MC_RAYS_PER_POINT) -> np.ndarray:
+                       progress: bool = False, rays_per_point: int = MC_RAYS_PER_POINT, rows=None) -> np.ndarray:
     """Monte Carlo form factors by ray shooting: F_ij = the share of the cosine-distributed rays
     from i's sample points ``pts`` (P, s, 3) whose first hit is the front of patch j.
 
@@ -348,22 +403,30 @@ def shoot_form_factors(scene, pt: ScenePatches, pts: np.ndarray, accel: Accel, s
     for N = s·M rays per patch, reduced by stratifying the directions; rays hitting a back face
     or nothing count for no patch (absorbed, escaped). Cost: P·s·M rays, against P²·s for the
     pairwise kernels.
+
+    Merged patches (:mod:`radiosity.grouping`): rays leave each point about its element's normal,
+    a hit on an element counts for its patch, and a hit on another element of the source's own
+    patch is kept (a curved patch sees itself: F_ii > 0). ``rows`` (indices, default all): only
+    those rows, (len(rows), P).
     """
     n, s = pt.count, pts.shape[1]
     m = rays_per_point
     rng = np.random.default_rng(seed + 7919)
-    loc = PatchLocator(scene, pt)
+    merged = pt.elements is not None
+    loc = PatchLocator(scene, pt.elements if merged else pt)
+    src_el = grouping.point_elements(pt, pts) if merged else None
     size = patch_sizes(pt)
     verts, faces = scene.flat()[:2]
     tri_v = verts[faces]
     tri_n = np.cross(tri_v[:, 1] - tri_v[:, 0], tri_v[:, 2] - tri_v[:, 0])
-    counts = np.zeros(n * n, np.float64)
+    todo = np.arange(n) if rows is None else np.asarray(rows, np.int64)
+    counts = np.zeros(len(todo) * n, np.float64)
     step = max(1, (1 << 20) // max(s * m, 1))
-    bar = Progress("form factors", n, enabled=progress, unit=" patches")
-    for a in range(0, n, step):
-        rows = np.arange(a, min(n, a + step))
+    bar = Progress("form factors", len(todo), enabled=progress, unit=" patches")
+    for a in range(0, len(todo), step):
+        rows = todo[a:a + step]
         p = pts[rows].reshape(-1, 3)
-        nrm = np.repeat(pt.normal[rows], s, axis=0)
+        nrm = pt.elements.normal[src_el[rows].reshape(-1)] if merged else np.repeat(pt.normal[rows], s, axis=0)
         o = numerics.radiosity_offset_points(p - accel.center, nrm, np.repeat(size[rows], s)) + accel.center
         d = _cosine_directions(nrm, m, rng).reshape(-1, 3)
         o = np.repeat(o, m, axis=0)
@@ -374,11 +437,15 @@ def shoot_form_factors(scene, pt: ScenePatches, pts: np.ndarray, accel: Accel, s
         tri = np.where(front, tri, -1)
         hp = o + d * np.where(front, hit["t"], 0.0)[:, None]
         j = loc.locate(tri, hit["barycentric"], hp)
-        i = np.repeat(rows, s * m)
+        i = np.repeat(np.arange(a, a + len(rows)), s * m)
+        if merged:   # the element a ray left from is flat: a hit on it is round-off, not light
+            j = np.where(j == np.repeat(src_el[rows].reshape(-1), m), -1, j)
+            j = np.where(j >= 0, pt.element_patch[np.maximum(j, 0)], -1)
         good = j >= 0
-        counts += np.bincount(i[good] * n + j[good], minlength=n * n)
+        counts += np.bincount(i[good] * n + j[good], minlength=len(todo) * n)
         bar.update(len(rows))
     bar.close()
-    F = counts.reshape(n, n) / float(s * m)
-    np.fill_diagonal(F, 0.0)
+    F = counts.reshape(len(todo), n) / float(s * m)
+    flat = np.ones(len(todo), bool) if not merged else np.bincount(pt.element_patch, minlength=n)[todo] == 1
+    F[np.flatnonzero(flat), todo[flat]] = 0.0   # a flat patch does not see itself
     return F

@@ -35,6 +35,8 @@ from raytrace.accel.intersect import Bvh, any_hit_where
 from raytrace.numerics import radiosity_offset_points
 from raytrace.parallel import load_kernel
 
+from radiosity import grouping
+
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
 wp.set_module_options({"enable_backward": False})
@@ -115,10 +117,10 @@ def in_contact(accel, points: np.ndarray, normals: np.ndarray, sizes) -> np.ndar
 def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
     buried, i.e. does every test ray from it first meet a back face, or does a surface facing it
-    lie on it (:func:`in_contact`)? ``sizes`` (P,): the patches' longest edges, which the ray
+    lie on it (:func:`in_contact`)? ``normals`` may also be (P, s, 3), one per point. ``sizes`` (P,): the patches' longest edges, which the ray
     offset scales with (``numerics.RADIOSITY_OFFSET_REL``; default 0)."""
     P, s = points.shape[:2]
-    nrm = np.repeat(normals, s, axis=0)
+    nrm = normals.reshape(-1, 3) if np.ndim(normals) == 3 else np.repeat(normals, s, axis=0)
     size = np.repeat(np.zeros(P) if sizes is None else np.asarray(sizes, np.float64), s)
     d = _directions(nrm)                                   # (P·s, R, 3)
     o = radiosity_offset_points(points.reshape(-1, 3) - accel.center, nrm, size) + accel.center
@@ -159,16 +161,23 @@ def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, roun
 
     P, s = points.shape[:2]
     sizes = np.asarray(sizes, np.float64)
-    b = buried(scene, accel, points, pt.normal, sizes)
+    merged = getattr(pt, "elements", None) is not None
+    b = buried(scene, accel, points, grouping.point_normals(pt, points) if merged else pt.normal, sizes)
     share = 1.0 - b.mean(axis=1)
     out = np.array(points, np.float64, copy=True)
     part = np.flatnonzero(b.any(axis=1))
     if len(part) == 0 or rounds < 1:
         return share, out
-    sub = patches_mod.Patches(corners=pt.corners[part], parent_face=pt.triangle[part], area=pt.area[part],
-                              normal=pt.normal[part], centroid=pt.centroid[part])
-    extra = sub.sample_points(s * rounds, np.random.default_rng(seed + 104729))
-    eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
+    rng = np.random.default_rng(seed + 104729)
+    if merged:   # points over each merged patch's triangles, each with its triangle's normal
+        extra = grouping.sample_points(pt, s * rounds, rng)
+        eb = buried(scene, accel, extra[part], grouping.point_normals(pt, extra)[part], sizes[part])
+        extra = extra[part]
+    else:
+        sub = patches_mod.Patches(corners=pt.corners[part], parent_face=pt.triangle[part], area=pt.area[part],
+                                  normal=pt.normal[part], centroid=pt.centroid[part])
+        extra = sub.sample_points(s * rounds, rng)
+        eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
     cand = np.concatenate([points[part], extra], axis=1)             # (m, (rounds + 1)·s, 3)
     ok = ~np.concatenate([b[part], eb], axis=1)
     share[part] = ok.mean(axis=1)

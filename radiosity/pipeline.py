@@ -31,6 +31,7 @@ from raytrace.scene.loading import load_scene
 from radiosity import clustered
 from radiosity import solver as solver_mod
 from radiosity.balance import balance_warnings, escape_fraction, reciprocity_total
+from radiosity.grouping import element_view
 from radiosity.form_factors import (ScenePatches, compute_form_factors, patch_colors, patch_sizes, sample_points,
                                     scene_patches)
 from radiosity.openness import open_points
@@ -97,9 +98,9 @@ def _plan(scene, max_patch_area, method, objects, matrix, samples):
         raise ValueError(f"unknown matrix '{matrix}' (use {', '.join(MATRICES)})")
     limits.check_radiosity(limits.scene_patch_estimate(scene, max_patch_area, objects), samples,
                            dense=matrix == "dense")
-    pt = scene_patches(scene, max_patch_area, objects)
+    pt = scene_patches(scene, max_patch_area, objects, merge=matrix != "clustered")
     kind, nested = matrix, None
-    if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic":
+    if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic" and pt.elements is None:
         nested = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
         # clusters nest inside the scene's triangles: a mesh of triangles smaller than a patch
         # (a finely tessellated sphere) gives one cluster per patch, and nothing to gain
@@ -110,7 +111,8 @@ def _plan(scene, max_patch_area, method, objects, matrix, samples):
         if method != "analytic":
             raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
         return nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count)), kind
-    check_dense_memory(scene, pt, objects, method, unclusterable=nested is not None)
+    # merged patches (radiosity.grouping) come from triangles too small to cluster as well
+    check_dense_memory(scene, pt, objects, method, unclusterable=nested is not None or pt.elements is not None)
     return pt, kind
 
 
@@ -142,7 +144,7 @@ def check_dense_memory(scene, pt: ScenePatches, objects=None, method: str = "ana
 
     The message names the settings that fix it: the ``--max-patch-area`` that gives few enough
     patches (found by cutting the scene again, which is cheap), or, where even one patch per
-    triangle is too many, a coarser mesh; and ``--matrix clustered`` unless ``unclusterable``
+    triangle is too many and they cannot merge into fewer (:mod:`radiosity.grouping`), a coarser mesh; and ``--matrix clustered`` unless ``unclusterable``
     (``matrix="auto"`` found the triangles too small to cluster).
     """
     need = DENSE_BYTES_PER_ENTRY * pt.count ** 2
@@ -151,16 +153,21 @@ def check_dense_memory(scene, pt: ScenePatches, objects=None, method: str = "ana
         return
     fits = int((have / DENSE_BYTES_PER_ENTRY) ** 0.5)
     triangles = len(np.unique(pt.triangle))
-    if triangles > fits:
+    # small triangles merge into fewer patches at a larger area (radiosity.grouping): the fewest
+    # there can be is what an area of the whole scene gives
+    if triangles > fits and scene_patches(scene, 8.0 * float(pt.area.sum()), objects, merge=True).count > fits:
         fix = (f"its {triangles} triangles are a patch each at least, so no --max-patch-area helps: "
                "use a coarser mesh")
     else:
         area, count = pt.max_area, pt.count
         for _ in range(40):   # patch counts fall about as 1/area until the triangles are reached
             area *= max(1.1, 1.05 * count / fits)
-            count = scene_patches(scene, area, objects).count
+            count = scene_patches(scene, area, objects, merge=True).count
             if count <= fits:
                 break
+        step = 10.0 ** (np.floor(np.log10(area)) - 2)   # three digits, rounded up: the area shown is one that fits
+        area = float(np.ceil(area / step * (1 - 1e-12)) * step)
+        count = scene_patches(scene, area, objects, merge=True).count
         fix = f"use --max-patch-area {area:.3g} or larger ({count} patches; now {pt.max_area:.3g})"
     if unclusterable:
         fix += " (the triangles are too small to cluster, so --matrix clustered would not help)"
@@ -205,6 +212,19 @@ def physical_memory() -> int:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
         return 1 << 62
+
+
+def _punctual(scene, accel, pt, points, share, samples, seed):
+    """(P, 3) the punctual lights' irradiance H of each patch (:func:`punctual_irradiance` at its
+    sample ``points``); a merged patch's (:mod:`radiosity.grouping`) is the area-weighted mean of
+    its triangles', each from its own ``samples`` points (4 points on a patch that bends by up to
+    60° measured a lit ball's mean B 6 % off the per-triangle value), over its visible part."""
+    if pt.elements is None:
+        return punctual_irradiance(scene, accel, points, pt.normal, share)
+    el = pt.elements
+    h = punctual_irradiance(scene, accel, sample_points(el, samples, seed), el.normal) * el.area[:, None]
+    H = np.stack([np.bincount(pt.element_patch, weights=h[:, c], minlength=pt.count) for c in range(3)], 1)
+    return np.where(share[:, None] > 0, H / (pt.area * np.maximum(share, 1e-300))[:, None], 0.0)
 
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
@@ -299,7 +319,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         rho = rho * patch_colors(scene, pt)   # the patch's mean vertex colour multiplies k_d
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
     # the punctual lights' first bounce: B = E + ρ·H + ρ·F·B
-    H = punctual_irradiance(scene, accel, sample_points(pt, samples, seed), pt.normal, share)
+    H = _punctual(scene, accel, pt, spread, share, samples, seed)
     E_all = E + rho * H
     if not E_all.any():   # emissive objects whose patches all vanished, or lights that reach no patch
         raise ValueError(f"{scene.source}: no patch emits or is lit: radiosity needs a surface whose material has "
@@ -318,7 +338,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     # (no escape ray got out) loses nothing, and a row short of 1 there is an error of F that the
     # balance shows, not power that escaped
     rows = solver_mod.row_sums(F)
-    esc = escape_fraction(scene, accel, pt, share=share)
+    drawn, drawn_share = element_view(pt, share)[:2]   # a merged patch's rays leave from its triangles
+    esc = escape_fraction(scene, accel, drawn, share=drawn_share)
     escaped = (live * area)[:, None] * sol.B * np.clip(1.0 - rows, 0, None)[:, None]
     escaped = escaped.sum(axis=0) * (esc > 0.0)
     emitted = np.asarray(eb["power_emitted"])
@@ -334,6 +355,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
                            "mean_B": ((sol.B[m] * a[:, None]).sum(0) / max(a.sum(), 1e-300)).tolist()}
     stats = {
         "patches": pt.count, "max_patch_area": pt.max_area,
+        "merged_patches": 0 if pt.elements is None else int((np.bincount(pt.element_patch) > 1).sum()),
         "form_factors": method, "samples": samples, "solver": solver, "tol": tol, "max_iters": max_iters,
         "form_factor_s": ff_s, "solve_s": solve_s,
         "iterations": sol.iterations, "residual": sol.residual, "converged": bool(sol.converged),

@@ -32,6 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from radiosity import vertex_bake
+from radiosity.grouping import element_view
 from radiosity.pipeline import diffuse_objects, solve
 from raytrace.accel.accel import Accel, default_device
 from raytrace.parallel import module_load_seconds, using_threads
@@ -82,7 +83,10 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
             radiance, kind = (sol.B - sol.E - first) / np.pi, "reflected"
         else:
             radiance, kind = (sol.B - first) / np.pi, "indirect"   # E + ρ·F·(B − E)
-    weights = vertex_bake.vertex_weights(sol)
+    # a merged patch (radiosity.grouping) is baked onto its triangles, each with its patch's values
+    pt, radiance, first, weights, share = element_view(pt, radiance, first if kind == "reflected" else radiance,
+                                                       vertex_bake.vertex_weights(sol))
+    weights = weights * share
     first_face = np.cumsum([0] + [len(o.faces) for o in scene.objects])
     objects = []
     for oi, o in enumerate(scene.objects):

@@ -195,5 +195,6 @@ def test_auto_keeps_dense_where_triangles_are_too_small_to_cluster(monkeypatch):
 def test_a_dense_matrix_that_cannot_fit_is_a_clear_error(monkeypatch):
     from radiosity import pipeline
     monkeypatch.setattr(pipeline, "physical_memory", lambda: 1 << 20)
-    with pytest.raises(ValueError, match="patches need about 1.98 MiB for the dense form-factor matrix"):
-        radiosity.solve(_ball_and_lamp(), max_patch_area=10.0)
+    # 352 patches: the lamp cut in 32, the ball's 320 triangles a patch each (no two fit in 0.05)
+    with pytest.raises(ValueError, match="352 patches need about 2.36 MiB for the dense form-factor matrix"):
+        radiosity.solve(_ball_and_lamp(), max_patch_area=0.05)

@@ -1,6 +1,7 @@
 """radiosity.pipeline: refuse before computing (nothing emits, a matrix too big), the escape
 fraction against a closed form, and a warning when the energy balance is off."""
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -107,20 +108,42 @@ def test_too_big_is_refused_before_work_and_names_a_patch_area_that_fits(monkeyp
     assert "or --matrix clustered" in str(e.value)
 
 
-@pytest.mark.parametrize("subdivisions,matrix,tail", [
-    (2, "dense", "or --matrix clustered"),
-    # over DENSE_MAX_PATCHES "auto" tries clusters, and a sphere's triangles are too small for them
-    (5, "auto", "(the triangles are too small to cluster, so --matrix clustered would not help)")])
-def test_too_many_triangles_asks_for_a_coarser_mesh(monkeypatch, no_work, subdivisions, matrix, tail):
+def soup_scene(n=320):
+    """``n`` small triangles that share no edge (none can merge), under a big lamp."""
+    rng = np.random.default_rng(1)
+    base = rng.random((n, 1, 3)) * 4.0
+    tris = base + np.array([[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0]])
+    return {"camera": CAM, "materials": {"m": {"kd": 0.5, "emission": 1.0}},
+            "objects": [{"name": "soup", "type": "mesh", "material": "m", "vertices": tris.reshape(-1, 3).tolist(),
+                         "faces": np.arange(3 * n).reshape(-1, 3).tolist()}]}
+
+
+@pytest.mark.parametrize("matrix,tail", [
+    ("dense", "or --matrix clustered"),
+    # over DENSE_MAX_PATCHES "auto" tries clusters, and these triangles are too small for them
+    ("auto", "(the triangles are too small to cluster, so --matrix clustered would not help)")])
+def test_too_many_triangles_asks_for_a_coarser_mesh(monkeypatch, no_work, matrix, tail):
     memory_for(monkeypatch, 100)
-    ball = trimesh.creation.icosphere(subdivisions=subdivisions)
+    monkeypatch.setattr(pipeline, "DENSE_MAX_PATCHES", 200)
+    with pytest.raises(ValueError) as e:
+        radiosity.solve(soup_scene(), matrix=matrix)
+    assert ("its 320 triangles are a patch each at least, so no --max-patch-area helps: "
+            f"use a coarser mesh {tail}".replace("mesh or", "mesh, or") in str(e.value))
+
+
+def test_a_fine_mesh_merged_into_too_many_patches_asks_for_a_larger_area(monkeypatch, no_work):
+    """20,480 triangles merge into 639 patches (radiosity.grouping): a larger patch area merges
+    them into fewer, so that is what the message asks for, and clustering would not help."""
+    memory_for(monkeypatch, 100)
+    ball = trimesh.creation.icosphere(subdivisions=5)
     scene = {"camera": CAM, "materials": {"m": {"kd": 0.5, "emission": 1.0}},
              "objects": [{"name": "ball", "type": "mesh", "material": "m", "vertices": ball.vertices.tolist(),
                           "faces": ball.faces.tolist()}]}
     with pytest.raises(ValueError) as e:
-        radiosity.solve(scene, matrix=matrix)
-    assert (f"its {len(ball.faces)} triangles are a patch each at least, so no --max-patch-area helps: "
-            f"use a coarser mesh {tail}".replace("mesh or", "mesh, or") in str(e.value))
+        radiosity.solve(scene)
+    m = re.search(r"use --max-patch-area (\S+) or larger \((\d+) patches", str(e.value))
+    assert m and int(m.group(2)) <= 100 and "would not help" in str(e.value)
+    assert scene_patches(load_scene(scene), float(m.group(1)), None, merge=True).count == int(m.group(2))
 
 
 # -- escape fraction -------------------------------------------------------------------------------
