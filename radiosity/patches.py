@@ -223,3 +223,10 @@ def subdivide_nested(vertices, faces, max_area: float, group: float):
                        corners.mean(axis=1), dropped)
     return (patches(fi_corners[fine_order], fi_face[fine_order], grid),
             patches(cl_corners[order], cl_face[order], cgrid), fi_cl[fine_order])
+
+
+def patch_sizes(pt) -> np.ndarray:
+    """(P,) longest edge of each patch (anything with ``corners`` (P, 3, 3)): the local length the
+    radiosity ray offset scales with (``numerics.RADIOSITY_OFFSET_REL``)."""
+    c = pt.corners
+    return np.linalg.norm(c - np.roll(c, 1, axis=1), axis=2).max(axis=1)
