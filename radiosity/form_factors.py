@@ -105,12 +105,12 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
     elif merge:
         whole = grouping.mergeable(fine.triangle, fine.area, max_area)
         # one object's whole triangles: label (object, patch) apart by offsetting each object's labels
-        label = np.zeros(fine.count, np.int64)
-        for oi in np.unique(fine.object):
+        label = np.arange(fine.count)
+        for oi in np.unique(fine.object[whole]):
             m = fine.object == oi
             label[m] = grouping.merge_labels(fine.corners[m], fine.normal[m], fine.area[m], whole[m], max_area) \
-                + (label.max() + 1 if oi != fine.object[0] else 0)
-        if label.max() + 1 < fine.count:
+                + np.flatnonzero(m)[0]   # apart from every other object's labels, which stay below or above
+        if len(np.unique(label)) < fine.count:
             _, label = np.unique(label, return_inverse=True)   # numbered in element order
             return grouping.grouped(fine, label.reshape(-1))
     return fine
