@@ -11,7 +11,9 @@ import radiosity
 from radiosity import grouping
 from radiosity.baking import bake_mesh
 from radiosity.form_factors import sample_points, scene_patches
+from radiosity.punctual import punctual_irradiance
 from raytrace import load_scene
+from raytrace.accel.accel import Accel
 
 SCENES = pathlib.Path(__file__).resolve().parents[2] / "scenes"
 CAM = {"position": [0, 0, 2], "look_at": [1, 0, 1]}
@@ -117,3 +119,27 @@ def test_shipped_spheres_scene_bakes_with_merged_patches():
     assert st["objects"]["clay_ball"]["area"] == pytest.approx(12.0, rel=0.05)
     sc = load_scene(str(SCENES / "spheres.toml"))
     assert scene_patches(sc, merge=True).count < scene_patches(sc).count - 1000
+
+
+def test_two_pass_render_draws_merged_patches_on_their_triangles():
+    """The furnace seen by the two-pass render: every pixel, ball or room, shows B/π = L/(1 − ρ)."""
+    scene, _ = room_with_ball(subdivisions=3)
+    scene["render"] = {"max_depth": 1}
+    res = radiosity.render(scene, width=16, height=12, spp=1, gather=0, max_patch_area=0.1,
+                           form_factors="montecarlo")
+    np.testing.assert_allclose(res.image, 0.3 / (1 - 0.9), rtol=2e-3)
+
+
+def test_punctual_light_of_a_merged_patch_is_its_triangles_mean():
+    """H of a merged patch is the area-weighted mean of its triangles' H (each from its own points)."""
+    scene, _ = room_with_ball(subdivisions=3, L=0.0)
+    scene["lights"] = [{"type": "point", "position": [0.3, -0.2, 2.5], "intensity": 5.0}]
+    sol = radiosity.solve(scene, max_patch_area=0.1, form_factors="montecarlo", tol=1e-6)
+    pt = sol.patches
+    sc = load_scene(scene)
+    el = pt.elements
+    h = punctual_irradiance(sc, Accel(sc, "cpu"), sample_points(el, 4, 0), el.normal)
+    mean = np.stack([np.bincount(pt.element_patch, weights=el.area * h[:, c]) for c in range(3)], 1) / pt.area[:, None]
+    live = sol.openness == 1
+    np.testing.assert_allclose(sol.H[live], mean[live], rtol=1e-12)
+    assert sol.H[pt.object == 1].max() > 0
