@@ -100,17 +100,19 @@ def _plan(scene, max_patch_area, method, objects, matrix, samples):
                            dense=matrix == "dense")
     pt = scene_patches(scene, max_patch_area, objects, merge=matrix != "clustered")
     kind, nested = matrix, None
-    if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic" and pt.elements is None:
-        nested = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count))
-        # clusters nest inside the scene's triangles: a mesh of triangles smaller than a patch
-        # (a finely tessellated sphere) gives one cluster per patch, and nothing to gain
+    # clusters nest inside the triangles, unmerged (radiosity.grouping): as many patches as elements
+    plain = pt.count if pt.elements is None else pt.elements.count
+    if matrix == "auto" and pt.count > DENSE_MAX_PATCHES and method == "analytic":
+        nested = scene_patches(scene, max_patch_area, objects, group=clustered.default_group(plain))
+        # a mesh of triangles smaller than a patch (a finely tessellated sphere) gives one cluster
+        # per triangle, and nothing to gain: its merged patches stay dense
         kind = "clustered" if nested.clusters.count <= nested.count * MAX_CLUSTER_SHARE else "dense"
     elif matrix == "auto":
         kind = "dense"
     if kind == "clustered":
         if method != "analytic":
             raise ValueError("clustered form factors are computed analytically only (use --form-factors analytic)")
-        return nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(pt.count)), kind
+        return nested or scene_patches(scene, max_patch_area, objects, group=clustered.default_group(plain)), kind
     # merged patches (radiosity.grouping) come from triangles too small to cluster as well
     check_dense_memory(scene, pt, objects, method, unclusterable=nested is not None or pt.elements is not None)
     return pt, kind

@@ -87,7 +87,7 @@ def bake_candidates(scene=None, models=None, fixed=None) -> tuple[list, dict]:
     t_clustered = pf.get("clustered_s_vs_patches")
     cands = []
     for f in fracs:
-        P = scene_patches(sc, f * a0).count
+        P = scene_patches(sc, f * a0, merge=True).count   # as radiosity.solve cuts them
         e_p = evaluate(e_patch_fit, math.sqrt(f))
         t_ff, t_other = evaluate(pf["form_factor_s_vs_patches"], P), evaluate(pf["other_s_vs_patches"], P)
         clustered = t_clustered is not None and _bakes_clustered(sc, f * a0, P)
