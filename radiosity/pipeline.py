@@ -259,7 +259,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     Returns
     -------
     RadiositySolution
-        With ``stats``: patches, form_factor_s, solve_s, total_s, iterations, residual, converged,
+        With ``stats``: patches, merged_patches (those gathering several small triangles,
+        :mod:`radiosity.grouping`; ``sol.patches.elements`` holds the triangles), form_factor_s, solve_s, total_s, iterations, residual, converged,
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
         is closed; over the patches not buried), power_emitted (of the unshot term E + ρ·H),
         power_absorbed, power_escaped (0 in a closed scene; buried patches take no part in these),
