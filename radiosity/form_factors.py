@@ -79,8 +79,9 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
     (indices) limits the patches to those objects; the others still block visibility. With
     ``group``, patches are also gathered into clusters of about ``group`` patches
     (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``. With
-    ``merge`` (and no ``group``), the triangles no larger than a patch are merged into patches
-    of up to ``max_patch_area`` (:mod:`radiosity.grouping`; unchanged where none merge).
+    ``merge`` (and no ``group``), whole triangles of at most ``grouping.MERGE_MAX_SHARE`` of
+    ``max_patch_area`` are merged into patches of up to it (:mod:`radiosity.grouping`:
+    ``.elements`` and ``.element_patch``); the patches are those of ``merge=False`` where none merge.
     """
     verts = scene.flat()[0]
     max_area = max_patch_area or patches_mod.default_max_area(verts)
@@ -104,8 +105,7 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
         fine.cluster = np.concatenate([of for *_, of in parts])
     elif merge:
         whole = grouping.mergeable(fine.triangle, fine.area, max_area)
-        # one object's whole triangles: label (object, patch) apart by offsetting each object's labels
-        label = np.arange(fine.count)
+        label = np.arange(fine.count)   # a patch per element, but where an object's merge
         for oi in np.unique(fine.object[whole]):
             m = fine.object == oi
             label[m] = grouping.merge_labels(fine.corners[m], fine.normal[m], fine.area[m], whole[m], max_area) \
@@ -145,7 +145,9 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     Parameters
     ----------
     method : "analytic" | "montecarlo"
-        Point-to-polygon (Lambert, finite for touching patches, times the share of the pair's
+        With merged patches (``pt.elements``), the rows are shot and "analytic" keeps the kernel's
+        entries between one-triangle patches (:func:`_merged_analytic`). Otherwise
+        point-to-polygon (Lambert, finite for touching patches, times the share of the pair's
         kernel that visibility rays find unblocked: one per sample point and pair, one from each
         point to each target where those disagree) or Monte Carlo ray shooting (:func:`shoot_form_factors`: cosine-distributed rays
         from each sample point, F_ij the share that lands on j).

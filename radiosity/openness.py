@@ -117,8 +117,9 @@ def in_contact(accel, points: np.ndarray, normals: np.ndarray, sizes) -> np.ndar
 def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
     buried, i.e. does every test ray from it first meet a back face, or does a surface facing it
-    lie on it (:func:`in_contact`)? ``normals`` may also be (P, s, 3), one per point. ``sizes`` (P,): the patches' longest edges, which the ray
-    offset scales with (``numerics.RADIOSITY_OFFSET_REL``; default 0)."""
+    lie on it (:func:`in_contact`)? ``normals`` may also be (P, s, 3), one per point. ``sizes``
+    (P,): the patches' longest edges, which the ray offset scales with
+    (``numerics.RADIOSITY_OFFSET_REL``; default 0)."""
     P, s = points.shape[:2]
     nrm = normals.reshape(-1, 3) if np.ndim(normals) == 3 else np.repeat(normals, s, axis=0)
     size = np.repeat(np.zeros(P) if sizes is None else np.asarray(sizes, np.float64), s)

@@ -146,8 +146,9 @@ def check_dense_memory(scene, pt: ScenePatches, objects=None, method: str = "ana
 
     The message names the settings that fix it: the ``--max-patch-area`` that gives few enough
     patches (found by cutting the scene again, which is cheap), or, where even one patch per
-    triangle is too many and they cannot merge into fewer (:mod:`radiosity.grouping`), a coarser mesh; and ``--matrix clustered`` unless ``unclusterable``
-    (``matrix="auto"`` found the triangles too small to cluster).
+    triangle is too many and they cannot merge into fewer (:mod:`radiosity.grouping`), a coarser
+    mesh; and ``--matrix clustered`` unless ``unclusterable`` (``matrix="auto"`` found the
+    triangles too small to cluster).
     """
     need = DENSE_BYTES_PER_ENTRY * pt.count ** 2
     have = DENSE_MEMORY_SHARE * physical_memory()
@@ -260,7 +261,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     -------
     RadiositySolution
         With ``stats``: patches, merged_patches (those gathering several small triangles,
-        :mod:`radiosity.grouping`; ``sol.patches.elements`` holds the triangles), form_factor_s, solve_s, total_s, iterations, residual, converged,
+        :mod:`radiosity.grouping`; ``sol.patches.elements`` holds the triangles), form_factor_s,
+        solve_s, total_s, iterations, residual, converged,
         reciprocity_error (None for clustered form factors), row_sum_error (None unless the scene
         is closed; over the patches not buried), power_emitted (of the unshot term E + ρ·H),
         power_absorbed, power_escaped (0 in a closed scene; buried patches take no part in these),
