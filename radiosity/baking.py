@@ -206,8 +206,8 @@ def bake_mesh(scene: Scene, sol):
     weights = vertex_bake.vertex_weights(sol)
     if getattr(sol, "elements", None) is None:
         # a merged patch (radiosity.grouping) is drawn as its triangles, each with its value
-        el, radiance, groups, weights, share = element_view(pt, sol.radiance, groups, weights)
-        return vertex_bake.bake_vertices(el.corners, radiance, groups, el.normal, weights * share)
+        el, groups, weights, share = element_view(pt, groups, weights)
+        return vertex_bake.bake_vertices(el.corners, sol.element_radiance, groups, el.normal, weights * share)
     tris, leaf = crack_free_triangles(pt.corners, groups)
     part = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     w = part / np.maximum(pt.area[leaf], 1e-300) * weights[leaf]

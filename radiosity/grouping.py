@@ -16,7 +16,9 @@ The elements are kept for the geometry (``ScenePatches.elements``, ``ScenePatche
 * Monte Carlo rays that land on an element count for its patch; a curved patch may see itself
   (F_ii > 0 inside a sphere), so a merged patch keeps its diagonal;
 * the bake and the two-pass render draw the elements, each with its patch's value
-  (:func:`element_view`), so a vertex gets the radiosity of the patches around it as before.
+  (:func:`element_view`), so a vertex gets the radiosity of the patches around it as before; the
+  point, spot and directional lights' first bounce is each element's own (computed per element,
+  ``RadiositySolution.element_radiance``), so their shading stays smooth across a curved patch.
 
 A merged patch's ``corners``, ``triangle`` are those of its largest element (its ray offset scales
 with that element's size), ``normal`` the area-weighted mean, ``centroid`` the area centroid.

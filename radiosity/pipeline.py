@@ -52,6 +52,7 @@ class RadiositySolution:
     openness: np.ndarray | None = None   # (P,) share of each patch not buried (radiosity.openness);
                                          # B and F are those of the visible part, area openness·A
     H: np.ndarray | None = None   # (P, 3) direct irradiance from point, spot and directional lights
+    element_H: np.ndarray | None = None   # (E, 3) that of each triangle of merged patches (radiosity.grouping)
 
     @property
     def direct_punctual(self) -> np.ndarray:
@@ -62,6 +63,19 @@ class RadiositySolution:
     def radiance(self) -> np.ndarray:
         """(P, 3) radiance B/π of each (Lambertian) patch."""
         return self.B / np.pi
+
+    @property
+    def element_radiance(self) -> np.ndarray:
+        """(E, 3) radiance of each triangle of the merged patches (:mod:`radiosity.grouping`; (P, 3)
+        :attr:`radiance` where none are): its patch's, with the punctual lights' first bounce
+        ρ·H/π its own triangle's instead of the patch's mean, so that a curved merged patch keeps
+        the point lights' shading across it (patch-constant, a lit ball showed its patches)."""
+        if self.patches.elements is None:
+            return self.radiance
+        ep = self.patches.element_patch
+        H = self.H if self.H is not None else np.zeros_like(self.B)
+        own = H[ep] if self.element_H is None else self.element_H
+        return (self.B[ep] + self.rho[ep] * (own - H[ep])) / np.pi
 
 
 #: ``matrix="auto"`` stores the dense (P, P) form factors up to this many patches (122 MiB) and
@@ -218,16 +232,17 @@ def physical_memory() -> int:
 
 
 def _punctual(scene, accel, pt, points, share, samples, seed):
-    """(P, 3) the punctual lights' irradiance H of each patch (:func:`punctual_irradiance` at its
-    sample ``points``); a merged patch's (:mod:`radiosity.grouping`) is the area-weighted mean of
+    """``(H, H_e)``: (P, 3) the punctual lights' irradiance H of each patch
+    (:func:`punctual_irradiance` at its sample ``points``), and (E, 3) that of each triangle of
+    merged patches (None where none are); a merged patch's (:mod:`radiosity.grouping`) is the area-weighted mean of
     its triangles', each from its own ``samples`` points (4 points on a patch that bends by up to
     60° measured a lit ball's mean B 6 % off the per-triangle value), over its visible part."""
     if pt.elements is None:
-        return punctual_irradiance(scene, accel, points, pt.normal, share)
+        return punctual_irradiance(scene, accel, points, pt.normal, share), None
     el = pt.elements
-    h = punctual_irradiance(scene, accel, sample_points(el, samples, seed), el.normal) * el.area[:, None]
-    H = np.stack([np.bincount(pt.element_patch, weights=h[:, c], minlength=pt.count) for c in range(3)], 1)
-    return np.where(share[:, None] > 0, H / (pt.area * np.maximum(share, 1e-300))[:, None], 0.0)
+    h = punctual_irradiance(scene, accel, sample_points(el, samples, seed), el.normal)
+    H = np.stack([np.bincount(pt.element_patch, weights=el.area * h[:, c], minlength=pt.count) for c in range(3)], 1)
+    return np.where(share[:, None] > 0, H / (pt.area * np.maximum(share, 1e-300))[:, None], 0.0), h
 
 
 def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver="gauss-seidel",
@@ -324,7 +339,7 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         rho = rho * patch_colors(scene, pt)   # the patch's mean vertex colour multiplies k_d
     E = np.pi * np.array([mats[m].emission for m in pt.material], np.float64).reshape(-1, 3)
     # the punctual lights' first bounce: B = E + ρ·H + ρ·F·B
-    H = _punctual(scene, accel, pt, spread, share, samples, seed)
+    H, H_elements = _punctual(scene, accel, pt, spread, share, samples, seed)
     E_all = E + rho * H
     if not E_all.any():   # emissive objects whose patches all vanished, or lights that reach no patch
         raise ValueError(f"{scene.source}: no patch emits or is lit: radiosity needs a surface whose material has "
@@ -386,4 +401,4 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
         print(f"radiosity: warning: {w}", file=sys.stderr)
     stats["total_s"] = time.perf_counter() - t_start
     stats["punctual_lights"] = sum(1 for lt in scene.lights if lt.kind != "area")
-    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share, H)
+    return RadiositySolution(pt, sol.B, rho, E, F, stats, rows, share, H, H_elements)

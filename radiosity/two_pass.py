@@ -87,6 +87,8 @@ def baked_scene(scene: Scene, sol, direct: bool = True, split: bool = False, gat
     pt, radiance, first, weights, share = element_view(pt, radiance, first if kind == "reflected" else radiance,
                                                        vertex_bake.vertex_weights(sol))
     weights = weights * share
+    if not direct:   # the bake alone: each triangle keeps its own first bounce of the punctual lights
+        radiance = getattr(sol, "element_radiance", radiance)
     first_face = np.cumsum([0] + [len(o.faces) for o in scene.objects])
     objects = []
     for oi, o in enumerate(scene.objects):

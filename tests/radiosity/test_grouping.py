@@ -143,3 +143,21 @@ def test_punctual_light_of_a_merged_patch_is_its_triangles_mean():
     live = sol.openness == 1
     np.testing.assert_allclose(sol.H[live], mean[live], rtol=1e-12)
     assert sol.H[pt.object == 1].max() > 0
+
+
+def test_bake_keeps_each_triangles_own_punctual_light():
+    """The bake of a merged patch gives each triangle its own first bounce ρ·H_e/π (the point light's
+    shading across the patch) on top of the patch's indirect light: over an open patch the
+    triangles' area-weighted mean is the patch's radiance, and it varies across the patch."""
+    scene, _ = room_with_ball(subdivisions=4, L=0.0)
+    scene["lights"] = [{"type": "point", "position": [0.3, -0.2, 2.5], "intensity": 5.0}]
+    sol = radiosity.solve(scene, max_patch_area=0.1, form_factors="montecarlo", tol=1e-6)
+    pt, ep = sol.patches, sol.patches.element_patch
+    el_rad = sol.element_radiance
+    assert el_rad.shape == (pt.elements.count, 3)
+    mean = np.stack([np.bincount(ep, weights=pt.elements.area * el_rad[:, c]) for c in range(3)], 1) / pt.area[:, None]
+    live = sol.openness == 1
+    np.testing.assert_allclose(mean[live], sol.radiance[live], rtol=1e-9, atol=1e-12)
+    lit = (pt.object == 1) & (np.bincount(ep) > 1) & (sol.H[:, 0] > 0)
+    spread = np.array([np.ptp(el_rad[ep == p, 0]) for p in np.flatnonzero(lit)])
+    assert spread.min() > 0 and np.median(spread / sol.radiance[lit, 0]) > 0.05
