@@ -15,12 +15,15 @@ import numpy as np
 import warp as wp
 
 from raytrace import numerics
-from raytrace.accel.accel import Accel, trace
+from raytrace.accel.accel import Accel
 from raytrace.parallel import chunk_size, launch_chunked
 from raytrace.progress import Progress
 
 from radiosity import patches as patches_mod
+from radiosity import grouping
 from radiosity.ff_kernels import analytic_kernel
+from radiosity.patches import patch_sizes  # noqa: F401  (the offsets' patch size, used here and re-exported)
+from radiosity.shooting import MC_RAYS_PER_POINT, shoot_form_factors  # noqa: F401  (re-exported)
 
 METHODS = ("analytic", "montecarlo")
 
@@ -37,6 +40,8 @@ class ScenePatches:
     max_area: float
     cluster: np.ndarray | None = None        # (P,) cluster of each patch (clustered form factors)
     clusters: "ScenePatches | None" = None   # the clusters, themselves triangles cut into patches
+    elements: "ScenePatches | None" = None   # merged patches (radiosity.grouping): the triangles,
+    element_patch: np.ndarray | None = None  # (E,) and the patch of each
 
     @property
     def count(self) -> int:
@@ -45,7 +50,13 @@ class ScenePatches:
 
 def patch_colors(scene, pt: ScenePatches) -> np.ndarray:
     """(P, 3) the mean of the scene's vertex colours over each patch (they multiply its
-    reflectance): the colour interpolated at the patch's centroid, colours being linear on a face."""
+    reflectance): the colour interpolated at the patch's centroid, colours being linear on a face;
+    a merged patch's, the area-weighted mean of its elements'."""
+    if pt.elements is not None:
+        el = pt.elements
+        c = patch_colors(scene, el) * el.area[:, None]
+        return np.stack([np.bincount(pt.element_patch, weights=c[:, k], minlength=pt.count) for k in range(3)],
+                        1) / pt.area[:, None]
     verts, faces = scene.flat()[:2]
     colors = scene.vertex_colors()
     f = faces[pt.triangle]
@@ -60,13 +71,17 @@ def patch_colors(scene, pt: ScenePatches) -> np.ndarray:
     return w[:, None] * colors[f[:, 0]] + u[:, None] * colors[f[:, 1]] + v[:, None] * colors[f[:, 2]]
 
 
-def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None) -> ScenePatches:
+def scene_patches(scene, max_patch_area: float | None = None, objects=None, group: float | None = None,
+                  merge: bool = False) -> ScenePatches:
     """Cut every surface into patches no larger than ``max_patch_area`` (scene units²).
 
     Default: ``radiosity.patches.default_max_area`` of the whole scene's vertices. ``objects``
     (indices) limits the patches to those objects; the others still block visibility. With
     ``group``, patches are also gathered into clusters of about ``group`` patches
-    (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``.
+    (:func:`radiosity.patches.subdivide_nested`), in ``.cluster`` and ``.clusters``. With
+    ``merge`` (and no ``group``), whole triangles of at most ``grouping.MERGE_MAX_SHARE`` of
+    ``max_patch_area`` are merged into patches of up to it (:mod:`radiosity.grouping`:
+    ``.elements`` and ``.element_patch``); the patches are those of ``merge=False`` where none merge.
     """
     verts = scene.flat()[0]
     max_area = max_patch_area or patches_mod.default_max_area(verts)
@@ -88,6 +103,16 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
     if group is not None:
         fine.clusters = _gather([(cl, oi, m, b) for _, oi, m, b, cl, _ in parts], max_area)
         fine.cluster = np.concatenate([of for *_, of in parts])
+    elif merge:
+        whole = grouping.mergeable(fine.triangle, fine.area, max_area)
+        label = np.arange(fine.count)   # a patch per element, but where an object's merge
+        for oi in np.unique(fine.object[whole]):
+            m = fine.object == oi
+            label[m] = grouping.merge_labels(fine.corners[m], fine.normal[m], fine.area[m], whole[m], max_area) \
+                + np.flatnonzero(m)[0]   # apart from every other object's labels, which stay below or above
+        if len(np.unique(label)) < fine.count:
+            _, label = np.unique(label, return_inverse=True)   # numbered in element order
+            return grouping.grouped(fine, label.reshape(-1))
     return fine
 
 
@@ -101,7 +126,10 @@ def _gather(parts, max_area) -> ScenePatches:
 
 
 def sample_points(pt: ScenePatches, samples: int, seed: int = 0) -> np.ndarray:
-    """(P, samples, 3) stratified points on each patch."""
+    """(P, samples, 3) stratified points on each patch (over a merged patch's elements,
+    :func:`radiosity.grouping.sample_points`)."""
+    if pt.elements is not None:
+        return grouping.sample_points(pt, samples, np.random.default_rng(seed))
     tmp = patches_mod.Patches(corners=pt.corners, parent_face=pt.triangle, area=pt.area, normal=pt.normal,
                               centroid=pt.centroid, dropped_faces=0)
     return tmp.sample_points(samples, np.random.default_rng(seed))
@@ -117,7 +145,9 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     Parameters
     ----------
     method : "analytic" | "montecarlo"
-        Point-to-polygon (Lambert, finite for touching patches, times the share of the pair's
+        With merged patches (``pt.elements``), the rows are shot and "analytic" keeps the kernel's
+        entries between one-triangle patches (:func:`_merged_analytic`). Otherwise
+        point-to-polygon (Lambert, finite for touching patches, times the share of the pair's
         kernel that visibility rays find unblocked: one per sample point and pair, one from each
         point to each target where those disagree) or Monte Carlo ray shooting (:func:`shoot_form_factors`: cosine-distributed rays
         from each sample point, F_ij the share that lands on j).
@@ -158,6 +188,9 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     n = pt.count
     if method == "montecarlo" and visibility:
         return shoot_form_factors(scene, pt, pts, accel or Accel(scene), seed, progress)
+    if pt.elements is not None:
+        return _merged_analytic(scene, pt, samples, accel or Accel(scene), visibility, progress, seed, pts, tgts,
+                                weights, engine)
     # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
     if engine is not None:
         rows = max(1, -(-n // (4 * max(1, engine.info().get("workers", 1)))))
@@ -171,6 +204,32 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     accel = accel or Accel(scene)
     F = _pairs(pt, pts, tgts, accel, visibility, 0, n * n, progress)
     return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights, whole=whole)
+
+
+def _merged_analytic(scene, pt, samples, accel, visibility, progress, seed, pts, tgts, weights, engine):
+    """Analytic form factors where patches are merged (:mod:`radiosity.grouping`; the kernel takes
+    one triangle per patch): every row is shot (:func:`shoot_form_factors`); a merged patch keeps
+    its shot row, and a one-triangle patch takes the analytic kernel's entries to the other
+    one-triangle patches and shares what its shot row says leaves it, less those, among the merged
+    patches in proportion to its hits on them. So each row sums to the share that leaves the
+    patch (exactly 1 in a closed scene), as the shot rows do, and flat surfaces keep the analytic
+    accuracy among themselves (the reciprocal of the merged rows measured rows 0.51 … 1.14 inside
+    a tessellated sphere: a small patch gets few of their rays)."""
+    n = pt.count
+    one = np.bincount(pt.element_patch, minlength=n) == 1
+    single, many = np.flatnonzero(one), np.flatnonzero(~one)
+    F = shoot_form_factors(scene, pt, pts, accel, seed, progress)
+    if len(single):
+        sub = ScenePatches(pt.corners[single], pt.area[single], pt.normal[single], pt.centroid[single],
+                           pt.object[single], pt.material[single], pt.triangle[single], pt.max_area)
+        A = compute_form_factors(scene, sub, "analytic", samples, accel, visibility, progress, seed, pts[single],
+                                 tgts[single], weights[single], engine)
+        shot = F[single][:, many]
+        hits = shot.sum(axis=1)
+        rest = np.clip(F[single].sum(axis=1) - A.sum(axis=1), 0.0, None)
+        F[np.ix_(single, single)] = A
+        F[np.ix_(single, many)] = shot * np.where(hits > 0, rest / np.where(hits > 0, hits, 1.0), 0.0)[:, None]
+    return F
 
 
 #: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
@@ -240,145 +299,4 @@ def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numer
             scale = np.clip((own - new) / np.where(own - old > 0, own - old, 1.0), 0.0, None)
             scale = np.where(own - old > 0, scale, 1.0)
             F[rows] = np.where(big, done, F[rows] * scale[:, None])
-    return F
-
-
-def patch_sizes(pt: ScenePatches) -> np.ndarray:
-    """(P,) longest edge of each patch: the local length the radiosity ray offset scales with
-    (``numerics.RADIOSITY_OFFSET_REL``)."""
-    c = pt.corners
-    return np.linalg.norm(c - np.roll(c, 1, axis=1), axis=2).max(axis=1)
-
-
-#: Monte Carlo form factors: cosine-distributed rays cast from each sample point (stratified on a
-#: √M × √M grid of the unit square, so M should be a square).
-MC_RAYS_PER_POINT = 64
-
-
-def _cosine_directions(normals: np.ndarray, m: int, rng) -> np.ndarray:
-    """(k, m, 3) cosine-distributed unit directions about each unit normal (k, 3), stratified:
-    one jittered point per cell of a √m × √m grid, mapped by Malley's method."""
-    g = int(round(np.sqrt(m)))
-    cell = np.stack(np.meshgrid(np.arange(g), np.arange(g), indexing="ij"), -1).reshape(-1, 2)
-    u = (cell[None] + rng.random((len(normals), g * g, 2))) / g
-    r, phi = np.sqrt(u[..., 0]), 2 * np.pi * u[..., 1]
-    z = np.sqrt(np.maximum(0.0, 1.0 - u[..., 0]))
-    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    helper = np.where(np.abs(n[:, :1]) > 0.9, np.array([[0.0, 1.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
-    t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    t2 = np.cross(n, t1)
-    return ((r * np.cos(phi))[..., None] * t1[:, None] + (r * np.sin(phi))[..., None] * t2[:, None]
-            + z[..., None] * n[:, None])
-
-
-class PatchLocator:
-    """Which patch a ray hit (scene triangle, barycentric (u, v)) lies on.
-
-    Patches are each triangle's regular k × k barycentric grid (:func:`radiosity.patches.subdivide`):
-    the cell of (u, v) and the side of its diagonal name the sub-triangle. The table is built from
-    the patches' own centroids, so it does not depend on their order; a triangle whose patches do
-    not form such a grid (or which has none) is resolved by the nearest patch centroid.
-    """
-
-    def __init__(self, scene, pt: ScenePatches):
-        verts, faces = scene.flat()[:2]
-        self.tri = verts[faces]                                  # (T, 3, 3)
-        T = len(faces)
-        count = np.bincount(pt.triangle, minlength=T)
-        k = np.rint(np.sqrt(count)).astype(np.int64)
-        self.k = k
-        self.base = np.concatenate([[0], np.cumsum(2 * k * k)[:-1]]).astype(np.int64)
-        self.table = np.full(int((2 * k * k).sum()) + 1, -1, np.int64)
-        slot = self._slot(pt.triangle, self._bary(pt.triangle, pt.centroid))
-        regular = (k * k == count)
-        self.table[slot] = np.arange(pt.count)
-        # a triangle is regular when its k² patches fill k² distinct slots
-        filled = np.bincount(pt.triangle, weights=(self.table[slot] == np.arange(pt.count)), minlength=T)
-        self.regular = regular & (filled == count)
-        self.irregular = {int(t): np.flatnonzero(pt.triangle == t) for t in np.flatnonzero(~self.regular & (count > 0))}
-        self.centroid = pt.centroid
-        self.has = count > 0
-
-    def _bary(self, tri, p):
-        a, b, c = (self.tri[tri, i] for i in range(3))
-        e1, e2, d = b - a, c - a, p - a
-        d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
-        p1, p2 = (d * e1).sum(1), (d * e2).sum(1)
-        den = d11 * d22 - d12 * d12
-        return np.stack([(d22 * p1 - d12 * p2) / den, (d11 * p2 - d12 * p1) / den], 1)
-
-    def _slot(self, tri, uv):
-        k = self.k[tri]
-        x, y = uv[:, 0] * k, uv[:, 1] * k
-        i = np.clip(np.floor(x), 0, k - 1).astype(np.int64)
-        j = np.clip(np.floor(y), 0, k - 1).astype(np.int64)
-        down = ((x - i) + (y - j) >= 1.0) & (i + j <= k - 2)
-        i = np.where(~down & (i + j > k - 1), np.clip(k - 1 - j, 0, k - 1), i)
-        return self.base[tri] + 2 * (i * k + j) + down
-
-    def locate(self, tri: np.ndarray, uv: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(n,) patch of each hit (-1: a miss, or a triangle without patches)."""
-        out = np.full(len(tri), -1, np.int64)
-        ok = tri >= 0
-        ok[ok] = self.has[tri[ok]]
-        reg = ok.copy()
-        reg[ok] = self.regular[tri[ok]]
-        if reg.any():
-            out[reg] = self.table[self._slot(tri[reg], uv[reg].astype(np.float64))]
-        for t, members in self.irregular.items():
-            m = ok & (tri == t)
-            if m.any():
-                d = ((points[m, None] - self.centroid[members][None]) ** 2).sum(-1)
-                out[m] = members[np.argmin(d, axis=1)]
-        return out
-
-
-def shoot_form_factors(scene, pt: ScenePatches, pts: np.ndarray, accel: Accel, seed: int = 0,
-                       progress: bool = False, rays_per_point: int = MC_RAYS_PER_POINT) -> np.ndarray:
-    """Monte Carlo form factors by ray shooting: F_ij = the share of the cosine-distributed rays
-    from i's sample points ``pts`` (P, s, 3) whose first hit is the front of patch j.
-
-    Why this estimator (and not the area-to-area one it replaces, mean cos·cos·A_j/(π r² + A_j)
-    over point pairs): it samples exactly the density a diffuse emitter sends, so nothing is
-    approximated in the near field (the disk term was 0.0072 for a 0.01² square 0.001 above a
-    unit square, exact 0.999997), visibility is the hit itself (no ray aimed at a part of j that
-    i cannot see), and every ray lands somewhere in a closed scene, so each row sums to 1 exactly
-    there (the furnace B = E/(1 − ρ) holds to round-off). Its noise is binomial, √(F(1−F)/N)
-    for N = s·M rays per patch, reduced by stratifying the directions; rays hitting a back face
-    or nothing count for no patch (absorbed, escaped). Cost: P·s·M rays, against P²·s for the
-    pairwise kernels.
-    """
-    n, s = pt.count, pts.shape[1]
-    m = rays_per_point
-    rng = np.random.default_rng(seed + 7919)
-    loc = PatchLocator(scene, pt)
-    size = patch_sizes(pt)
-    verts, faces = scene.flat()[:2]
-    tri_v = verts[faces]
-    tri_n = np.cross(tri_v[:, 1] - tri_v[:, 0], tri_v[:, 2] - tri_v[:, 0])
-    counts = np.zeros(n * n, np.float64)
-    step = max(1, (1 << 20) // max(s * m, 1))
-    bar = Progress("form factors", n, enabled=progress, unit=" patches")
-    for a in range(0, n, step):
-        rows = np.arange(a, min(n, a + step))
-        p = pts[rows].reshape(-1, 3)
-        nrm = np.repeat(pt.normal[rows], s, axis=0)
-        o = numerics.radiosity_offset_points(p - accel.center, nrm, np.repeat(size[rows], s)) + accel.center
-        d = _cosine_directions(nrm, m, rng).reshape(-1, 3)
-        o = np.repeat(o, m, axis=0)
-        hit = trace(scene, o, d, accel=accel)
-        tri = hit["triangle"].astype(np.int64)
-        front = tri >= 0
-        front[front] = np.einsum("ij,ij->i", tri_n[tri[front]], d[front]) < 0
-        tri = np.where(front, tri, -1)
-        hp = o + d * np.where(front, hit["t"], 0.0)[:, None]
-        j = loc.locate(tri, hit["barycentric"], hp)
-        i = np.repeat(rows, s * m)
-        good = j >= 0
-        counts += np.bincount(i[good] * n + j[good], minlength=n * n)
-        bar.update(len(rows))
-    bar.close()
-    F = counts.reshape(n, n) / float(s * m)
-    np.fill_diagonal(F, 0.0)
     return F
