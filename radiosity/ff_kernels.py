@@ -237,15 +237,23 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                  sizes: wp.array(dtype=float), i: int, j: int) -> float:
     """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
-    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to each of
-    j's s targets t_m (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
-    clipped part (``clipped_target``)."""
+    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to s of
+    j's targets (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
+    clipped part (``clipped_target``).
+
+    ``targets`` holds r·s points per patch (r ≥ 1 rounds of s, one stratified sequence): point k
+    aims at round k mod r, so with r = s the s² rays of the pair reach s² distinct targets. With
+    the same s targets for every point (r = 1) their errors are shared by all the points, and the
+    pair's visible share is known no better than from s rays: rows of a closed room with a cube
+    standing in it were off by up to 4.6e-3 at 4 samples, most of it from the floor patches the
+    cube half covers."""
     ni = normals[i]
     nj = normals[j]
     a = corners[j, 0]
     b = corners[j, 1]
     c = corners[j, 2]
     s = points.shape[1]
+    r = targets.shape[1] / s
     total = float(0.0)
     for k in range(s):
         p = points[i, k]
@@ -256,8 +264,9 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
             continue
         w = float(0.0)
         wv = float(0.0)
+        base = (k % r) * s
         for m in range(s):
-            t = targets[j, m]
+            t = targets[j, base + m]
             km = pair_kernel(p, ni, t, nj)
             if km > 0.0:
                 w += km
@@ -272,8 +281,8 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
 @wp.func
 def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                           corners: wp.array2d(dtype=wp.vec3),
-                          normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int,
-                          use_visibility: int) -> wp.vec2:
+                          normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float),
+                          partial: wp.array(dtype=wp.int32), i: int, j: int, use_visibility: int) -> wp.vec2:
     """(F_ij, F_ji): the unoccluded form factors (the mean over each patch's sample points of the
     clipped Lambert form factor to the other) times the share of the pair's kernel that is visible.
 
@@ -287,7 +296,15 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     (``targets`` = ``points``) one ray serves both directions and F_ij, F_ji share the factor.
     Pairs whose rays all have kernel 0 (each sample behind the other's plane, though a sliver of
     the receiver is in front) fall back to the plain mean with rays to the clipped part
-    (``clipped_target``)."""
+    (``clipped_target``).
+
+    A pair with a partly buried patch (``partial``, :mod:`radiosity.openness`) is partly hidden
+    whatever its s rays say, and takes ``per_point_ff`` at once: when its s rays all agreed, its
+    buried part counted as seen (or its open part as hidden), and rows of a closed room with a
+    cube standing in it were biased by about 1e-3 from the floor patches at the cube's foot."""
+    if use_visibility != 0 and (partial[i] != 0 or partial[j] != 0):
+        return wp.vec2(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
+                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]))
     ni = normals[i]
     nj = normals[j]
     si = sizes[i]
@@ -349,7 +366,7 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
 @wp.kernel
 def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
-                    sizes: wp.array(dtype=float), n: int, first_pair: int,
+                    sizes: wp.array(dtype=float), partial: wp.array(dtype=wp.int32), n: int, first_pair: int,
                     use_visibility: int, F: wp.array(dtype=float)):
     """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
     pair = first_pair + wp.tid()
@@ -359,7 +376,7 @@ def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arra
     j = pair % n
     if i >= j:
         return
-    both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, i, j, use_visibility)
+    both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, partial, i, j, use_visibility)
     F[pair] = both[0]
     F[j * n + i] = both[1]
 

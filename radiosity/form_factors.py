@@ -111,7 +111,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
                          accel: Accel | None = None, visibility: bool = True, progress: bool = False,
                          seed: int = 0, points: np.ndarray | None = None,
                          targets: np.ndarray | None = None, areas: np.ndarray | None = None,
-                         engine=None) -> np.ndarray:
+                         engine=None, partial: np.ndarray | None = None) -> np.ndarray:
     """Dense (P, P) float64 form factors between the patches of ``scene``.
 
     Parameters
@@ -143,6 +143,10 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         computed on its workers in blocks of rows (:func:`form_factor_block`) and put together
         here, identical to computing them here (each entry is written by one pair, the same
         kernel). Monte Carlo shooting runs here.
+    partial : (P,) bool, optional
+        Analytic: the patches partly buried (:func:`radiosity.openness.open_points`, share in
+        (0, 1)); every pair with one is treated as partly hidden (each sample point's rays to its
+        own round of targets, :func:`target_rounds`), and none is completed reciprocally.
     """
     if method not in METHODS:
         raise ValueError(f"unknown form-factor method '{method}' (use {' or '.join(METHODS)})")
@@ -154,23 +158,44 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     # partly buried patches (rays from their open part: targets differ from points) keep their own
     # estimates: completing with their whole area A_i instead of the unknown visible o·A_i made
     # the row of a ceiling patch 70 % under a lamp housing sum to 0.83
-    whole = (pts == tgts).all(axis=(1, 2))
+    part = np.zeros(pt.count, bool) if partial is None else np.asarray(partial, bool)
+    whole = (pts == tgts).all(axis=(1, 2)) & ~part
     n = pt.count
+    tgts = target_rounds(pt, tgts, seed)
     if method == "montecarlo" and visibility:
         return shoot_form_factors(scene, pt, pts, accel or Accel(scene), seed, progress)
     # montecarlo without visibility: the unoccluded form factor, which the analytic kernel gives exactly
     if engine is not None:
         rows = max(1, -(-n // (4 * max(1, engine.info().get("workers", 1)))))
         blocks = [(r * n, min(r + rows, n) * n) for r in range(0, n, rows)]
-        shared = {"key": uuid.uuid4().hex, "scene": scene, "pt": pt, "points": pts, "targets": tgts,
+        shared = {"key": uuid.uuid4().hex, "scene": scene, "pt": pt, "points": pts, "targets": tgts, "partial": part,
                   "visibility": visibility, "device": accel.device if accel is not None else None}
         F = np.zeros(n * n, np.float32)
         for part in engine.map(form_factor_block, shared, blocks):
             F += part   # each entry is written by one block, the others hold 0 there
         return reciprocal_completion(F.astype(np.float64).reshape(n, n), weights, whole=whole)
     accel = accel or Accel(scene)
-    F = _pairs(pt, pts, tgts, accel, visibility, 0, n * n, progress)
+    F = _pairs(pt, pts, tgts, part, accel, visibility, 0, n * n, progress)
     return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights, whole=whole)
+
+
+#: The analytic kernel's partly hidden pairs: each sample point aims its rays at its own round of
+#: s targets, up to this many targets per patch in all (rounds = min(s, this // s)).
+TARGETS_PER_PATCH = 256
+
+
+def target_rounds(pt: ScenePatches, targets: np.ndarray, seed: int = 0) -> np.ndarray:
+    """(P, r·s, 3): ``targets`` (P, s, 3) followed by r − 1 more rounds of s points on each patch,
+    r = min(s, :data:`TARGETS_PER_PATCH` // s): the first r·s points of the stratified sequence
+    whose first s are :func:`sample_points` (``ff_kernels.per_point_ff``: sample point k of a
+    partly hidden pair aims at round k mod r, so the pair's rays reach r·s distinct targets)."""
+    s = targets.shape[1]
+    r = max(1, min(s, TARGETS_PER_PATCH // s))
+    if r == 1:
+        return targets
+    out = sample_points(pt, r * s, seed)
+    out[:, :s] = targets
+    return out
 
 
 #: a worker's BVH of the bake in progress: key → Accel (:func:`form_factor_block`)
@@ -185,14 +210,16 @@ def form_factor_block(shared: dict, block) -> np.ndarray:
         _block_cache.clear()
         _block_cache[key] = Accel(shared["scene"], shared["device"])
     start, stop = block
-    F = _pairs(shared["pt"], shared["points"], shared["targets"], _block_cache[key], shared["visibility"],
+    F = _pairs(shared["pt"], shared["points"], shared["targets"], shared["partial"], _block_cache[key],
+               shared["visibility"],
                start, stop, False)
     return F.numpy()
 
 
-def _pairs(pt, pts, targets, accel, visibility, start, stop, progress):
+def _pairs(pt, pts, targets, partial, accel, visibility, start, stop, progress):
     """The analytic kernel's (P·P,) float32 form factors of pairs [start, stop) (0 where none of
-    them wrote): from sample points ``pts``, visibility rays aimed at ``targets``."""
+    them wrote): from sample points ``pts``, visibility rays aimed at ``targets`` (rounds of
+    :func:`target_rounds`), per-point rays on every pair with a ``partial`` (P,) patch."""
     dev = accel.device
     n = pt.count
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
@@ -201,12 +228,13 @@ def _pairs(pt, pts, targets, accel, visibility, start, stop, progress):
     points = local(pts)
     tgts = local(targets)
     sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
+    part = wp.array(np.asarray(partial, np.int32), dtype=wp.int32, device=dev)
     F = wp.zeros(n * n, dtype=float, device=dev)
     vis = int(visibility)
     bar = Progress("form factors", stop - start, enabled=progress, unit=" pairs")
 
     def inputs(off, cnt):
-        return [accel.bvh, corners, normals, points, tgts, sizes, n, start + off, vis, F]
+        return [accel.bvh, corners, normals, points, tgts, sizes, part, n, start + off, vis, F]
     launch_chunked(analytic_kernel, stop - start, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20),
                    on_done=bar.update)
     bar.close()

@@ -120,18 +120,27 @@ def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) ->
     P, s = points.shape[:2]
     nrm = np.repeat(normals, s, axis=0)
     size = np.repeat(np.zeros(P) if sizes is None else np.asarray(sizes, np.float64), s)
-    d = _directions(nrm)                                   # (P·s, R, 3)
     o = radiosity_offset_points(points.reshape(-1, 3) - accel.center, nrm, size) + accel.center
-    o = np.repeat(o[:, None], d.shape[1], axis=1)
-    hit = trace(scene, o.reshape(-1, 3), d.reshape(-1, 3), accel=accel)
+    # the normal's ray first: only a point whose normal meets a back face can have every ray do so
+    out = _back_hits(scene, accel, o, nrm[:, None]).reshape(-1)
+    if out.any():
+        d = _directions(nrm[out])                          # (k, R, 3)
+        out[out] = _back_hits(scene, accel, o[out], d).all(axis=1)
+    out[~out] = in_contact(accel, points.reshape(-1, 3)[~out], nrm[~out], size[~out])
+    return out.reshape(P, s)
+
+
+def _back_hits(scene, accel, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """(k, R) bool: does the ray from each origin (k, 3) along each of its directions (k, R, 3)
+    first meet a back face?"""
+    k, R = dirs.shape[:2]
+    d = dirs.reshape(-1, 3)
+    hit = trace(scene, np.repeat(origins, R, axis=0), d, accel=accel)
     tri = hit["triangle"]
     verts, faces = scene.flat()[:2]
     tv = verts[faces[np.maximum(tri, 0)]]
     n_hit = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
-    back = (tri >= 0) & (np.einsum("ij,ij->i", n_hit, d.reshape(-1, 3)) > 0)
-    out = back.reshape(P, s, -1).all(axis=2).reshape(-1)
-    out[~out] = in_contact(accel, points.reshape(-1, 3)[~out], nrm[~out], size[~out])
-    return out.reshape(P, s)
+    return ((tri >= 0) & (np.einsum("ij,ij->i", n_hit, d) > 0)).reshape(k, R)
 
 
 def openness(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
@@ -147,13 +156,20 @@ OPEN_ROUNDS = 8
 def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, rounds: int = OPEN_ROUNDS):
     """``(share, points)``: each patch's openness, and sample points (P, s, 3) on its open part.
 
-    Patches whose ``points`` are all open keep them (share 1). A patch with a buried point draws
-    ``rounds`` more sets of s points; its share is the open fraction of all its (rounds + 1)·s
-    points, and its sample points are s of the open ones (repeated if fewer). Form factors from
-    these points are those of the visible part, so they need no 1/o scaling (a closed scene's
-    rows still sum to 1), and a patch that is mostly buried but shows a corner is not taken for
-    fully buried (with 4 points, a floor patch at the foot of a cube was, and kept B = E). A patch
-    with no open point among them all is buried (share 0) and keeps its points.
+    Patches whose ``points`` are all open keep them. A patch with a buried point draws ``rounds``
+    more sets of s points; its share is the open fraction of all its (rounds + 1)·s points, and
+    its sample points are s of the open ones (repeated if fewer). Form factors from these points
+    are those of the visible part, so they need no 1/o scaling (a closed scene's rows still sum to
+    1), and a patch that is mostly buried but shows a corner is not taken for fully buried (with 4
+    points, a floor patch at the foot of a cube was, and kept B = E). A patch with no open point
+    among them all is buried (share 0) and keeps its points.
+
+    A patch whose s points are all open is also tested on ``rounds`` more rounds (the
+    continuation of :func:`radiosity.form_factors.sample_points`' sequence for ``seed``): where
+    one of those is buried its share is the open fraction of them all, below 1, and it keeps its
+    points. Without this a floor patch the cube covers a third of had all of 4 points open about
+    a third of the time and counted as open, so every wall saw it whole: rows of the walls facing
+    a cube standing in a closed room came out up to 2.5e-3 high from those patches alone.
     """
     from radiosity import patches as patches_mod   # here: radiosity.form_factors imports nothing of ours
 
@@ -162,9 +178,28 @@ def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, roun
     b = buried(scene, accel, points, pt.normal, sizes)
     share = 1.0 - b.mean(axis=1)
     out = np.array(points, np.float64, copy=True)
-    part = np.flatnonzero(b.any(axis=1))
-    if len(part) == 0 or rounds < 1:
+    if rounds < 1:
         return share, out
+    sub = lambda idx: patches_mod.Patches(corners=pt.corners[idx], parent_face=pt.triangle[idx],  # noqa: E731
+                                          area=pt.area[idx], normal=pt.normal[idx], centroid=pt.centroid[idx])
+    clear = np.flatnonzero(~b.any(axis=1))
+    if len(clear):
+        more = sub(clear).sample_points(s * (rounds + 1), np.random.default_rng(seed))[:, s:]
+        share[clear] = 1.0 - np.concatenate([b[clear], buried(scene, accel, more, pt.normal[clear], sizes[clear])],
+                                            axis=1).mean(axis=1)
+    part = np.flatnonzero(b.any(axis=1))
+    if len(part) == 0:
+        return share, out
+    extra = sub(part).sample_points(s * rounds, np.random.default_rng(seed + 104729))
+    eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
+    cand = np.concatenate([points[part], extra], axis=1)             # (m, (rounds + 1)·s, 3)
+    ok = ~np.concatenate([b[part], eb], axis=1)
+    share[part] = ok.mean(axis=1)
+    for r, i in enumerate(part):
+        good = np.flatnonzero(ok[r])
+        if len(good):
+            out[i] = cand[r, good[np.arange(s) % len(good)]]
+    return share, out
     sub = patches_mod.Patches(corners=pt.corners[part], parent_face=pt.triangle[part], area=pt.area[part],
                               normal=pt.normal[part], centroid=pt.centroid[part])
     extra = sub.sample_points(s * rounds, np.random.default_rng(seed + 104729))

@@ -114,7 +114,8 @@ def _plan(scene, max_patch_area, method, objects, matrix, samples):
     return pt, kind
 
 
-def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None, engine=None):
+def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=None, targets=None, engine=None,
+             partial=None):
     """The form factors of :func:`_plan`'s patches (rays from the sample ``points``, default
     ``sample_points(pt, samples, seed)``, visibility rays aimed at ``targets``; the dense pairs on
     a distributed ``engine`` when one is given); returns ``(F, seconds)``."""
@@ -125,7 +126,7 @@ def _compute(scene, pt, kind, method, samples, accel, progress, seed, points=Non
                               targets=targets)
     else:
         F = compute_form_factors(scene, pt, method=method, samples=samples, accel=accel, progress=progress, seed=seed,
-                                 points=points, targets=targets, engine=engine)
+                                 points=points, targets=targets, engine=engine, partial=partial)
     return F, time.perf_counter() - t0
 
 
@@ -270,7 +271,8 @@ def solve(scene, max_patch_area=None, form_factors="analytic", samples=4, solver
     area = np.where(share > 0, share, 1.0) * pt.area
     engine = None if cluster is None or kind != "dense" else engine_for(cluster)
     try:
-        F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread, engine)
+        F, ff_s = _compute(scene, pt, kind, method, samples, accel, progress, seed, points, spread, engine,
+                           (share > 0) & (share < 1))
     finally:
         if engine is not None and engine is not cluster:
             engine.close()
