@@ -24,6 +24,14 @@ from radiosity.ff_funcs import FF_R2_MIN, lambert_point_triangle
 # faster on a user's first run (docs/performance.md, Start-up).
 wp.set_module_options({"enable_backward": False})
 
+#: What ``analytic_kernel`` found of a pair's visibility (its ``cls`` output): no ray cast, every
+#: ray unblocked, every ray blocked, or the rays disagreed (or a patch is partly buried) and each
+#: sample point cast its own rays (``per_point_ff``).
+PAIR_UNTESTED = wp.constant(0)
+PAIR_SEEN = wp.constant(1)
+PAIR_HIDDEN = wp.constant(2)
+PAIR_MIXED = wp.constant(3)
+
 
 @wp.func
 def cut(u: wp.vec3, v: wp.vec3, du: float, dv: float) -> wp.vec3:
@@ -282,7 +290,7 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
 def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                           corners: wp.array2d(dtype=wp.vec3),
                           normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float),
-                          partial: wp.array(dtype=wp.int32), i: int, j: int, use_visibility: int) -> wp.vec2:
+                          partial: wp.array(dtype=wp.int32), i: int, j: int, use_visibility: int) -> wp.vec3:
     """(F_ij, F_ji): the unoccluded form factors (the mean over each patch's sample points of the
     clipped Lambert form factor to the other) times the share of the pair's kernel that is visible.
 
@@ -303,8 +311,9 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     buried part counted as seen (or its open part as hidden), and rows of a closed room with a
     cube standing in it were biased by about 1e-3 from the floor patches at the cube's foot."""
     if use_visibility != 0 and (partial[i] != 0 or partial[j] != 0):
-        return wp.vec2(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
-                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]))
+        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
+                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]),
+                       float(PAIR_MIXED))
     ni = normals[i]
     nj = normals[j]
     si = sizes[i]
@@ -346,29 +355,39 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
                 if k2 > 0.0:
                     w2 += k2
                     v2 += k2 * visible(g, q, nj, sj, t2, ni, si)
+    cls = PAIR_UNTESTED
     if use_visibility != 0:
         if (v1 > 0.0 and v1 < w1) or (v2 > 0.0 and v2 < w2):
             # partly hidden: each sample point against every target of the other patch
             fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j)
             fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i)
+            cls = PAIR_MIXED
         else:
+            # a pair found all hidden keeps its unoccluded form factors here, for the host to weigh
+            # whether it is worth a closer look (radiosity.form_factors.suspect_pairs), then zeroes them
+            if w1 > 0.0 or w2 > 0.0:
+                if v1 + v2 > 0.0:
+                    cls = PAIR_SEEN
+                else:
+                    cls = PAIR_HIDDEN
             if fij > 0.0 and w1 <= 0.0:
                 fij = clipped_mean(g, points, targets, corners, normals, sizes, i, j) * float(s)
-            elif w1 > 0.0:
+            elif w1 > 0.0 and cls != PAIR_HIDDEN:
                 fij = fij * (v1 / w1)
             if fji > 0.0 and w2 <= 0.0:
                 fji = clipped_mean(g, points, targets, corners, normals, sizes, j, i) * float(s)
-            elif w2 > 0.0:
+            elif w2 > 0.0 and cls != PAIR_HIDDEN:
                 fji = fji * (v2 / w2)
-    return wp.vec2(fij / float(s), fji / float(s))
+    return wp.vec3(fij / float(s), fji / float(s), float(cls))
 
 
 @wp.kernel
 def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                     sizes: wp.array(dtype=float), partial: wp.array(dtype=wp.int32), n: int, first_pair: int,
-                    use_visibility: int, F: wp.array(dtype=float)):
-    """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
+                    use_visibility: int, F: wp.array(dtype=float), cls: wp.array(dtype=wp.int8)):
+    """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing), and the
+    pair's class (``PAIR_*``) at both places of ``cls``."""
     pair = first_pair + wp.tid()
     if pair >= n * n:
         return
@@ -379,6 +398,9 @@ def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arra
     both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, partial, i, j, use_visibility)
     F[pair] = both[0]
     F[j * n + i] = both[1]
+    c = wp.int8(int(both[2]))
+    cls[pair] = c
+    cls[j * n + i] = c
 
 
 @wp.kernel

@@ -21,6 +21,7 @@ from raytrace.progress import Progress
 
 from radiosity import patches as patches_mod
 from radiosity.ff_kernels import analytic_kernel
+from radiosity.ff_refine import refine, suspect_pairs
 
 METHODS = ("analytic", "montecarlo")
 
@@ -171,12 +172,20 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         shared = {"key": uuid.uuid4().hex, "scene": scene, "pt": pt, "points": pts, "targets": tgts, "partial": part,
                   "visibility": visibility, "device": accel.device if accel is not None else None}
         F = np.zeros(n * n, np.float32)
-        for part in engine.map(form_factor_block, shared, blocks):
-            F += part   # each entry is written by one block, the others hold 0 there
-        return reciprocal_completion(F.astype(np.float64).reshape(n, n), weights, whole=whole)
-    accel = accel or Accel(scene)
-    F = _pairs(pt, pts, tgts, part, accel, visibility, 0, n * n, progress)
-    return reciprocal_completion(F.numpy().astype(np.float64).reshape(n, n), weights, whole=whole)
+        cls = np.zeros(n * n, np.int8)
+        for f, c in engine.map(form_factor_block, shared, blocks):
+            F += f   # each entry is written by one block, the others hold 0 there
+            cls += c
+        accel = accel or Accel(scene)
+        F = wp.array(F, dtype=float, device=accel.device)
+    else:
+        accel = accel or Accel(scene)
+        F, cls = _pairs(pt, pts, tgts, part, accel, visibility, 0, n * n, progress)
+        cls = cls.numpy()
+    F = F.numpy().astype(np.float64)
+    if visibility:
+        F = refine(pt, pts, tgts, patch_sizes(pt), accel, suspect_pairs(pt, cls.reshape(n, n)), F, cls)
+    return reciprocal_completion(F.reshape(n, n), weights, whole=whole)
 
 
 #: The analytic kernel's partly hidden pairs: each sample point aims its rays at its own round of
@@ -202,18 +211,18 @@ def target_rounds(pt: ScenePatches, targets: np.ndarray, seed: int = 0) -> np.nd
 _block_cache: dict = {}
 
 
-def form_factor_block(shared: dict, block) -> np.ndarray:
-    """The (P·P,) float32 form factors written by pairs ``block`` = [start, stop) of the bake
-    ``shared`` describes (0 elsewhere); runs on a worker, which builds its BVH once per bake."""
+def form_factor_block(shared: dict, block) -> tuple[np.ndarray, np.ndarray]:
+    """The (P·P,) float32 form factors and int8 pair classes (``ff_kernels.PAIR_*``) written by
+    pairs ``block`` = [start, stop) of the bake ``shared`` describes (0 elsewhere); runs on a
+    worker, which builds its BVH once per bake."""
     key = shared["key"]
     if key not in _block_cache:
         _block_cache.clear()
         _block_cache[key] = Accel(shared["scene"], shared["device"])
     start, stop = block
-    F = _pairs(shared["pt"], shared["points"], shared["targets"], shared["partial"], _block_cache[key],
-               shared["visibility"],
-               start, stop, False)
-    return F.numpy()
+    F, cls = _pairs(shared["pt"], shared["points"], shared["targets"], shared["partial"], _block_cache[key],
+                    shared["visibility"], start, stop, False)
+    return F.numpy(), cls.numpy()
 
 
 def _pairs(pt, pts, targets, partial, accel, visibility, start, stop, progress):
@@ -230,15 +239,16 @@ def _pairs(pt, pts, targets, partial, accel, visibility, start, stop, progress):
     sizes = wp.array(patch_sizes(pt).astype(np.float32), dtype=float, device=dev)
     part = wp.array(np.asarray(partial, np.int32), dtype=wp.int32, device=dev)
     F = wp.zeros(n * n, dtype=float, device=dev)
+    cls = wp.zeros(n * n, dtype=wp.int8, device=dev)
     vis = int(visibility)
     bar = Progress("form factors", stop - start, enabled=progress, unit=" pairs")
 
     def inputs(off, cnt):
-        return [accel.bvh, corners, normals, points, tgts, sizes, part, n, start + off, vis, F]
+        return [accel.bvh, corners, normals, points, tgts, sizes, part, n, start + off, vis, F, cls]
     launch_chunked(analytic_kernel, stop - start, inputs, dev, chunk=chunk_size(n * n, 64, 4096, 1 << 20),
                    on_done=bar.update)
     bar.close()
-    return F
+    return F, cls
 
 
 def reciprocal_completion(F: np.ndarray, areas: np.ndarray, ratio: float = numerics.FF_RECIPROCAL_AREA_RATIO,

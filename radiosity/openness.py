@@ -6,10 +6,14 @@ points, and those under the block see only the block's inside (back faces, which
 nothing), so the patch's radiosity B comes out as the mean over the visible part *and* the
 buried part: too dark where it shows, and too dark as a source for everything it lights.
 
-Here a sample point is *buried* when every one of ``BURIED_RAYS`` test rays (the normal, and
-rings at 45° and 80° from it) first hits a back face: it lies inside a closed volume or right
-under another surface. A floor point under a table top is not buried (its 80° rays reach the
-walls), nor is one beside a block. The patch's openness o is the share of its sample points not
+Here a sample point is *buried* when its ``BURIED_RAYS`` test rays (the normal, and rings at 45°
+and 80° from it) first hit back faces, all but a share below ``OPEN_COSINE_SHARE`` of their
+weight cos θ: it lies inside a closed volume or right under another surface. A floor point under
+a one-sided table top is not buried (its 80° rays reach the walls past the table's edge: 0.17 of
+the weight), nor is one beside a block. Not all of the rays: a point of a lamp housing's face
+0.1 mm behind the lamp's one-sided panel, near the panel's edge, sends a few of its 80° rays out
+through the slit; it counted as open, with a row sum of 0.01 (its view is the panel's back), in a
+closed room whose other rows were within 1e-3 of 1. The patch's openness o is the share of its sample points not
 buried (measured on (OPEN_ROUNDS + 1)·s points where any is buried, :func:`open_points`), and the
 solve works with its visible part: area o·A, and form factors whose rays start from sample points
 on that part only, so B is the radiosity of what can be seen and a closed scene's rows still sum
@@ -42,6 +46,9 @@ wp.set_module_options({"enable_backward": False})
 #: Test-ray directions per sample point: the normal, then (polar angle, count) rings about it.
 RINGS = ((45.0, 6), (80.0, 6))
 BURIED_RAYS = 1 + sum(n for _, n in RINGS)
+#: A point whose test rays meet back faces but for less than this share of their weight cos θ is
+#: buried (a slit's view out; a floor point under a one-sided 4 × 4 table top at height 1 has 0.17).
+OPEN_COSINE_SHARE = 0.1
 
 
 def _directions(normals: np.ndarray) -> np.ndarray:
@@ -114,18 +121,21 @@ def in_contact(accel, points: np.ndarray, normals: np.ndarray, sizes) -> np.ndar
 
 def buried(scene, accel, points: np.ndarray, normals: np.ndarray, sizes=None) -> np.ndarray:
     """(P, s) bool: is sample point k of patch i (``points`` (P, s, 3), patch ``normals`` (P, 3))
-    buried, i.e. does every test ray from it first meet a back face, or does a surface facing it
-    lie on it (:func:`in_contact`)? ``sizes`` (P,): the patches' longest edges, which the ray
+    buried, i.e. do its test rays first meet back faces, all but a share below
+    :data:`OPEN_COSINE_SHARE` of their cosine weight (the normal's ray among them), or does a
+    surface facing it lie on it (:func:`in_contact`)? ``sizes`` (P,): the patches' longest edges, which the ray
     offset scales with (``numerics.RADIOSITY_OFFSET_REL``; default 0)."""
     P, s = points.shape[:2]
     nrm = np.repeat(normals, s, axis=0)
     size = np.repeat(np.zeros(P) if sizes is None else np.asarray(sizes, np.float64), s)
     o = radiosity_offset_points(points.reshape(-1, 3) - accel.center, nrm, size) + accel.center
-    # the normal's ray first: only a point whose normal meets a back face can have every ray do so
+    # the normal's ray first, the rings only where it meets a back face
     out = _back_hits(scene, accel, o, nrm[:, None]).reshape(-1)
     if out.any():
         d = _directions(nrm[out])                          # (k, R, 3)
-        out[out] = _back_hits(scene, accel, o[out], d).all(axis=1)
+        w = np.einsum("krd,kd->kr", d, nrm[out])           # cos θ of each ray
+        open_w = (w * ~_back_hits(scene, accel, o[out], d)).sum(axis=1)
+        out[out] = open_w < OPEN_COSINE_SHARE * w.sum(axis=1)
     out[~out] = in_contact(accel, points.reshape(-1, 3)[~out], nrm[~out], size[~out])
     return out.reshape(P, s)
 
@@ -191,18 +201,6 @@ def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, roun
     if len(part) == 0:
         return share, out
     extra = sub(part).sample_points(s * rounds, np.random.default_rng(seed + 104729))
-    eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
-    cand = np.concatenate([points[part], extra], axis=1)             # (m, (rounds + 1)·s, 3)
-    ok = ~np.concatenate([b[part], eb], axis=1)
-    share[part] = ok.mean(axis=1)
-    for r, i in enumerate(part):
-        good = np.flatnonzero(ok[r])
-        if len(good):
-            out[i] = cand[r, good[np.arange(s) % len(good)]]
-    return share, out
-    sub = patches_mod.Patches(corners=pt.corners[part], parent_face=pt.triangle[part], area=pt.area[part],
-                              normal=pt.normal[part], centroid=pt.centroid[part])
-    extra = sub.sample_points(s * rounds, np.random.default_rng(seed + 104729))
     eb = buried(scene, accel, extra, pt.normal[part], sizes[part])
     cand = np.concatenate([points[part], extra], axis=1)             # (m, (rounds + 1)·s, 3)
     ok = ~np.concatenate([b[part], eb], axis=1)

@@ -128,6 +128,10 @@ FF_R2_MIN = 1e-30
 #: in a closed scene).
 FF_RECIPROCAL_AREA_RATIO = 4.0
 
+#: Patch corners closer than this fraction of the scene's extent are the same corner (the
+#: neighbours of ``radiosity.form_factors.patch_neighbours``).
+PATCH_CORNER_REL = 1e-7
+
 #: Clustered form factors: clusters I and J interact patch-to-patch (the near field) when their
 #: centroids are closer than this many times the sum of their radii (centroid to farthest corner);
 #: farther apart, each patch exchanges with the whole cluster J at once and sees J's mean

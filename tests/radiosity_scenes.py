@@ -1,5 +1,6 @@
 """Small radiosity scenes and matrices the radiosity and hard-case tests share."""
 import numpy as np
+import trimesh
 
 CAM = {"position": [0, 0, 5], "look_at": [0, 0, 0]}
 
@@ -27,3 +28,21 @@ def closed_reciprocal_F(n, seed=0):
     np.fill_diagonal(K, 0.0)
     A = K.sum(axis=1)
     return K / A[:, None], A
+
+
+def mesh(name, m, material, inward=False):
+    return {"name": name, "type": "mesh", "material": material, "vertices": m.vertices.tolist(),
+            "faces": (m.faces[:, ::-1] if inward else m.faces).tolist()}
+
+
+def gap_room(gap=1e-4):
+    """A 6.9 m room with a lamp housing and, ``gap`` below it, the lamp's one-sided panel."""
+    room = trimesh.creation.box(extents=(6.9, 6.9, 2.7))
+    room.apply_translation((0, 0, 1.35))
+    housing = trimesh.creation.box(extents=(0.6, 0.6, 0.1))
+    housing.apply_translation((0.5, 0.3, 2.65))
+    panel = {"name": "panel", "type": "quad", "material": "lamp", "size": [0.6, 0.6],
+             "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0.5, 0.3, 2.6 - gap]}]}
+    return {"camera": {"position": [0, 0, 1.5], "look_at": [1, 0, 1.5]},
+            "materials": {"wall": {"kd": 0.7}, "lamp": {"kd": 0.0, "emission": 5.0}, "metal": {"kd": 0.5}},
+            "objects": [mesh("room", room, "wall", True), mesh("housing", housing, "metal"), panel]}

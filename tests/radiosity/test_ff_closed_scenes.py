@@ -25,14 +25,10 @@ import pytest
 import trimesh
 
 import radiosity
+import raytrace
 from radiosity import analytic
 from radiosity.form_factors import compute_form_factors, scene_patches
-from radiosity_scenes import CAM, object_ff, plates, quad
-
-
-def mesh(name, m, material, inward=False):
-    return {"name": name, "type": "mesh", "material": material, "vertices": m.vertices.tolist(),
-            "faces": (m.faces[:, ::-1] if inward else m.faces).tolist()}
+from radiosity_scenes import CAM, gap_room, mesh, object_ff, plates, quad
 
 
 # -- item 4: Monte Carlo form factors in the near field ---------------------------------------------
@@ -91,13 +87,18 @@ def test_cube_in_a_closed_room_stays_closed(z):
 
 @pytest.mark.parametrize("z", [0.7, 0.0], ids=["floating", "standing"])
 def test_cube_in_a_closed_room_analytic_rows(z):
-    """Visibility weighted by the kernel, every point against every target where a pair is partly
-    hidden: at 16 samples rows were 0.9953 … 1.0021 standing and 0.9966 … 1.0029 floating with one
-    ray per point, their visible share weighed by area; now 0.9975 … 1.0014 and 0.9985 … 1.0015."""
+    """At 16 samples every row within 1e-3 of 1 (measured at seed 0: floating 0.99916 … 1.00065,
+    standing 0.99936 … 1.00052; over seeds 0–4 the worst rows are 0.6–1.05e-3 and 0.45–0.87e-3).
+    They were 0.9985 … 1.0015 and 0.9975 … 1.0014: pairs partly hidden whose s rays all agreed
+    counted as all seen or all hidden (now looked at again where a neighbouring pair's rays
+    disagree), per-point rays shared one set of s targets, and floor patches the cube covers in
+    part counted as open when their s points were."""
     sol = radiosity.solve(room_with_cube(z), max_patch_area=0.1, samples=16, solver="gauss-seidel", tol=1e-8)
-    live = sol.openness > 0
-    assert sol.stats["closed"]
-    assert np.abs(sol.row_sums[live] - 1).max() < 3e-3
+    s, live = sol.stats, sol.openness > 0
+    assert s["closed"] and s["row_sum_error"] < 1e-3
+    assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
+    assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
+    assert s["energy_relative_error"] < 1e-3
 
 
 def test_cube_standing_in_a_closed_room_analytic():
@@ -105,8 +106,9 @@ def test_cube_standing_in_a_closed_room_analytic():
     s, live = sol.stats, sol.openness > 0
     assert s["closed"] and s["row_sum_error"] is not None
     assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
-    # 4 samples: rows within 0.5 % (they fell to 0 on the cube's bottom; 0.9954 … 1.0022 measured)
-    assert np.abs(sol.row_sums[live] - 1).max() < 5e-3
+    # 4 samples: rows within 0.35 % (they fell to 0 on the cube's bottom; 0.9970 … 1.0023 measured,
+    # noise that falls to 6e-4 at 16 samples: test_cube_in_a_closed_room_analytic_rows)
+    assert np.abs(sol.row_sums[live] - 1).max() < 3.5e-3
     exact = np.pi * 0.3 / (1 - 0.9)
     assert abs(sol.B[live, 0].mean() / exact - 1) < 2e-2 and np.abs(sol.B[live, 0] / exact - 1).max() < 3e-2
 
@@ -127,18 +129,6 @@ def test_patch_sealed_inside_an_object_does_not_escape():
 
 # -- item 7: a 0.1 mm gap in a 6.9 m room -----------------------------------------------------------
 
-def gap_room(gap=1e-4):
-    room = trimesh.creation.box(extents=(6.9, 6.9, 2.7))
-    room.apply_translation((0, 0, 1.35))
-    housing = trimesh.creation.box(extents=(0.6, 0.6, 0.1))
-    housing.apply_translation((0.5, 0.3, 2.65))
-    panel = {"name": "panel", "type": "quad", "material": "lamp", "size": [0.6, 0.6],
-             "transforms": [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0.5, 0.3, 2.6 - gap]}]}
-    return {"camera": {"position": [0, 0, 1.5], "look_at": [1, 0, 1.5]},
-            "materials": {"wall": {"kd": 0.7}, "lamp": {"kd": 0.0, "emission": 5.0}, "metal": {"kd": 0.5}},
-            "objects": [mesh("room", room, "wall", True), mesh("housing", housing, "metal"), panel]}
-
-
 @pytest.mark.parametrize("method", ["analytic", "montecarlo"])
 def test_a_thin_gap_blocks_form_factor_rays(method):
     from raytrace.scene.loading import load_scene
@@ -156,8 +146,10 @@ def test_thin_gap_room_balances():
     wide = radiosity.solve(gap_room(2e-2), samples=16, solver="gauss-seidel", tol=1e-8).stats
     assert s["closed"]
     # rows 0.833 … 1.017 before: reciprocal completion of the ceiling patches beside the housing
-    # (with their whole area where part is buried; without giving back what the rest took)
-    assert np.abs(sol.row_sums[live] - 1).max() < 2e-3
+    # (with their whole area where part is buried; without giving back what the rest took); then
+    # 0.9990 … 1.0016, now 0.9999 … 1.0002 (seeds 0–4: within 6e-4; a housing point that sees the
+    # room only through the slit, row 0.01, is buried now)
+    assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
     assert s["energy_relative_error"] < 1e-3
     # the 0.1 mm gap lights the room as a wide one does (it was 1.4–2.8 % too bright)
     assert s["objects"]["room"]["mean_B"][0] == pytest.approx(wide["objects"]["room"]["mean_B"][0], rel=3e-3)
@@ -176,3 +168,66 @@ def test_reciprocal_completion_keeps_each_row_sum():
     np.testing.assert_allclose(G.sum(axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(G[big], (F.T * A[None, :] / A[:, None])[big])   # the small patches' estimates
     assert big[:, small].any() and not np.allclose(G, F)
+
+
+def test_classic_box_rows_do_not_exceed_one():
+    """The classic Cornell box is open (its front): no row may exceed 1 by more than 1e-3 at 16
+    samples. The largest was 1.0015 (1.0045 at 4 samples), now 1.0004 (1.0020)."""
+    sol = radiosity.solve(raytrace.scenes.path("cornell_box_classic"), samples=16)
+    assert sol.row_sums[sol.openness > 0].max() < 1 + 1e-3
+
+
+# -- the analytic kernel's visibility: rounds of targets, pairs looked at again ---------------------
+
+def box_patches():
+    from raytrace.scene.loading import load_scene
+    box = trimesh.creation.box(extents=(1, 2, 3))
+    return scene_patches(load_scene({"camera": CAM, "materials": {"w": {"kd": 0.5}},
+                                     "objects": [mesh("box", box, "w")]}), 0.05)
+
+
+def test_target_rounds_continue_the_sample_points():
+    from radiosity.form_factors import sample_points, target_rounds
+    pt = box_patches()
+    for s, r in [(4, 4), (16, 16), (32, 8)]:
+        first = sample_points(pt, s, seed=3)
+        t = target_rounds(pt, first, seed=3)
+        assert t.shape == (pt.count, r * s, 3)
+        np.testing.assert_array_equal(t[:, :s], first)
+        # every target on its own patch's plane, and no two alike
+        off = np.einsum("pkd,pd->pk", t - pt.corners[:, :1], pt.normal)
+        assert np.abs(off).max() < 1e-9
+        assert all(len(np.unique(t[i].round(12), axis=0)) == r * s for i in range(0, pt.count, 37))
+
+
+def test_patch_neighbours_are_the_patches_sharing_a_corner():
+    from radiosity.ff_refine import patch_neighbours
+    pt = box_patches()
+    nb = patch_neighbours(pt)
+    c = pt.corners
+    same = (np.linalg.norm(c[:, None, :, None] - c[None, :, None, :], axis=-1) < 1e-9).any(axis=(2, 3))
+    np.fill_diagonal(same, False)
+    got = np.zeros_like(same)
+    rows = np.repeat(np.arange(pt.count), nb.shape[1])
+    ok = nb.reshape(-1) >= 0
+    got[rows[ok], nb.reshape(-1)[ok]] = True
+    np.testing.assert_array_equal(got, same)
+    # inside a face a corner touches 6 patches, so a patch has 12 neighbours at most
+    assert 3 <= same.sum(axis=1).min() and same.sum(axis=1).max() <= 12
+
+
+def test_suspect_pairs_are_the_agreed_pairs_beside_a_disagreement():
+    from radiosity.ff_kernels import PAIR_MIXED, PAIR_SEEN, PAIR_UNTESTED
+    from radiosity.ff_refine import patch_neighbours, suspect_pairs
+    pt = box_patches()
+    n, a, b = pt.count, 5, 200
+    cls = np.full((n, n), PAIR_SEEN, np.int8)
+    np.fill_diagonal(cls, PAIR_UNTESTED)
+    cls[a, b] = cls[b, a] = PAIR_MIXED
+    nb = patch_neighbours(pt)
+    want = {tuple(sorted((a, int(m)))) for m in nb[b] if m >= 0} | {tuple(sorted((b, int(m)))) for m in nb[a] if m >= 0}
+    want -= {(a, b)} | {(m, m) for m in range(n)}
+    assert {tuple(p) for p in suspect_pairs(pt, cls).tolist()} == want
+    # pairs with no rays cast (back to back) make nobody suspect
+    cls[a, b] = cls[b, a] = PAIR_UNTESTED
+    assert len(suspect_pairs(pt, cls)) == 0

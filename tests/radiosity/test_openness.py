@@ -6,9 +6,10 @@ import trimesh
 
 import radiosity
 import raytrace
-from radiosity.openness import buried
+from radiosity.openness import OPEN_COSINE_SHARE, buried
 from raytrace.accel.accel import Accel
 from radiosity.two_pass import baked_scene
+from radiosity_scenes import gap_room
 
 
 def floor_with(top):
@@ -86,3 +87,19 @@ def test_final_gather_in_a_furnace_gives_the_closed_form(scale, shift):
     assert res.image.mean() == pytest.approx(1.0 / (1 - rho), rel=0.02)
     assert res.stats["rays"]["gather"] == 16 * 16 * 16 * 8
     assert res.stats["effects"]["final_gather"]["on"]
+
+
+def test_a_point_that_sees_out_only_through_a_slit_is_buried():
+    # a lamp housing's face 0.1 mm above the lamp's one-sided panel, 0.15 mm in from the panel's
+    # edge: 3 of its 13 test rays (80° from the normal, toward the edge) leave through the slit,
+    # cos θ weight 3·cos 80° / (1 + 6·cos 45° + 6·cos 80°) = 0.083, below OPEN_COSINE_SHARE
+    sc = raytrace.load_scene(gap_room())
+    acc = Accel(sc)
+    n = np.array([[0.0, 0.0, -1.0]])
+    edge = buried(sc, acc, np.array([[[0.8 - 1.5e-4, 0.3, 2.6]]]), n, np.array([0.85]))
+    share = 3 * np.cos(np.radians(80)) / (1 + 6 * np.cos(np.radians(45)) + 6 * np.cos(np.radians(80)))
+    assert share == pytest.approx(0.083, abs=1e-3) and share < OPEN_COSINE_SHARE
+    assert edge[0, 0]
+    # the same face's point beside the housing, on the ceiling, is open
+    up = buried(sc, acc, np.array([[[1.2, 0.3, 2.7]]]), n, np.array([0.85]))
+    assert not up[0, 0]
