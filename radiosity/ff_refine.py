@@ -16,8 +16,8 @@ import warp as wp
 from raytrace import numerics
 from raytrace.parallel import launch_chunked
 
-from radiosity.ff_kernels import PAIR_HIDDEN, PAIR_MIXED, PAIR_SEEN
-from radiosity.ff_refine_kernels import per_point_kernel
+from radiosity.ff_kernels import PAIR_HIDDEN
+from radiosity.ff_refine_kernels import per_point_kernel, suspect_kernel
 
 
 def patch_neighbours(pt) -> np.ndarray:
@@ -48,33 +48,23 @@ def patch_neighbours(pt) -> np.ndarray:
     return out
 
 
-def suspect_pairs(pt, cls: np.ndarray) -> np.ndarray:
+def suspect_pairs(pt, cls: np.ndarray, device: str = "cpu") -> np.ndarray:
     """(k, 2) pairs i < j whose s rays all agreed (``PAIR_SEEN`` or ``PAIR_HIDDEN``) while those of
-    the pair with a neighbour of j (or of i) found otherwise: a shadow's edge passes near, so the
-    pair may be partly hidden all the same.
+    the pair with a neighbour of j (or of i) found otherwise (``ff_refine_kernels.suspect_kernel``):
+    a shadow's edge passes near, so the pair may be partly hidden all the same.
 
     Why: a partly hidden pair whose visible share is v has all of its s rays agree with
     probability v^s + (1 − v)^s, and then counts as all seen or all hidden. On the unit cube
     floating in a closed room, at 4 samples, about 27 pairs of a floor or wall patch's row counted
     as seen and 19 as hidden that way, each sum 2.5e-3 off (opposite signs, not cancelling row by
     row): rows 0.9958 … 1.0035."""
-    nb = patch_neighbours(pt)
     n = pt.count
-    agreed = (cls == PAIR_SEEN) | (cls == PAIR_HIDDEN)
-    tested = agreed | (cls == PAIR_MIXED)
-    out = np.zeros((n, n), bool)
-    step = max(1, (1 << 22) // max(n, 1))
-    for a in range(0, n, step):
-        rows = slice(a, a + step)
-        c, ok = cls[rows], agreed[rows]
-        for k in range(nb.shape[1]):
-            j2 = nb[:, k]
-            has = j2 >= 0
-            other = np.where(has[None, :], cls[rows][:, np.maximum(j2, 0)], 0)
-            t2 = np.where(has[None, :], tested[rows][:, np.maximum(j2, 0)], False)
-            out[rows] |= ok & t2 & (other != c)
-    out |= out.T
-    i, j = np.nonzero(np.triu(out, 1))
+    nb = patch_neighbours(pt).astype(np.int32)
+    out = wp.zeros(n * n, dtype=wp.int8, device=device)
+    c = wp.array(np.ascontiguousarray(cls, np.int8).reshape(-1), dtype=wp.int8, device=device)
+    nbw = wp.array(nb, dtype=wp.int32, device=device)
+    launch_chunked(suspect_kernel, n * n, lambda off, cnt: [c, nbw, n, off, out], device)
+    i, j = np.divmod(np.flatnonzero(out.numpy()), n)
     return np.c_[i, j]
 
 

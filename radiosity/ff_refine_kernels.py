@@ -4,7 +4,7 @@ import warp as wp
 
 from raytrace.accel.intersect import Bvh
 
-from radiosity.ff_kernels import PAIR_SEEN, pair_kernel, per_point_ff, visible
+from radiosity.ff_kernels import PAIR_HIDDEN, PAIR_MIXED, PAIR_SEEN, pair_kernel, per_point_ff, visible
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
@@ -50,3 +50,35 @@ def per_point_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arr
     s = float(points.shape[1])
     F[i * n + j] = per_point_ff(g, points, targets, corners, normals, sizes, i, j) / s
     F[j * n + i] = per_point_ff(g, points, targets, corners, normals, sizes, j, i) / s
+
+
+@wp.func
+def differs(cls: wp.array(dtype=wp.int8), at: int, c: int) -> bool:
+    """Is the class at ``at`` one whose rays were cast (seen, hidden or mixed) and not ``c``?"""
+    o = int(cls[at])
+    return o != c and (o == PAIR_SEEN or o == PAIR_HIDDEN or o == PAIR_MIXED)
+
+
+@wp.kernel
+def suspect_kernel(cls: wp.array(dtype=wp.int8), nb: wp.array2d(dtype=wp.int32), n: int, first: int,
+                   out: wp.array(dtype=wp.int8)):
+    """out[i·n + j] = 1 for a pair i < j whose rays all agreed (``cls`` seen or hidden) while the
+    pair of i with a neighbour of j, or of j with a neighbour of i (``nb``, −1 pads), found
+    otherwise; 0 elsewhere."""
+    pair = first + wp.tid()
+    if pair >= n * n:
+        return
+    out[pair] = wp.int8(0)
+    i = pair / n
+    j = pair % n
+    if i >= j:
+        return
+    c = int(cls[pair])
+    if c != PAIR_SEEN and c != PAIR_HIDDEN:
+        return
+    for k in range(nb.shape[1]):
+        a = nb[j, k]
+        b = nb[i, k]
+        if (a >= 0 and differs(cls, i * n + a, c)) or (b >= 0 and differs(cls, j * n + b, c)):
+            out[pair] = wp.int8(1)
+            return

@@ -184,7 +184,7 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
         cls = cls.numpy()
     F = F.numpy().astype(np.float64)
     if visibility:
-        F = refine(pt, pts, tgts, patch_sizes(pt), accel, suspect_pairs(pt, cls.reshape(n, n)), F, cls)
+        F = refine(pt, pts, tgts, patch_sizes(pt), accel, suspect_pairs(pt, cls, accel.device), F, cls)
     return reciprocal_completion(F.reshape(n, n), weights, whole=whole)
 
 
