@@ -46,3 +46,14 @@ def gap_room(gap=1e-4):
     return {"camera": {"position": [0, 0, 1.5], "look_at": [1, 0, 1.5]},
             "materials": {"wall": {"kd": 0.7}, "lamp": {"kd": 0.0, "emission": 5.0}, "metal": {"kd": 0.5}},
             "objects": [mesh("room", room, "wall", True), mesh("housing", housing, "metal"), panel]}
+
+
+def room_with_cube(z, rho=0.9, L=0.3):
+    """A closed 4 × 4 × 3 room (a ρ, L furnace) with a unit cube whose bottom is at height z."""
+    room = trimesh.creation.box(extents=(4, 4, 3))
+    room.apply_translation((0, 0, 1.5))
+    cube = trimesh.creation.box(extents=(1, 1, 1))
+    cube.apply_translation((0.3, -0.2, z + 0.5))
+    return {"camera": {"position": [0, 0, 2], "look_at": [1, 0, 1]},
+            "materials": {"w": {"kd": rho, "emission": L}},
+            "objects": [mesh("room", room, "w", True), mesh("cube", cube, "w")]}

@@ -14,11 +14,14 @@ Measured before these changes (commit 4343748) and after, with the scenes below:
   (0.995 … 1.002 at 16 samples), B −0.9 % mean, 1.4 % worst, nothing escapes (a closed scene's row
   deficit is an error of F, which the energy balance now shows: 1.0 %). Then, with visibility
   weighted by the kernel and every point against every target on partly hidden pairs: standing
-  0.9954 … 1.0022 at 4 samples, 0.9975 … 1.0014 at 16.
+  0.9954 … 1.0022 at 4 samples, 0.9975 … 1.0014 at 16. Then, with agreed pairs beside a
+  disagreeing one looked at again, distinct targets per sample point and partly buried patches
+  found on 9·s points: at 16 samples floating 0.99916 … 1.00065, standing 0.99936 … 1.00052
+  (docs/accuracy.md, "Rows in closed scenes").
 * The 0.1 mm gap behind a lamp panel in a 6.9 m room: rays from the housing's face behind the panel
   reached the room through the panel (F 0.999 analytic, 0.996 Monte Carlo) → below 1e-3. Its rows
   at 16 samples, 0.833 … 1.017 from the reciprocal completion of ceiling patches beside the
-  housing → 0.999 … 1.002.
+  housing → 0.999 … 1.002 → 0.99987 … 1.00020.
 """
 import numpy as np
 import pytest
@@ -28,7 +31,7 @@ import radiosity
 import raytrace
 from radiosity import analytic
 from radiosity.form_factors import compute_form_factors, scene_patches
-from radiosity_scenes import CAM, gap_room, mesh, object_ff, plates, quad
+from radiosity_scenes import CAM, gap_room, mesh, object_ff, plates, quad, room_with_cube
 
 
 # -- item 4: Monte Carlo form factors in the near field ---------------------------------------------
@@ -56,16 +59,6 @@ def test_montecarlo_perpendicular_plates_at_16_samples():
 
 
 # -- item 5: a cube in a closed room ----------------------------------------------------------------
-
-def room_with_cube(z, rho=0.9, L=0.3):
-    room = trimesh.creation.box(extents=(4, 4, 3))
-    room.apply_translation((0, 0, 1.5))
-    cube = trimesh.creation.box(extents=(1, 1, 1))
-    cube.apply_translation((0.3, -0.2, z + 0.5))
-    return {"camera": {"position": [0, 0, 2], "look_at": [1, 0, 1]},
-            "materials": {"w": {"kd": rho, "emission": L}},
-            "objects": [mesh("room", room, "w", True), mesh("cube", cube, "w")]}
-
 
 @pytest.mark.parametrize("z", [0.7, 0.0], ids=["floating", "standing"])
 def test_cube_in_a_closed_room_stays_closed(z):
