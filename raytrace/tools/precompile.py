@@ -36,7 +36,8 @@ from raytrace.scene.model import shipped_scene
 #: ``@wp.kernel``; the render kernels are made per effect set by
 #: :func:`raytrace.render.integrator.make_render_kernel`).
 KERNEL_MODULES = ("raytrace.accel.bvh_build_kernels", "raytrace.accel.query_kernels",
-                  "radiosity.ff_kernels", "radiosity.openness", "radiosity.hierarchy.link_kernels")
+                  "radiosity.ff_kernels", "radiosity.ff_refine_kernels", "radiosity.openness",
+                  "radiosity.hierarchy.link_kernels")
 
 #: Render and bake calls whose kernels are compiled: ``raytrace render``, ``radiosity bake
 #: --preview`` and ``raytrace render cornell_box_classic.toml --effect radiosity=on`` at their
