@@ -4,8 +4,10 @@
   to patch j clipped to the half-space in front of patch i (exact and finite for touching patches);
   their mean is the unoccluded F_ij, and it is multiplied by the share of the pair's kernel
   cos θ cos θ'/r² that the visibility rays find unblocked (one ray p_k → q_k per sample; where those
-  disagree, the pair is partly hidden and each p_k casts a ray to every q_m: ``per_point_ff``).
-  One thread computes both F_ij and F_ji: where both patches are all open, each ray serves both.
+  disagree, or a patch is partly buried, the pair is partly hidden and each p_k casts rays to its
+  own round of s targets on j: ``per_point_ff``). One thread computes both F_ij and F_ji: where
+  both patches are all open, each ray serves both. It records what the rays found (``PAIR_*``),
+  and the host looks again at agreed pairs beside a disagreeing one (``radiosity.ff_refine``).
 * The visibility ray of sample k aims at q_k, or, where q_k lies behind the source's plane, at the
   centroid of the receiver's part in front of it (``clipped_target``), and starts off each patch by
   a *local* offset (``radiosity_origin``: a fraction of max(|p|, patch size), not of the scene).
