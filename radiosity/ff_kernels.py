@@ -4,8 +4,10 @@
   to patch j clipped to the half-space in front of patch i (exact and finite for touching patches);
   their mean is the unoccluded F_ij, and it is multiplied by the share of the pair's kernel
   cos θ cos θ'/r² that the visibility rays find unblocked (one ray p_k → q_k per sample; where those
-  disagree, the pair is partly hidden and each p_k casts a ray to every q_m: ``per_point_ff``).
-  One thread computes both F_ij and F_ji: where both patches are all open, each ray serves both.
+  disagree, or a patch is partly buried, the pair is partly hidden and each p_k casts rays to its
+  own round of s targets on j: ``per_point_ff``). One thread computes both F_ij and F_ji: where
+  both patches are all open, each ray serves both. It records what the rays found (``PAIR_*``),
+  and the host looks again at agreed pairs beside a disagreeing one (``radiosity.ff_refine``).
 * The visibility ray of sample k aims at q_k, or, where q_k lies behind the source's plane, at the
   centroid of the receiver's part in front of it (``clipped_target``), and starts off each patch by
   a *local* offset (``radiosity_origin``: a fraction of max(|p|, patch size), not of the scene).
@@ -23,6 +25,14 @@ from radiosity.ff_funcs import FF_R2_MIN, lambert_point_triangle
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
 wp.set_module_options({"enable_backward": False})
+
+#: What ``analytic_kernel`` found of a pair's visibility (its ``cls`` output): no ray cast, every
+#: ray unblocked, every ray blocked, or the rays disagreed (or a patch is partly buried) and each
+#: sample point cast its own rays (``per_point_ff``).
+PAIR_UNTESTED = wp.constant(0)
+PAIR_SEEN = wp.constant(1)
+PAIR_HIDDEN = wp.constant(2)
+PAIR_MIXED = wp.constant(3)
 
 
 @wp.func
@@ -237,15 +247,23 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                  sizes: wp.array(dtype=float), i: int, j: int) -> float:
     """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
-    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to each of
-    j's s targets t_m (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
-    clipped part (``clipped_target``)."""
+    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to s of
+    j's targets (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
+    clipped part (``clipped_target``).
+
+    ``targets`` holds r·s points per patch (r ≥ 1 rounds of s, one stratified sequence): point k
+    aims at round k mod r, so with r = s the s² rays of the pair reach s² distinct targets. With
+    the same s targets for every point (r = 1) their errors are shared by all the points, and the
+    pair's visible share is known no better than from s rays: rows of a closed room with a cube
+    standing in it were off by up to 4.6e-3 at 4 samples, most of it from the floor patches the
+    cube half covers."""
     ni = normals[i]
     nj = normals[j]
     a = corners[j, 0]
     b = corners[j, 1]
     c = corners[j, 2]
     s = points.shape[1]
+    r = targets.shape[1] / s
     total = float(0.0)
     for k in range(s):
         p = points[i, k]
@@ -256,8 +274,9 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
             continue
         w = float(0.0)
         wv = float(0.0)
+        base = (k % r) * s
         for m in range(s):
-            t = targets[j, m]
+            t = targets[j, base + m]
             km = pair_kernel(p, ni, t, nj)
             if km > 0.0:
                 w += km
@@ -272,8 +291,8 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
 @wp.func
 def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                           corners: wp.array2d(dtype=wp.vec3),
-                          normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int,
-                          use_visibility: int) -> wp.vec2:
+                          normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float),
+                          partial: wp.array(dtype=wp.int32), i: int, j: int, use_visibility: int) -> wp.vec3:
     """(F_ij, F_ji): the unoccluded form factors (the mean over each patch's sample points of the
     clipped Lambert form factor to the other) times the share of the pair's kernel that is visible.
 
@@ -287,7 +306,16 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     (``targets`` = ``points``) one ray serves both directions and F_ij, F_ji share the factor.
     Pairs whose rays all have kernel 0 (each sample behind the other's plane, though a sliver of
     the receiver is in front) fall back to the plain mean with rays to the clipped part
-    (``clipped_target``)."""
+    (``clipped_target``).
+
+    A pair with a partly buried patch (``partial``, :mod:`radiosity.openness`) is partly hidden
+    whatever its s rays say, and takes ``per_point_ff`` at once: when its s rays all agreed, its
+    buried part counted as seen (or its open part as hidden), and rows of a closed room with a
+    cube standing in it were biased by about 1e-3 from the floor patches at the cube's foot."""
+    if use_visibility != 0 and (partial[i] != 0 or partial[j] != 0):
+        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
+                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]),
+                       float(PAIR_MIXED))
     ni = normals[i]
     nj = normals[j]
     si = sizes[i]
@@ -329,29 +357,39 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
                 if k2 > 0.0:
                     w2 += k2
                     v2 += k2 * visible(g, q, nj, sj, t2, ni, si)
+    cls = PAIR_UNTESTED
     if use_visibility != 0:
         if (v1 > 0.0 and v1 < w1) or (v2 > 0.0 and v2 < w2):
             # partly hidden: each sample point against every target of the other patch
             fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j)
             fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i)
+            cls = PAIR_MIXED
         else:
+            # a pair found all hidden keeps its unoccluded form factors here, for the host to weigh
+            # whether it is worth a closer look (radiosity.form_factors.suspect_pairs), then zeroes them
+            if w1 > 0.0 or w2 > 0.0:
+                if v1 + v2 > 0.0:
+                    cls = PAIR_SEEN
+                else:
+                    cls = PAIR_HIDDEN
             if fij > 0.0 and w1 <= 0.0:
                 fij = clipped_mean(g, points, targets, corners, normals, sizes, i, j) * float(s)
-            elif w1 > 0.0:
+            elif w1 > 0.0 and cls != PAIR_HIDDEN:
                 fij = fij * (v1 / w1)
             if fji > 0.0 and w2 <= 0.0:
                 fji = clipped_mean(g, points, targets, corners, normals, sizes, j, i) * float(s)
-            elif w2 > 0.0:
+            elif w2 > 0.0 and cls != PAIR_HIDDEN:
                 fji = fji * (v2 / w2)
-    return wp.vec2(fij / float(s), fji / float(s))
+    return wp.vec3(fij / float(s), fji / float(s), float(cls))
 
 
 @wp.kernel
 def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                     points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
-                    sizes: wp.array(dtype=float), n: int, first_pair: int,
-                    use_visibility: int, F: wp.array(dtype=float)):
-    """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing)."""
+                    sizes: wp.array(dtype=float), partial: wp.array(dtype=wp.int32), n: int, first_pair: int,
+                    use_visibility: int, F: wp.array(dtype=float), cls: wp.array(dtype=wp.int8)):
+    """Pair i·n + j with i < j writes F_ij and F_ji (F starts zeroed; i ≥ j does nothing), and the
+    pair's class (``PAIR_*``) at both places of ``cls``."""
     pair = first_pair + wp.tid()
     if pair >= n * n:
         return
@@ -359,9 +397,12 @@ def analytic_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.arra
     j = pair % n
     if i >= j:
         return
-    both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, i, j, use_visibility)
+    both = point_polygon_ff_both(g, points, targets, corners, normals, sizes, partial, i, j, use_visibility)
     F[pair] = both[0]
     F[j * n + i] = both[1]
+    c = wp.int8(int(both[2]))
+    cls[pair] = c
+    cls[j * n + i] = c
 
 
 @wp.kernel
