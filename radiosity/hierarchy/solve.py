@@ -44,6 +44,10 @@ VARIATION_FACTOR = 4.0
 #: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8 (1.4× the
 #: time), 2.9 % with 16 (2.3×)
 DEFAULT_SAMPLES = 8
+#: refinement stops after a round that refined fewer than this share of the links: the last rounds
+#: refine a few dozen of ~10⁶ links each and change the bake little, while each pays the oracle
+#: and a sweep over every link
+MIN_REFINED_SHARE = 0.002
 #: refine → solve rounds at most
 MAX_ROUNDS = 16
 #: the initial links (facing root pairs) at most: beyond, the roots are too many without clustering
@@ -198,6 +202,8 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
         ff_s += time.perf_counter() - t0
         if links.count > MAX_LINKS:
             notes.append(f"refinement stopped at {links.count} links (the cap is {MAX_LINKS})")
+            break
+        if n_ref < MIN_REFINED_SHARE * links.count:
             break
     else:
         notes.append(f"refinement stopped after {MAX_ROUNDS} rounds")
