@@ -41,9 +41,10 @@ DEFAULT_ERROR = 0.01
 #: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`)
 VARIATION_FACTOR = 4.0
 #: default sample points per element (``--samples``): visibility rays per link. The classic box's
-#: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8 (1.4× the
-#: time), 2.9 % with 16 (2.3×)
-DEFAULT_SAMPLES = 8
+#: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8, 2.9 % with
+#: 12 (1.3× the time of 8), 2.9 % with 16 (1.6×); fewer samples also bias the bake dark (the mean
+#: 1.9 % low with 4, 1.1 % with 8, 0.9 % with 12)
+DEFAULT_SAMPLES = 12
 #: refinement stops after a round that refined fewer than this share of the links: the last rounds
 #: refine a few dozen of ~10⁶ links each and change the bake little, while each pays the oracle
 #: and a sweep over every link

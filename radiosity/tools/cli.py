@@ -47,7 +47,7 @@ def _parser():
                    help="form-factor storage: the dense P×P matrix, or clustered (patch to patch nearby, patch "
                         "to cluster far away; O(P^1.5), solved with jacobi); auto: dense up to 4000 patches")
     b.add_argument("--samples", type=int,
-                   help="sample points per patch = visibility rays per pair (default 4; hierarchical 8)")
+                   help="sample points per patch = visibility rays per pair (default 4; hierarchical 12)")
     b.add_argument("--solver", choices=("direct", "jacobi", "gauss-seidel", "progressive"),
                    help="linear solver (default gauss-seidel)")
     b.add_argument("--tol", type=float, help="relative residual to stop at (default 1e-4)")
