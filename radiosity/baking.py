@@ -25,6 +25,7 @@ from raytrace.scene.schema import check_setting
 from radiosity import quality as quality_mod
 from radiosity import gltf, vertex_bake
 from radiosity.hierarchy.mesh import crack_free_triangles
+from radiosity.hierarchy.vertex_gather import gather_vertices
 from radiosity.hierarchy.solve import DEFAULT_ERROR, DEFAULT_SAMPLES, solve_hierarchical
 from radiosity.pipeline import diffuse_objects, solve
 from radiosity.wireframe import draw_wireframe
@@ -196,10 +197,11 @@ def _bake(scene, out, max_patch_area, form_factors, samples, solver, tol, max_it
 
 
 def bake_mesh(scene: Scene, sol):
-    """``(vertices, faces, vertex radiance)`` of a solution's bake: its patches (or a hierarchical
-    solve's leaves, T-vertices resolved by :func:`radiosity.hierarchy.mesh.crack_free_triangles`)
-    averaged into their corners by :func:`radiosity.vertex_bake.bake_vertices`, with vertices
-    split between objects, materials and creases."""
+    """``(vertices, faces, vertex radiance)`` of a solution's bake: its patches averaged into their
+    corners by :func:`radiosity.vertex_bake.bake_vertices`, with vertices split between objects,
+    materials and creases; or a hierarchical solve's leaves, T-vertices resolved by
+    :func:`radiosity.hierarchy.mesh.crack_free_triangles`, each vertex's value gathered at it over
+    its leaf's links (:func:`radiosity.hierarchy.vertex_gather.gather_vertices`)."""
     pt = sol.patches
     groups = pt.object * (len(scene.materials) + 1) + pt.material
     weights = vertex_bake.vertex_weights(sol)
@@ -208,7 +210,8 @@ def bake_mesh(scene: Scene, sol):
     tris, leaf = crack_free_triangles(pt.corners, groups)
     part = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     w = part / np.maximum(pt.area[leaf], 1e-300) * weights[leaf]
-    return vertex_bake.bake_vertices(tris, sol.radiance[leaf], groups[leaf], pt.normal[leaf], w)
+    verts, faces, values = vertex_bake.bake_vertices(tris, sol.radiance[leaf], groups[leaf], pt.normal[leaf], w)
+    return verts, faces, gather_vertices(scene, sol, verts, faces, leaf, values)
 
 
 def _check_settings(max_patch_area, samples, tol, max_iters, exposure, preview_size, seed, time_budget, target_error):

@@ -70,6 +70,13 @@ def offset_points(p, n, scale: float):
 RADIOSITY_OFFSET_REL = 2e-6
 
 
+#: A hierarchical bake's vertex gather (``radiosity.hierarchy.vertex_gather``) evaluates each mesh
+#: vertex's light this share of its leaf's longest edge inside the leaf (toward its centroid): a
+#: vertex on a concave edge lies in the other surface's plane, where the point form factor to it is
+#: 0 though its limit from inside the leaf is not.
+VERTEX_GATHER_INSET_REL = 1e-3
+
+
 def radiosity_offset_points(p, n, size):
     """Host-side twin of ``radiosity.ff_kernels.radiosity_origin`` (numpy, float64): points p (k, 3)
     in the kernels' re-centred frame, moved along n (k, 3) by ``RADIOSITY_OFFSET_REL`` ×

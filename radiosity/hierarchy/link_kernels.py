@@ -77,3 +77,37 @@ def link_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dt
         terms[l, m + k] = f * share
     F[l] = total / float(m)
     spread[l] = wp.max(hi - lo, (ghi - glo) * share)
+
+
+
+@wp.func
+def point_link_ff(g: Bvh, p: wp.vec3, n: wp.vec3, size_p: float, corners: wp.array2d(dtype=wp.vec3),
+                  normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float),
+                  targets: wp.array2d(dtype=wp.vec3), s: int) -> float:
+    """The point form factor from p (facing n) to element s, clipped to p's half-space, times the
+    share of the rays from p to s's sample points (``targets``) that are unobstructed."""
+    ns = normals[s]
+    if wp.dot(p - corners[s, 0], ns) <= 0.0:
+        return 0.0
+    f = lambert_clipped(p, n, corners[s, 0], corners[s, 1], corners[s, 2])
+    if f <= 0.0:
+        return 0.0
+    m = targets.shape[1]
+    seen = float(0.0)
+    for k in range(m):
+        q = clipped_target(p, n, corners[s, 0], corners[s, 1], corners[s, 2], targets[s, k])
+        seen += visible(g, p, n, size_p, q, ns, sizes[s])
+    return f * seen / float(m)
+
+
+@wp.kernel
+def vertex_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
+                  sizes: wp.array(dtype=float), targets: wp.array2d(dtype=wp.vec3), pos: wp.array(dtype=wp.vec3),
+                  nrm: wp.array(dtype=wp.vec3), vsize: wp.array(dtype=float), vert: wp.array(dtype=wp.int32),
+                  src: wp.array(dtype=wp.int32), first: int, F: wp.array(dtype=float)):
+    """F[l] of pair ``first + tid``: :func:`point_link_ff` from mesh vertex vert[l] (at pos, facing
+    nrm, its leaf's size vsize) to element src[l]."""
+    l = first + wp.tid()
+    if l < vert.shape[0]:
+        v = vert[l]
+        F[l] = point_link_ff(g, pos[v], nrm[v], vsize[v], corners, normals, sizes, targets, src[l])

@@ -127,10 +127,11 @@ def _path_time(pr, bake_s, sweep):
             f"{bake_s:.2f} s (CPU seconds over the cores, both)")
 
 
-def _render_mesh(scene, sol, size, spp, device):
+def _render_mesh(scene, sol, size, spp, device, mesh=None):
     """The bake alone as ``radiosity bake --preview`` draws it: the vertex-coloured mesh
-    (:func:`radiosity.baking.bake_mesh`), Gouraud-interpolated radiance, from the scene's camera."""
-    verts, faces, values = bake_mesh(scene, sol)
+    (``mesh``, default :func:`radiosity.baking.bake_mesh`), Gouraud-interpolated radiance, from the
+    scene's camera."""
+    verts, faces, values = mesh or bake_mesh(scene, sol)
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "bake.ply")
         vertex_bake.write_baked_mesh(path, verts, faces, values, vertex_bake.to_display(values))
@@ -139,7 +140,7 @@ def _render_mesh(scene, sol, size, spp, device):
 
 def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out, sweep=None):
     """Rows of hierarchical bakes (``--method hierarchical --error E``, its default samples): elements,
-    links, time, the
+    links, time (the solve and the bake mesh with its vertex gather), the
     bake's relative RMSE against the reference bake and, with the path-traced reference, of the
     bake alone against it (emitter pixels left out) beside the uniform rows' ``rel_rmse_bake``."""
     rows = []
@@ -147,19 +148,22 @@ def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out, sweep
     for e in errors:
         t0, c0 = time.perf_counter(), time.process_time()
         sol = solve_hierarchical(scene, error=e, device=device, objects=objects)
+        mesh = bake_mesh(scene, sol)
         bake_s, bake_cpu_s = time.perf_counter() - t0, _cpu_s(c0)
         s = sol.stats
-        img = _render_mesh(scene, sol, ref_img.shape[0], 1, device)
+        img = _render_mesh(scene, sol, ref_img.shape[0], 1, device, mesh)
         rmse = float(np.sqrt(np.mean((img - ref_img) ** 2)) / np.sqrt(np.mean(ref_img ** 2)))
         row = {"method": "hierarchical", "error": e, "elements": s["elements"], "links": s["links"],
                "levels": s["levels"], "refinements": s["refinements"], "link_mib": s["link_mib"],
-               "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "bake_s": bake_s,
+               "form_factor_s": s["form_factor_s"], "solve_s": s["solve_s"], "vertex_gather_s": s["vertex_gather_s"],
+               "bake_s": bake_s,
                "bake_cpu_s": bake_cpu_s, "rel_rmse_vs_reference": rmse}
         line = (f"hierarchical --error {e:g}: {s['elements']:>6} elements, {s['links']} links, {s['levels']} levels, "
                 f"{s['link_mib']:.1f} MiB of links: links {s['form_factor_s']:.2f} s, solve {s['solve_s']:.3f} s, "
+                f"vertex gather {s['vertex_gather_s']:.2f} s, "
                 f"bake {bake_s:.2f} s, rel. RMSE {rmse:.4f}")
         if path_ref is not None:
-            bake = _render_mesh(scene, sol, path_ref.shape[0], REFERENCE_SPP, device)
+            bake = _render_mesh(scene, sol, path_ref.shape[0], REFERENCE_SPP, device, mesh)
             row["path_reference"] = {"rel_rmse_bake": float(np.sqrt(np.mean((bake[mask] - path_ref[mask]) ** 2)
                                                                     / np.mean(path_ref[mask] ** 2)))}
             line += f"; against path tracing, bake alone {row['path_reference']['rel_rmse_bake']:.4f}"

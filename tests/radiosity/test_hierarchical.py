@@ -6,6 +6,8 @@ import trimesh
 
 import radiosity
 import raytrace
+from radiosity import vertex_bake
+from radiosity.analytic import point_to_polygon
 from radiosity.baking import bake_mesh
 from radiosity.hierarchy.mesh import crack_free_triangles, t_vertices
 from radiosity.hierarchy.solve import solve_hierarchical
@@ -147,3 +149,24 @@ def test_point_light_feeds_the_hierarchical_solve():
         bu = np.average(u.B[mu, 0], weights=u.patches.area[mu])
         assert bh == pytest.approx(bu, rel=0.03)
     assert np.average(h.B[h.patches.object == 1, 0]) > 0
+
+
+def test_bake_vertices_are_gathered_at_the_vertex():
+    """Lamp over a bare floor: every floor vertex of the bake mesh carries ρ·E·F(v)/π, F(v) the
+    point-to-polygon form factor from the vertex to the lamp (closed form), to float precision;
+    the leaves' means averaged into the corners (what the gather replaces) are off by percents
+    under the lamp, where F peaks."""
+    scene = raytrace.load_scene(lamp_over_floor(block=False))
+    sol = solve_hierarchical(scene, error=0.02, min_area=1e-3)
+    verts, faces, values = bake_mesh(scene, sol)
+    floor = np.abs(verts[:, 2]) < 1e-9
+    lamp = np.array([[0.25, 0.25, 1.0], [0.25, -0.25, 1.0], [-0.25, -0.25, 1.0], [-0.25, 0.25, 1.0]])
+    exact = np.array([0.6 * 5.0 * point_to_polygon(v, np.array([0.0, 0.0, 1.0]), lamp) for v in verts[floor]])
+    assert values[floor, 0] == pytest.approx(exact, rel=2e-3, abs=1e-6)
+    assert sol.stats["vertex_gather_pairs"] > 0
+    # the averaged corner values the gather replaced: worst near the lamp's foot point
+    pt = sol.patches
+    groups = pt.object * (len(scene.materials) + 1) + pt.material
+    tris, leaf = crack_free_triangles(pt.corners, groups)
+    _, _, avg = vertex_bake.bake_vertices(tris, sol.radiance[leaf], groups[leaf], pt.normal[leaf], pt.area[leaf])
+    assert np.abs(avg[floor, 0] / exact - 1).max() > 0.01
