@@ -28,10 +28,11 @@ def link_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dt
                 points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3), sizes: wp.array(dtype=float),
                 recv: wp.array(dtype=wp.int32), src: wp.array(dtype=wp.int32), first: int,
                 use_visibility: int, F: wp.array(dtype=float), spread: wp.array(dtype=float),
-                terms: wp.array2d(dtype=float)):
-    """F[l], spread[l] and terms[l] of link ``first + tid`` (r = recv[l] gathers from s = src[l]):
-    terms[l, k] the k-th sample point's term, terms[l, m + c] the unoccluded form factor at r's
-    corner c times the visible share."""
+                terms: wp.array2d(dtype=float), seen: wp.array(dtype=float)):
+    """F[l], spread[l], terms[l] and seen[l] of link ``first + tid`` (r = recv[l] gathers from
+    s = src[l]): terms[l, k] the k-th sample point's term, terms[l, m + c] the unoccluded form
+    factor at r's corner c times the visible share, seen[l] that share (F over F unoccluded; 1
+    where F unoccluded is 0)."""
     l = first + wp.tid()
     if l >= recv.shape[0]:
         return
@@ -65,8 +66,10 @@ def link_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dt
         hi = wp.max(hi, f)
         terms[l, k] = f
     share = float(0.0)
+    seen[l] = 1.0
     if open_total > 0.0:
         share = total / open_total
+        seen[l] = share
     for k in range(3):
         p = corners[r, k]
         f = float(0.0)
@@ -83,15 +86,16 @@ def link_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dt
 @wp.func
 def point_link_ff(g: Bvh, p: wp.vec3, n: wp.vec3, size_p: float, corners: wp.array2d(dtype=wp.vec3),
                   normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float),
-                  targets: wp.array2d(dtype=wp.vec3), s: int) -> float:
+                  targets: wp.array2d(dtype=wp.vec3), s: int, trace: int) -> float:
     """The point form factor from p (facing n) to element s, clipped to p's half-space, times the
-    share of the rays from p to s's sample points (``targets``) that are unobstructed."""
+    share of the rays from p to s's sample points (``targets``) that are unobstructed (with
+    ``trace``; else 1)."""
     ns = normals[s]
     if wp.dot(p - corners[s, 0], ns) <= 0.0:
         return 0.0
     f = lambert_clipped(p, n, corners[s, 0], corners[s, 1], corners[s, 2])
-    if f <= 0.0:
-        return 0.0
+    if f <= 0.0 or trace == 0:
+        return f
     m = targets.shape[1]
     seen = float(0.0)
     for k in range(m):
@@ -104,10 +108,11 @@ def point_link_ff(g: Bvh, p: wp.vec3, n: wp.vec3, size_p: float, corners: wp.arr
 def vertex_kernel(g: Bvh, corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                   sizes: wp.array(dtype=float), targets: wp.array2d(dtype=wp.vec3), pos: wp.array(dtype=wp.vec3),
                   nrm: wp.array(dtype=wp.vec3), vsize: wp.array(dtype=float), vert: wp.array(dtype=wp.int32),
-                  src: wp.array(dtype=wp.int32), first: int, F: wp.array(dtype=float)):
+                  src: wp.array(dtype=wp.int32), trace: wp.array(dtype=wp.int32), first: int,
+                  F: wp.array(dtype=float)):
     """F[l] of pair ``first + tid``: :func:`point_link_ff` from mesh vertex vert[l] (at pos, facing
-    nrm, its leaf's size vsize) to element src[l]."""
+    nrm, its leaf's size vsize) to element src[l], its visibility traced where trace[l]."""
     l = first + wp.tid()
     if l < vert.shape[0]:
         v = vert[l]
-        F[l] = point_link_ff(g, pos[v], nrm[v], vsize[v], corners, normals, sizes, targets, src[l])
+        F[l] = point_link_ff(g, pos[v], nrm[v], vsize[v], corners, normals, sizes, targets, src[l], trace[l])

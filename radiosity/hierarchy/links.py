@@ -20,8 +20,9 @@ from raytrace.parallel import chunk_size, launch_chunked
 from radiosity.hierarchy.elements import Elements
 from radiosity.hierarchy.link_kernels import link_kernel
 
-#: bytes a link takes besides its terms: receiver and source ids (int32), F and its spread (float32)
-LINK_BYTES = 16
+#: bytes a link takes besides its terms: receiver and source ids (int32), F, its spread and its
+#: visible share (float32)
+LINK_BYTES = 20
 
 
 @dataclass
@@ -31,6 +32,7 @@ class Links:
     F: np.ndarray        # (L,) float64 form factor from recv to src, with visibility
     spread: np.ndarray   # (L,) largest minus smallest point-to-element term over recv's sample points
     terms: np.ndarray    # (L, s + 3) float32 the terms at recv's sample points and corners
+    seen: np.ndarray     # (L,) float32 the visible share: F over F unoccluded (1 where that is 0)
 
     @property
     def count(self) -> int:
@@ -41,11 +43,12 @@ class Links:
         return LINK_BYTES * self.count + self.terms.nbytes
 
     def keep(self, mask) -> "Links":
-        return Links(self.recv[mask], self.src[mask], self.F[mask], self.spread[mask], self.terms[mask])
+        return Links(self.recv[mask], self.src[mask], self.F[mask], self.spread[mask], self.terms[mask],
+                     self.seen[mask])
 
     @staticmethod
     def join(parts) -> "Links":
-        return Links(*(np.concatenate([getattr(p, k) for p in parts]) for k in ("recv", "src", "F", "spread", "terms")))
+        return Links(*(np.concatenate([getattr(p, k) for p in parts]) for k in ("recv", "src", "F", "spread", "terms", "seen")))
 
 
 def facing_pairs(el: Elements, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +79,8 @@ def evaluate(el: Elements, recv: np.ndarray, src: np.ndarray, points: np.ndarray
     n = len(recv)
     if n == 0:
         z = np.zeros(0)
-        return Links(np.zeros(0, np.int64), np.zeros(0, np.int64), z, z, np.zeros((0, points.shape[1] + 3), np.float32))
+        return Links(np.zeros(0, np.int64), np.zeros(0, np.int64), z, z, np.zeros((0, points.shape[1] + 3), np.float32),
+                     np.zeros(0, np.float32))
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     corners, pts, tgts = local(el.corners), local(points), local(targets)
     normals = wp.array(el.normal.astype(np.float32), dtype=wp.vec3, device=dev)
@@ -86,13 +90,14 @@ def evaluate(el: Elements, recv: np.ndarray, src: np.ndarray, points: np.ndarray
     F = wp.zeros(n, dtype=float, device=dev)
     spread = wp.zeros(n, dtype=float, device=dev)
     terms = wp.zeros((n, points.shape[1] + 3), dtype=float, device=dev)
+    seen = wp.zeros(n, dtype=float, device=dev)
     vis = int(visibility)
 
     def inputs(off, cnt):
-        return [accel.bvh, corners, normals, pts, tgts, sizes, r, s, off, vis, F, spread, terms]
+        return [accel.bvh, corners, normals, pts, tgts, sizes, r, s, off, vis, F, spread, terms, seen]
     launch_chunked(link_kernel, n, inputs, dev, chunk=chunk_size(n, 64, 1024, 1 << 18))
     return Links(np.asarray(recv, np.int64), np.asarray(src, np.int64), F.numpy().astype(np.float64),
-                 spread.numpy().astype(np.float64), terms.numpy())
+                 spread.numpy().astype(np.float64), terms.numpy(), seen.numpy())
 
 
 def link_error(links: Links, rho: np.ndarray, B: np.ndarray) -> np.ndarray:

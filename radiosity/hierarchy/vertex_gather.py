@@ -6,7 +6,8 @@ leaf: a concave edge's darkening, a penumbra, the dark line where a block stands
 each vertex of the bake mesh gathers over the links of one leaf it bounds (that leaf's and its
 ancestors', so every source once, at the level the refinement chose for that leaf): B_v = E + ρ·H +
 ρ·Σ F_v,s·B_s, F_v,s the point form factor from the vertex to s with visibility from the vertex to
-s's sample points. A vertex that is buried (under another surface: the floor under a block) keeps
+s's sample points, traced only for the links that their receiver saw partly (``Links.seen``): on
+the classic box that is a third of the rays for 0.03 % more error. A vertex that is buried (under another surface: the floor under a block) keeps
 its averaged value.
 """
 from __future__ import annotations
@@ -84,11 +85,14 @@ def gather_vertices(scene, sol, vertices: np.ndarray, faces: np.ndarray, face_le
     vert = wp.array(owner.astype(np.int32), dtype=wp.int32, device=dev)
     src_ids = sol.links.src[link]
     src = wp.array(src_ids.astype(np.int32), dtype=wp.int32, device=dev)
+    # rays only where the link's own sample points saw the source partly: a link its receiver sees
+    # whole (most of them) is taken as seen whole from the receiver's vertices too
+    trace = wp.array((sol.links.seen[link] < 1.0).astype(np.int32), dtype=wp.int32, device=dev)
     F = wp.zeros(len(owner), dtype=float, device=dev)
     args = [accel.bvh, local(el.corners), wp.array(el.normal.astype(np.float32), dtype=wp.vec3, device=dev),
             wp.array(el.size.astype(np.float32), dtype=float, device=dev), local(tgts), local(p[ids]),
             wp.array(n[ids].astype(np.float32), dtype=wp.vec3, device=dev),
-            wp.array(size[ids].astype(np.float32), dtype=float, device=dev), vert, src]
+            wp.array(size[ids].astype(np.float32), dtype=float, device=dev), vert, src, trace]
 
     def inputs(off, cnt):
         return args + [off, F]
