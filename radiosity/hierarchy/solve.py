@@ -38,8 +38,11 @@ MIN_AREA_SCALE = 16.0
 #: may vary over its receiver by more than this share of the mean radiosity of the lit surfaces
 DEFAULT_ERROR = 0.01
 #: an element whose gathered radiosity varies over it by more than this × ``error`` × the mean
-#: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`)
-VARIATION_FACTOR = 4.0
+#: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`).
+#: 4 kept the furnace's leaves within −3 … +5 %, 8 within −5 … +10 % (mean absolute 1.0 and 1.6 %),
+#: but the bake mesh's vertices gather their own light (``vertex_gather``), and on the classic box
+#: 8 took 30 % less time for a slightly lower error of the bake alone
+VARIATION_FACTOR = 8.0
 #: default sample points per element (``--samples``): visibility rays per link. The classic box's
 #: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8, 2.9 % with
 #: 12 (1.3× the time of 8), 2.9 % with 16 (1.6×); fewer samples also bias the bake dark (the mean
