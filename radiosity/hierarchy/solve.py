@@ -241,12 +241,22 @@ def _open(scene, accel, el: Elements, ids: np.ndarray, points: np.ndarray, paren
     ``points`` that are not buried (:func:`radiosity.openness.buried`: under another surface or
     sealed inside an object), and those points with each buried one replaced by an open one of the
     same element (cyclically; all kept where none is open). With ``parent_share`` (n,), only the
-    children of partly buried parents are tested: those of open parents count as open, those of
-    buried ones as buried (the test casts a ring of rays from every point, and most elements are
-    children of open ones)."""
+    children of partly buried parents are tested at every point, and those of open parents at
+    their centroid (the full test where that is buried): the others of open parents count as open,
+    those of buried ones as buried (the test casts a ring of rays from every point, and most
+    elements are children of open ones). The centroid test finds the children of an open parent
+    that lie over a lamp panel just below the ceiling, which counted as open and unlit darkened the
+    vertices around the panel."""
     share = np.ones(len(ids)) if parent_share is None else (np.asarray(parent_share) > 0).astype(np.float64)
     out = points.copy()
     test = np.arange(len(ids)) if parent_share is None else np.flatnonzero((parent_share > 0) & (parent_share < 1))
+    if parent_share is not None:
+        # children of open parents: one test at the centroid, the full test where it is buried
+        quick = np.flatnonzero(np.asarray(parent_share) >= 1)
+        if len(quick):
+            c = el.corners[ids[quick]].mean(axis=1)[:, None, :]
+            hit = buried(scene, accel, c, el.normal[ids[quick]], el.size[ids[quick]])[:, 0]
+            test = np.union1d(test, quick[hit])
     if len(test) == 0:
         return share, out
     b = buried(scene, accel, points[test], el.normal[ids[test]], el.size[ids[test]])
