@@ -38,12 +38,20 @@ MIN_AREA_SCALE = 16.0
 #: may vary over its receiver by more than this share of the mean radiosity of the lit surfaces
 DEFAULT_ERROR = 0.01
 #: an element whose gathered radiosity varies over it by more than this × ``error`` × the mean
-#: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`)
-VARIATION_FACTOR = 4.0
+#: radiosity has its larger links refined (:func:`radiosity.hierarchy.links.receiver_variation`).
+#: 4 kept the furnace's leaves within −3 … +5 %, 8 within −5 … +10 % (mean absolute 1.0 and 1.6 %),
+#: but the bake mesh's vertices gather their own light (``vertex_gather``), and on the classic box
+#: 8 took 30 % less time for a slightly lower error of the bake alone
+VARIATION_FACTOR = 8.0
 #: default sample points per element (``--samples``): visibility rays per link. The classic box's
-#: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8 (1.4× the
-#: time), 2.9 % with 16 (2.3×)
-DEFAULT_SAMPLES = 8
+#: bake alone against the path tracer, at ``--error`` 0.01: 3.7 % with 4, 3.1 % with 8, 2.9 % with
+#: 12 (1.3× the time of 8), 2.9 % with 16 (1.6×); fewer samples also bias the bake dark (the mean
+#: 1.9 % low with 4, 1.1 % with 8, 0.9 % with 12)
+DEFAULT_SAMPLES = 12
+#: refinement stops after a round that refined fewer than this share of the links: the last rounds
+#: refine a few dozen of ~10⁶ links each and change the bake little, while each pays the oracle
+#: and a sweep over every link
+MIN_REFINED_SHARE = 0.002
 #: refine → solve rounds at most
 MAX_ROUNDS = 16
 #: the initial links (facing root pairs) at most: beyond, the roots are too many without clustering
@@ -68,6 +76,7 @@ class HierarchicalSolution:
     leaf_ids: np.ndarray          # (leaves,) element id of each leaf
     openness: np.ndarray          # (leaves,) share of each leaf not buried (radiosity.openness)
     stats: dict = field(default_factory=dict)
+    element_B: np.ndarray | None = None   # (elements, 3) B of every element, inner ones included
     F = None
 
     @property
@@ -199,6 +208,8 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
         if links.count > MAX_LINKS:
             notes.append(f"refinement stopped at {links.count} links (the cap is {MAX_LINKS})")
             break
+        if n_ref < MIN_REFINED_SHARE * links.count:
+            break
     else:
         notes.append(f"refinement stopped after {MAX_ROUNDS} rounds")
     rho, unshot = rho_root[el.root], E_root[el.root] + rho_root[el.root] * H
@@ -222,7 +233,7 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
     stats["total_s"] = time.perf_counter() - t_start
     stats["buried_elements"] = int((share[leaf] == 0).sum())
     return HierarchicalSolution(pt, B[leaf], rho[leaf], E_root[el.root[leaf]], H[leaf], rows, el, links, leaf,
-                                share[leaf], stats)
+                                share[leaf], stats, B)
 
 
 def _open(scene, accel, el: Elements, ids: np.ndarray, points: np.ndarray, parent_share=None):
@@ -230,12 +241,22 @@ def _open(scene, accel, el: Elements, ids: np.ndarray, points: np.ndarray, paren
     ``points`` that are not buried (:func:`radiosity.openness.buried`: under another surface or
     sealed inside an object), and those points with each buried one replaced by an open one of the
     same element (cyclically; all kept where none is open). With ``parent_share`` (n,), only the
-    children of partly buried parents are tested: those of open parents count as open, those of
-    buried ones as buried (the test casts a ring of rays from every point, and most elements are
-    children of open ones)."""
+    children of partly buried parents are tested at every point, and those of open parents at
+    their centroid (the full test where that is buried): the others of open parents count as open,
+    those of buried ones as buried (the test casts a ring of rays from every point, and most
+    elements are children of open ones). The centroid test finds the children of an open parent
+    that lie over a lamp panel just below the ceiling, which counted as open and unlit darkened the
+    vertices around the panel."""
     share = np.ones(len(ids)) if parent_share is None else (np.asarray(parent_share) > 0).astype(np.float64)
     out = points.copy()
     test = np.arange(len(ids)) if parent_share is None else np.flatnonzero((parent_share > 0) & (parent_share < 1))
+    if parent_share is not None:
+        # children of open parents: one test at the centroid, the full test where it is buried
+        quick = np.flatnonzero(np.asarray(parent_share) >= 1)
+        if len(quick):
+            c = el.corners[ids[quick]].mean(axis=1)[:, None, :]
+            hit = buried(scene, accel, c, el.normal[ids[quick]], el.size[ids[quick]])[:, 0]
+            test = np.union1d(test, quick[hit])
     if len(test) == 0:
         return share, out
     b = buried(scene, accel, points[test], el.normal[ids[test]], el.size[ids[test]])
