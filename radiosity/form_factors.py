@@ -109,6 +109,8 @@ def scene_patches(scene, max_patch_area: float | None = None, objects=None, grou
         label = np.arange(fine.count)   # a patch per element, but where an object's merge
         for oi in np.unique(fine.object[whole]):
             m = fine.object == oi
+            if np.count_nonzero(whole & m) < grouping.MERGE_MIN_ELEMENTS:
+                continue
             label[m] = grouping.merge_labels(fine.corners[m], fine.normal[m], fine.area[m], whole[m], max_area) \
                 + np.flatnonzero(m)[0]   # apart from every other object's labels, which stay below or above
         if len(np.unique(label)) < fine.count:

@@ -38,6 +38,11 @@ MAX_GROUP_ANGLE_DEG = 30.0
 #: housing (0.6 × 0.1 m, two triangles each at 0.2 m² patches) left the nearly buried face beside
 #: them a row sum of 0.03 (its one open point's shot row, against the analytic kernel's 1).
 MERGE_MAX_SHARE = 0.125
+#: An object is merged only where it has at least this many such triangles: a few small ones gain
+#: a few patches at most, and a merged patch's entries from unmerged ones come from shot rays,
+#: which a small patch far from most of them rarely receives (a 1e-2 square on the edge of a unit
+#: plate, merged into one patch, got A·F = 0 from the plate against 5e-5 back).
+MERGE_MIN_ELEMENTS = 16
 #: Vertex positions are matched on this grid (relative to the bounding-box diagonal) to find the
 #: edges two triangles share (meshes split their vertices at UV seams and creases).
 _QUANT = 1e-9
