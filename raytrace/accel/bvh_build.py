@@ -13,6 +13,7 @@ traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 an
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,9 +45,19 @@ def _i32(n, device, values=None):
     return wp.array(np.asarray(values, dtype=np.int32), dtype=wp.int32, device=device)
 
 
+def _lap(timings, key, t0):
+    """Add the seconds since ``t0`` to ``timings[key]`` (when timings is a dict); the time now."""
+    t = time.perf_counter()
+    if timings is not None:
+        timings[key] = timings.get(key, 0.0) + t - t0
+    return t
+
+
 def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max: int = LEAF_MAX,
-          traversal_cost: float = TRAVERSAL_COST) -> BuiltBvh:
-    """Binned-SAH BVH over float32 item boxes (n, 3)."""
+          traversal_cost: float = TRAVERSAL_COST, timings: dict | None = None) -> BuiltBvh:
+    """Binned-SAH BVH over float32 item boxes (n, 3). ``timings``, a dict, gets the seconds of
+    each phase added (``setup``, ``top``, ``subtrees``, ``nodes``: the benchmark's rows)."""
+    t0 = time.perf_counter()
     lowers = np.ascontiguousarray(lowers, dtype=np.float32)
     uppers = np.ascontiguousarray(uppers, dtype=np.float32)
     n = len(lowers)
@@ -88,11 +99,13 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
 
     root = [_i32(1, d, [v]) for v in (0, n, -1, 0, 0)]
     s1 = scratch_for(1)
+    t0 = _lap(timings, "setup", t0)
     launch(root, _i32(1, d, [0]), 0, 1, emit_below, s1)
     top_nodes = int(s1[-2].numpy()[0])
     depth = int(s1[-1].numpy()[0])
     k = int(out_n.numpy()[0])
     node_count = top_nodes
+    t0 = _lap(timings, "top", t0)
     if k:
         t = [a.numpy()[:k].copy() for a in out]
         order = np.argsort(-t[1], kind="stable")  # biggest subtrees first, for load balance
@@ -109,12 +122,15 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
         used = s2[-2].numpy()[:k]
         depth = max(depth, int(s2[-1].numpy()[:k].max()))
         node_count = top_nodes + int(used.sum())
+    t0 = _lap(timings, "subtrees", t0)
     if depth + 1 >= TRAVERSAL_STACK:
         raise RuntimeError(f"BVH depth {depth} does not fit the traversal stack ({TRAVERSAL_STACK})")
     nodes = np.zeros(n_nodes, dtype=dtype)
     for name, arr in zip(("lo0", "hi0", "lo1", "hi1", "c0", "c1"), node_arrays):
         nodes[name] = arr.numpy()[:n_nodes]
-    return BuiltBvh(nodes, idx.numpy().copy(), depth, node_count)
+    order = idx.numpy().copy()
+    _lap(timings, "nodes", t0)
+    return BuiltBvh(nodes, order, depth, node_count)
 
 
 @dataclass
@@ -125,7 +141,7 @@ class WideBvh:
     stack_need: int        # the most traversal-stack slots a query over it can need
 
 
-def collapse_wide(nodes: np.ndarray) -> WideBvh:
+def collapse_wide(nodes: np.ndarray, timings: dict | None = None) -> WideBvh:
     """The ``BVH_WIDTH``-wide tree of a binary one, in the layout the queries read.
 
     ``order`` word 8k + octant (bit 0: x direction negative, bit 1: y, bit 2: z) lists node k's
@@ -135,8 +151,10 @@ def collapse_wide(nodes: np.ndarray) -> WideBvh:
     the Cornell box, 1.03–1.06× on the 100k mesh), each group from the farthest to the nearest by
     the projection on the octant's diagonal of the box corner its rays reach first (measured better
     than the box centre on the Cornell box). The collapse runs on one thread, the orders on every
-    core (``wide_order_kernel``; numpy's sorts took 1.7 s for 284k nodes).
+    core (``wide_order_kernel``; numpy's sorts took 1.7 s for 284k nodes). ``timings`` as in
+    :func:`build` (``collapse``, ``orders``).
     """
+    t0 = time.perf_counter()
     d = "cpu"
     arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
     arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
@@ -154,9 +172,12 @@ def collapse_wide(nodes: np.ndarray) -> WideBvh:
     box = pl.reshape(m, 6, BVH_WIDTH)
     if not np.all(box[:, :3] <= box[:, 3:]):
         raise ValueError("a BVH box has lo > hi")
+    t0 = _lap(timings, "collapse", t0)
     words = wp.zeros(8 * m, dtype=wp.int32, device=d)
     launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, m, off, words], d)
-    return WideBvh(pl, child.numpy()[:m], words.numpy(), need)
+    out = WideBvh(pl, child.numpy()[:m], words.numpy(), need)
+    _lap(timings, "orders", t0)
+    return out
 
 
 def leaf_triangles(tri32: np.ndarray, tri_ids: np.ndarray) -> np.ndarray:
