@@ -29,6 +29,8 @@ LEAF_MAX = 4
 TRAVERSAL_COST = 1.0
 #: Below this depth the builder splits by SAH; from it on it halves ranges (depth ≤ this + log2 n).
 SAH_DEPTH_MAX = 32
+#: A wave of the build hands back the ranges below this fraction of its largest task's items.
+WAVE_SHRINK = 0.6
 
 
 @dataclass
@@ -53,10 +55,57 @@ def _lap(timings, key, t0):
     return t
 
 
+def _morton_sorted(lowers: np.ndarray, uppers: np.ndarray, d: str):
+    """The item boxes and item indices sorted along the Morton curve of the box centres: the
+    build's partitions then read neighbouring memory (on random input order the build took 3x as long)."""
+    n = len(lowers)
+    # bounds of the centres, column by column (numpy's min over axis 0 of (n, 3) was 20x slower)
+    cen_lo = np.array([0.5 * lowers[:, a].min() + 0.5 * uppers[:, a].min() for a in range(3)])
+    cen_hi = np.array([0.5 * lowers[:, a].max() + 0.5 * uppers[:, a].max() for a in range(3)])
+    ext = (cen_hi - cen_lo).astype(np.float64)
+    scale = np.where(ext > 0, 1024.0 / np.where(ext > 0, ext, 1.0), 0.0)
+    cpu = d == "cpu"
+    lo_in = wp.array(lowers, dtype=wp.vec3, device=d, copy=not cpu)
+    hi_in = wp.array(uppers, dtype=wp.vec3, device=d, copy=not cpu)
+    keys = wp.empty(n, dtype=wp.int64, device=d)
+    box = wp.empty(n, dtype=bk.vec_box, device=d)
+    launch_chunked(bk.morton_key_kernel, n, lambda off, cnt: [lo_in, hi_in, wp.vec3(*cen_lo), wp.vec3(*scale), off,
+                                                              keys, box], d)
+    if cpu:
+        keys.numpy().sort()
+    else:
+        keys = wp.array(np.sort(keys.numpy()), dtype=wp.int64, device=d)
+    out = [wp.empty(n, dtype=wp.vec3, device=d) for _ in range(2)] + [wp.empty(n, dtype=wp.int32, device=d)]
+    launch_chunked(bk.gather_sorted_kernel, n, lambda off, cnt: [box, keys, off, *out], d)
+    return out
+
+
+def _next_wave(emitted: np.ndarray, bases: np.ndarray, used: np.ndarray):
+    """The tasks a wave handed back (rows start, count, parent, side, depth), the largest first
+    (for load balance), and the first node of each. Task i of the wave numbered its nodes from
+    ``bases[i]`` on and used ``used[i]``; a subtree of c items needs at most c − 1 nodes, so each
+    task's node range holds its nodes and then, one after another, the ranges of the tasks it
+    handed back."""
+    if not len(emitted):
+        return emitted, bases
+    owners = np.flatnonzero(used > 0)  # a task that made no node (one leaf) handed nothing back
+    owners = owners[np.argsort(bases[owners], kind="stable")]
+    owner = owners[np.searchsorted(bases[owners], emitted[:, 2], side="right") - 1]
+    o = np.argsort(owner, kind="stable")
+    emitted, owner = emitted[o], owner[o]
+    need = emitted[:, 1].astype(np.int64) - 1
+    before = np.cumsum(need) - need
+    first = np.searchsorted(owner, owner, side="left")
+    start = bases[owner] + used[owner] + before - before[first]
+    big = np.argsort(-emitted[:, 1], kind="stable")
+    return emitted[big], start[big]
+
+
 def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max: int = LEAF_MAX,
           traversal_cost: float = TRAVERSAL_COST, timings: dict | None = None) -> BuiltBvh:
     """Binned-SAH BVH over float32 item boxes (n, 3). ``timings``, a dict, gets the seconds of
-    each phase added (``setup``, ``top``, ``subtrees``, ``nodes``: the benchmark's rows)."""
+    each phase added (``setup``, ``top``: the waves before the last, ``subtrees``: the last wave,
+    ``nodes``: the benchmark's rows)."""
     t0 = time.perf_counter()
     lowers = np.ascontiguousarray(lowers, dtype=np.float32)
     uppers = np.ascontiguousarray(uppers, dtype=np.float32)
@@ -75,60 +124,44 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
         nodes["c0"][0] = nodes["c1"][0] = -1  # leaf (0, 1) on both sides: a duplicate test is harmless
         return BuiltBvh(nodes, np.zeros(1, np.int32), 1, 1)
     d = device
-    lo = wp.array(lowers, dtype=wp.vec3, device=d)
-    hi = wp.array(uppers, dtype=wp.vec3, device=d)
-    cen = wp.array(0.5 * lowers + 0.5 * uppers, dtype=wp.vec3, device=d)
+    lo, hi, item = _morton_sorted(lowers, uppers, d)
     idx = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
     n_nodes = n - 1
-    node_arrays = [wp.zeros(n_nodes, dtype=wp.vec3, device=d) for _ in range(4)] + [_i32(n_nodes, d), _i32(n_nodes, d)]
+    node_arr = wp.zeros(n_nodes, dtype=BvhNode, device=d)
     workers = worker_count()
-    emit_below = max(leaf_max, n // (8 * workers)) if workers > 1 else 0
-    out = [_i32(n, d) for _ in range(5)]
+    final_emit = max(leaf_max, n // (8 * workers)) if workers > 1 else 0
+    out = [wp.empty(n, dtype=wp.int32, device=d) for _ in range(5)]
     out_n = _i32(1, d)
     load_kernel(bk.build_kernel, d)
-
-    def launch(tasks, bases, offset, count, emit, scratch):
-        used, deep = scratch[-2:]
-        wp.launch(bk.build_kernel, dim=count,
-                  inputs=[lo, hi, cen, idx, *tasks, bases, offset, emit, leaf_max, SAH_DEPTH_MAX,
-                          float(traversal_cost), *out, out_n, *node_arrays, used, deep, *scratch[:-2]],
-                  device=d)
-
-    def scratch_for(k):
-        return [_i32(k, d), _i32(k, d)]
-
-    root = [_i32(1, d, [v]) for v in (0, n, -1, 0, 0)]
-    s1 = scratch_for(1)
     t0 = _lap(timings, "setup", t0)
-    launch(root, _i32(1, d, [0]), 0, 1, emit_below, s1)
-    top_nodes = int(s1[-2].numpy()[0])
-    depth = int(s1[-1].numpy()[0])
-    k = int(out_n.numpy()[0])
-    node_count = top_nodes
-    t0 = _lap(timings, "top", t0)
-    if k:
-        t = [a.numpy()[:k].copy() for a in out]
-        order = np.argsort(-t[1], kind="stable")  # biggest subtrees first, for load balance
-        t = [a[order] for a in t]
-        bases = top_nodes + np.concatenate([[0], np.cumsum(t[1] - 1)[:-1]])
-        tasks = [_i32(k, d, a) for a in t]
+    tasks = np.array([[0, n, -1, 0, 0]], dtype=np.int32)  # start, count, parent, side, depth
+    bases = np.zeros(1, dtype=np.int64)
+    node_count = depth = 0
+    while len(tasks):
+        biggest = int(tasks[:, 1].max())
+        if biggest <= final_emit:
+            emit = 0
+        else:
+            emit = max(final_emit, int(WAVE_SHRINK * biggest))
+        k = len(tasks)
+        cols = [_i32(k, d, tasks[:, c]) for c in range(5)]
         wb = _i32(k, d, bases)
-        s2 = scratch_for(k)
+        used_a, deep_a = _i32(k, d), _i32(k, d)
         out_n.zero_()
         launch_chunked(bk.build_kernel, k,
-                       lambda off, cnt: [lo, hi, cen, idx, *tasks, wb, off, 0, leaf_max, SAH_DEPTH_MAX,
-                                         float(traversal_cost), *out, out_n, *node_arrays, s2[-2], s2[-1], *s2[:-2]],
+                       lambda off, cnt: [lo, hi, idx, *cols, wb, off, emit, leaf_max, SAH_DEPTH_MAX,
+                                         float(traversal_cost), *out, out_n, node_arr, used_a, deep_a],
                        d, chunk=1)
-        used = s2[-2].numpy()[:k]
-        depth = max(depth, int(s2[-1].numpy()[:k].max()))
-        node_count = top_nodes + int(used.sum())
-    t0 = _lap(timings, "subtrees", t0)
+        used = used_a.numpy()[:k].astype(np.int64)
+        depth = max(depth, int(deep_a.numpy()[:k].max()))
+        node_count += int(used.sum())
+        m = int(out_n.numpy()[0])
+        tasks, bases = _next_wave(np.stack([a.numpy()[:m] for a in out], axis=1), bases, used)
+        t0 = _lap(timings, "top" if emit else "subtrees", t0)
     if depth + 1 >= TRAVERSAL_STACK:
         raise RuntimeError(f"BVH depth {depth} does not fit the traversal stack ({TRAVERSAL_STACK})")
-    nodes = np.zeros(n_nodes, dtype=dtype)
-    for name, arr in zip(("lo0", "hi0", "lo1", "hi1", "c0", "c1"), node_arrays):
-        nodes[name] = arr.numpy()[:n_nodes]
-    order = idx.numpy().copy()
+    nodes = node_arr.numpy()
+    order = item.numpy()[idx.numpy()]
     _lap(timings, "nodes", t0)
     return BuiltBvh(nodes, order, depth, node_count)
 
@@ -156,15 +189,14 @@ def collapse_wide(nodes: np.ndarray, timings: dict | None = None) -> WideBvh:
     """
     t0 = time.perf_counter()
     d = "cpu"
-    arrs = [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.vec3, device=d) for k in ("lo0", "hi0", "lo1", "hi1")]
-    arrs += [wp.array(np.ascontiguousarray(nodes[k]), dtype=wp.int32, device=d) for k in ("c0", "c1")]
     n = len(nodes)
+    node_arr = wp.array(np.ascontiguousarray(nodes), dtype=BvhNode, device=d, copy=False)
     queue, pending = _i32(n, d), _i32(n, d)
     planes = wp.zeros(6 * n, dtype=vec_wide, device=d)
     child = wp.zeros(n, dtype=vec_wide_i, device=d)
     count = _i32(2, d)
     load_kernel(bk.collapse_wide_kernel, d)
-    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[*arrs, queue, pending, planes, child, count], device=d)
+    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[node_arr, queue, pending, planes, child, count], device=d)
     m, need = (int(x) for x in count.numpy())
     if need > WIDE_STACK:
         raise RuntimeError(f"the {BVH_WIDTH}-wide BVH needs {need} traversal-stack slots, more than {WIDE_STACK}")

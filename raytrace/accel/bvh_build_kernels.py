@@ -2,8 +2,9 @@
 
 A top-down binned-SAH build over item boxes. One thread builds one subtree from a task (a range
 of the item permutation ``idx``, the parent node and the side it hangs from), depth first with an
-explicit stack, partitioning ``idx`` in place. The host runs the top of the tree on one thread
-until the remaining tasks are small, then the tasks on every core.
+explicit stack, partitioning ``idx`` in place; below ``emit_below`` items it hands a range back as
+a new task instead (never its own task's range). The host runs the tasks in waves on every core,
+from the root down, until the last wave builds the remaining subtrees whole.
 
 Inner node ``n`` keeps both children's boxes (``lo0``/``hi0`` and ``lo1``/``hi1``) and references
 (``c0``/``c1``): a reference ``>= 0`` is an inner node, ``< 0`` a leaf ``-(start·8 + count − 1) − 1``
@@ -11,7 +12,8 @@ over ``idx[start:start + count]`` (1 ≤ count ≤ 8).
 """
 import warp as wp
 
-from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, vec_wide, vec_wide_i
+from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, BvhNode, vec_wide, vec_wide_i
+from raytrace.accel.work_queue import fetch_add
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
@@ -25,6 +27,8 @@ BUILD_STACK = 64
 vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
 vec_bins_i = wp.types.vector(length=3 * NBINS, dtype=wp.int32)
 vec_bins_f = wp.types.vector(length=3 * NBINS, dtype=wp.float32)
+#: One item box, lo then hi.
+vec_box = wp.types.vector(length=6, dtype=wp.float32)
 
 BIG = 3.0e38
 
@@ -46,8 +50,56 @@ def bin_of(c: float, cmin: float, scale: float, nb: int) -> int:
     return wp.clamp(b, 0, nb - 1)
 
 
+@wp.func
+def centre(lo: wp.vec3, hi: wp.vec3) -> wp.vec3:
+    """An item's box centre, the point the SAH bins and partitions it by."""
+    return 0.5 * lo + 0.5 * hi
+
+
+@wp.func
+def spread_bits(x: wp.int64) -> wp.int64:
+    """The low 10 bits of ``x`` moved to every third bit (bit k to bit 3k)."""
+    v = x & wp.int64(0x3FF)
+    v = (v | (v << wp.int64(16))) & wp.int64(0x030000FF)
+    v = (v | (v << wp.int64(8))) & wp.int64(0x0300F00F)
+    v = (v | (v << wp.int64(4))) & wp.int64(0x030C30C3)
+    v = (v | (v << wp.int64(2))) & wp.int64(0x09249249)
+    return v
+
+
 @wp.kernel
-def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: wp.array(dtype=wp.vec3),
+def morton_key_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cmin: wp.vec3, scale: wp.vec3,
+                      offset: int, keys: wp.array(dtype=wp.int64), box: wp.array(dtype=vec_box)):
+    """``keys[i]``: the 30-bit Morton code of item i's box centre (10 bits per axis over the centre
+    bounds ``cmin`` + [0, 1024 / scale)) in the high word, i in the low word, so sorting the keys
+    sorts the items along the Morton curve, ties by index; ``box[i]`` item i's box in one record
+    (the gather after the sort then reads one cache line per item instead of two)."""
+    i = wp.tid() + offset
+    l = lo[i]
+    h = hi[i]
+    c = centre(l, h)
+    code = wp.int64(0)
+    for a in range(3):
+        q = wp.clamp(int((c[a] - cmin[a]) * scale[a]), 0, 1023)
+        code = code | (spread_bits(wp.int64(q)) << wp.int64(a))
+    keys[i] = (code << wp.int64(32)) | wp.int64(i)
+    box[i] = vec_box(l[0], l[1], l[2], h[0], h[1], h[2])
+
+
+@wp.kernel
+def gather_sorted_kernel(box: wp.array(dtype=vec_box), keys: wp.array(dtype=wp.int64), offset: int,
+                         lo_s: wp.array(dtype=wp.vec3), hi_s: wp.array(dtype=wp.vec3), item: wp.array(dtype=wp.int32)):
+    """Slot i of the sorted arrays: the box and index of the item of sorted key i."""
+    i = wp.tid() + offset
+    j = int(keys[i] & wp.int64(0xFFFFFFFF))
+    b = box[j]
+    lo_s[i] = wp.vec3(b[0], b[1], b[2])
+    hi_s[i] = wp.vec3(b[3], b[4], b[5])
+    item[i] = j
+
+
+@wp.kernel
+def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
                  idx: wp.array(dtype=wp.int32),
                  task_start: wp.array(dtype=wp.int32), task_count: wp.array(dtype=wp.int32),
                  task_parent: wp.array(dtype=wp.int32), task_side: wp.array(dtype=wp.int32),
@@ -56,10 +108,7 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
                  out_start: wp.array(dtype=wp.int32), out_count: wp.array(dtype=wp.int32),
                  out_parent: wp.array(dtype=wp.int32), out_side: wp.array(dtype=wp.int32),
                  out_depth: wp.array(dtype=wp.int32), out_n: wp.array(dtype=wp.int32),
-                 n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
-                 n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
-                 n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
-                 nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32)):
+                 nodes: wp.array(dtype=BvhNode), nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32)):
     tid = wp.tid() + offset
     st_s = vec_stack_i()
     st_c = vec_stack_i()
@@ -74,6 +123,7 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
     sp = int(1)
     node_next = task_node_base[tid]
     deepest = int(0)
+    first = int(1)
     while sp > 0:
         sp -= 1
         s = st_s[sp]
@@ -82,8 +132,10 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
         side = st_side[sp]
         depth = st_d[sp]
         deepest = wp.max(deepest, depth)
-        if p >= 0 and c <= emit_below:
-            k = wp.atomic_add(out_n, 0, 1)
+        emit = p >= 0 and c <= emit_below and first == 0
+        first = 0
+        if emit:
+            k = fetch_add(out_n, 1)
             out_start[k] = s
             out_count[k] = c
             out_parent[k] = p
@@ -92,9 +144,9 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
             continue
         if p >= 0 and c == 1:
             if side == 0:
-                n_c0[p] = leaf_ref(s, 1)
+                nodes[p].c0 = leaf_ref(s, 1)
             else:
-                n_c1[p] = leaf_ref(s, 1)
+                nodes[p].c1 = leaf_ref(s, 1)
             continue
         # node box and centroid bounds
         blo_n = wp.vec3(BIG)
@@ -103,10 +155,13 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
         cmax = wp.vec3(-BIG)
         for i in range(s, s + c):
             j = idx[i]
-            blo_n = wp.min(blo_n, lo[j])
-            bhi_n = wp.max(bhi_n, hi[j])
-            cmin = wp.min(cmin, cen[j])
-            cmax = wp.max(cmax, cen[j])
+            lj = lo[j]
+            hj = hi[j]
+            cj = centre(lj, hj)
+            blo_n = wp.min(blo_n, lj)
+            bhi_n = wp.max(bhi_n, hj)
+            cmin = wp.min(cmin, cj)
+            cmax = wp.max(cmax, cj)
         ext = cmax - cmin
         nb = wp.min(NBINS, wp.max(4, c))  # fewer bins for small ranges: their set-up dominates there
         scale = wp.vec3(0.0)
@@ -127,9 +182,9 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
             rcost = vec_bins_f()
             for i in range(s, s + c):
                 j = idx[i]
-                cj = cen[j]
                 lj = lo[j]
                 hj = hi[j]
+                cj = centre(lj, hj)
                 for a in range(3):
                     if scale[a] > 0.0:
                         q = a * NBINS + bin_of(cj[a], cmin[a], scale[a], nb)
@@ -170,9 +225,9 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
         split_cost = trav_cost + best_cost / wp.max(area, 1.0e-30)
         if p >= 0 and c <= leaf_max and float(c) <= split_cost:
             if side == 0:
-                n_c0[p] = leaf_ref(s, c)
+                nodes[p].c0 = leaf_ref(s, c)
             else:
-                n_c1[p] = leaf_ref(s, c)
+                nodes[p].c1 = leaf_ref(s, c)
             continue
         nl = int(0)
         l0 = wp.vec3(BIG)
@@ -184,13 +239,15 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
             jj = s + c - 1
             while i <= jj:
                 j = idx[i]
-                if bin_of(cen[j][best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
-                    l0 = wp.min(l0, lo[j])
-                    h0 = wp.max(h0, hi[j])
+                lj = lo[j]
+                hj = hi[j]
+                if bin_of(centre(lj, hj)[best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
+                    l0 = wp.min(l0, lj)
+                    h0 = wp.max(h0, hj)
                     i += 1
                 else:
-                    l1 = wp.min(l1, lo[j])
-                    h1 = wp.max(h1, hi[j])
+                    l1 = wp.min(l1, lj)
+                    h1 = wp.max(h1, hj)
                     idx[i] = idx[jj]
                     idx[jj] = j
                     jj -= 1
@@ -208,13 +265,13 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), cen: 
         node_next += 1
         if p >= 0:
             if side == 0:
-                n_c0[p] = n
+                nodes[p].c0 = n
             else:
-                n_c1[p] = n
-        n_lo0[n] = l0
-        n_hi0[n] = h0
-        n_lo1[n] = l1
-        n_hi1[n] = h1
+                nodes[p].c1 = n
+        nodes[n].lo0 = l0
+        nodes[n].hi0 = h0
+        nodes[n].lo1 = l1
+        nodes[n].hi1 = h1
         # right below left, so the left subtree is built (and numbered) first
         st_s[sp] = s + nl
         st_c[sp] = c - nl
@@ -242,9 +299,7 @@ def two_slots(a: float, b: float) -> vec_wide:
 
 
 @wp.kernel
-def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=wp.vec3),
-                         n_lo1: wp.array(dtype=wp.vec3), n_hi1: wp.array(dtype=wp.vec3),
-                         n_c0: wp.array(dtype=wp.int32), n_c1: wp.array(dtype=wp.int32),
+def collapse_wide_kernel(nodes: wp.array(dtype=BvhNode),
                          queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
                          planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i),
                          count: wp.array(dtype=wp.int32)):
@@ -263,12 +318,13 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
     while k < qn:
         b = queue[k]
         refs = vec_wide_i()
-        refs[0] = n_c0[b]
-        refs[1] = n_c1[b]
-        l0 = n_lo0[b]
-        h0 = n_hi0[b]
-        l1 = n_lo1[b]
-        h1 = n_hi1[b]
+        nb = nodes[b]
+        refs[0] = nb.c0
+        refs[1] = nb.c1
+        l0 = nb.lo0
+        h0 = nb.hi0
+        l1 = nb.lo1
+        h1 = nb.hi1
         sx = two_slots(l0[0], l1[0])
         sy = two_slots(l0[1], l1[1])
         sz = two_slots(l0[2], l1[2])
@@ -287,21 +343,21 @@ def collapse_wide_kernel(n_lo0: wp.array(dtype=wp.vec3), n_hi0: wp.array(dtype=w
                         best = q
             if best < 0:
                 break
-            c = refs[best]
-            refs[best] = n_c0[c]
-            sx[best] = n_lo0[c][0]
-            sy[best] = n_lo0[c][1]
-            sz[best] = n_lo0[c][2]
-            tx[best] = n_hi0[c][0]
-            ty[best] = n_hi0[c][1]
-            tz[best] = n_hi0[c][2]
-            refs[m] = n_c1[c]
-            sx[m] = n_lo1[c][0]
-            sy[m] = n_lo1[c][1]
-            sz[m] = n_lo1[c][2]
-            tx[m] = n_hi1[c][0]
-            ty[m] = n_hi1[c][1]
-            tz[m] = n_hi1[c][2]
+            nc = nodes[refs[best]]
+            refs[best] = nc.c0
+            sx[best] = nc.lo0[0]
+            sy[best] = nc.lo0[1]
+            sz[best] = nc.lo0[2]
+            tx[best] = nc.hi0[0]
+            ty[best] = nc.hi0[1]
+            tz[best] = nc.hi0[2]
+            refs[m] = nc.c1
+            sx[m] = nc.lo1[0]
+            sy[m] = nc.lo1[1]
+            sz[m] = nc.lo1[2]
+            tx[m] = nc.hi1[0]
+            ty[m] = nc.hi1[1]
+            tz[m] = nc.hi1[2]
             m += 1
         need = wp.max(need, pending[k] + m)
         out = vec_wide_i()
