@@ -25,6 +25,7 @@ NBINS = 16
 BUILD_STACK = 64
 
 vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
+mat_stack_f = wp.types.matrix(shape=(BUILD_STACK, 3), dtype=wp.float32)
 vec_bins_i = wp.types.vector(length=3 * NBINS, dtype=wp.int32)
 vec_bins_f = wp.types.vector(length=3 * NBINS, dtype=wp.float32)
 #: One item box, lo then hi.
@@ -115,6 +116,12 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
     st_p = vec_stack_i()
     st_side = vec_stack_i()
     st_d = vec_stack_i()
+    # a pushed range's box and centre bounds, found while partitioning its parent (st_known 1)
+    st_known = vec_stack_i()
+    st_bl = mat_stack_f()
+    st_bh = mat_stack_f()
+    st_cl = mat_stack_f()
+    st_ch = mat_stack_f()
     st_s[0] = task_start[tid]
     st_c[0] = task_count[tid]
     st_p[0] = task_parent[tid]
@@ -153,15 +160,21 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         bhi_n = wp.vec3(-BIG)
         cmin = wp.vec3(BIG)
         cmax = wp.vec3(-BIG)
-        for i in range(s, s + c):
-            j = idx[i]
-            lj = lo[j]
-            hj = hi[j]
-            cj = centre(lj, hj)
-            blo_n = wp.min(blo_n, lj)
-            bhi_n = wp.max(bhi_n, hj)
-            cmin = wp.min(cmin, cj)
-            cmax = wp.max(cmax, cj)
+        if st_known[sp] != 0:
+            blo_n = st_bl[sp]
+            bhi_n = st_bh[sp]
+            cmin = st_cl[sp]
+            cmax = st_ch[sp]
+        else:
+            for i in range(s, s + c):
+                j = idx[i]
+                lj = lo[j]
+                hj = hi[j]
+                cj = centre(lj, hj)
+                blo_n = wp.min(blo_n, lj)
+                bhi_n = wp.max(bhi_n, hj)
+                cmin = wp.min(cmin, cj)
+                cmax = wp.max(cmax, cj)
         ext = cmax - cmin
         nb = wp.min(NBINS, wp.max(4, c))  # fewer bins for small ranges: their set-up dominates there
         scale = wp.vec3(0.0)
@@ -173,13 +186,22 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         best_bin = int(0)
         if depth < sah_depth_max:
             bcnt = vec_bins_i()
-            blx = vec_bins_f(BIG)
-            bly = vec_bins_f(BIG)
-            blz = vec_bins_f(BIG)
-            bhx = vec_bins_f(-BIG)
-            bhy = vec_bins_f(-BIG)
-            bhz = vec_bins_f(-BIG)
+            blx = vec_bins_f()
+            bly = vec_bins_f()
+            blz = vec_bins_f()
+            bhx = vec_bins_f()
+            bhy = vec_bins_f()
+            bhz = vec_bins_f()
             rcost = vec_bins_f()
+            for a in range(3):  # only the nb bins in use (a small range's set-up is most of its cost)
+                for b in range(nb):
+                    q = a * NBINS + b
+                    blx[q] = BIG
+                    bly[q] = BIG
+                    blz[q] = BIG
+                    bhx[q] = -BIG
+                    bhy[q] = -BIG
+                    bhz[q] = -BIG
             for i in range(s, s + c):
                 j = idx[i]
                 lj = lo[j]
@@ -234,6 +256,10 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         h0 = wp.vec3(-BIG)
         l1 = wp.vec3(BIG)
         h1 = wp.vec3(-BIG)
+        k0 = wp.vec3(BIG)
+        m0 = wp.vec3(-BIG)
+        k1 = wp.vec3(BIG)
+        m1 = wp.vec3(-BIG)
         if best_axis >= 0:
             i = s
             jj = s + c - 1
@@ -241,13 +267,18 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
                 j = idx[i]
                 lj = lo[j]
                 hj = hi[j]
-                if bin_of(centre(lj, hj)[best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
+                cj = centre(lj, hj)
+                if bin_of(cj[best_axis], cmin[best_axis], scale[best_axis], nb) < best_bin:
                     l0 = wp.min(l0, lj)
                     h0 = wp.max(h0, hj)
+                    k0 = wp.min(k0, cj)
+                    m0 = wp.max(m0, cj)
                     i += 1
                 else:
                     l1 = wp.min(l1, lj)
                     h1 = wp.max(h1, hj)
+                    k1 = wp.min(k1, cj)
+                    m1 = wp.max(m1, cj)
                     idx[i] = idx[jj]
                     idx[jj] = j
                     jj -= 1
@@ -256,11 +287,19 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
             # no SAH split (too deep, or every centroid equal): halve the range as it stands
             nl = c // 2
             for i in range(s, s + nl):
-                l0 = wp.min(l0, lo[idx[i]])
-                h0 = wp.max(h0, hi[idx[i]])
+                lj = lo[idx[i]]
+                hj = hi[idx[i]]
+                l0 = wp.min(l0, lj)
+                h0 = wp.max(h0, hj)
+                k0 = wp.min(k0, centre(lj, hj))
+                m0 = wp.max(m0, centre(lj, hj))
             for i in range(s + nl, s + c):
-                l1 = wp.min(l1, lo[idx[i]])
-                h1 = wp.max(h1, hi[idx[i]])
+                lj = lo[idx[i]]
+                hj = hi[idx[i]]
+                l1 = wp.min(l1, lj)
+                h1 = wp.max(h1, hj)
+                k1 = wp.min(k1, centre(lj, hj))
+                m1 = wp.max(m1, centre(lj, hj))
         n = node_next
         node_next += 1
         if p >= 0:
@@ -278,12 +317,22 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         st_p[sp] = n
         st_side[sp] = 1
         st_d[sp] = depth + 1
+        st_known[sp] = 1
+        st_bl[sp] = l1
+        st_bh[sp] = h1
+        st_cl[sp] = k1
+        st_ch[sp] = m1
         sp += 1
         st_s[sp] = s
         st_c[sp] = nl
         st_p[sp] = n
         st_side[sp] = 0
         st_d[sp] = depth + 1
+        st_known[sp] = 1
+        st_bl[sp] = l0
+        st_bh[sp] = h0
+        st_cl[sp] = k0
+        st_ch[sp] = m0
         sp += 1
     nodes_used[tid] = node_next - task_node_base[tid]
     max_depth[tid] = deepest
