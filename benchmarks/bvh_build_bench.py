@@ -1,14 +1,17 @@
 """Benchmark: our BVH build's phases on a large mesh.
 
-    python benchmarks/bvh_build_bench.py                      # 5 M-triangle uv sphere, 3 rounds
-    python benchmarks/bvh_build_bench.py --mesh random --triangles 1000000 --repeat 5
+    python benchmarks/bvh_build_bench.py                      # 5 M random triangles, 3 rounds
+    python benchmarks/bvh_build_bench.py --mesh sphere --triangles 1000000 --repeat 5
 
 Builds the BVH of one mesh the way ``Accel`` does (padded float32 triangle boxes, the binary
 build, the collapse to 8-wide nodes and their child orders) and prints the seconds of each phase
-per round, then each phase's median and the tree's statistics (nodes, depth, SAH cost of the wide
-tree, traversal-stack need). Meshes: ``sphere``, a uv sphere of 791 rings and 1582 segments
-(about 5 M triangles; ``--triangles`` scales it), ``random``, random small triangles in a unit
-cube. Kernels are loaded before the first round; threads as ``--threads`` (default every core).
+per round (wall clock; ``cpu``: the process's CPU seconds in the round, all threads, the SAH cost
+included, which tells a loaded machine's missing cores from slower code), then each phase's
+median and the tree's statistics (nodes, depth, SAH cost of the wide tree, traversal-stack need).
+Meshes: ``random`` (the default), random small triangles in a unit cube (memory order unrelated
+to position: the hard case); ``sphere``, a uv sphere of 791 rings and 1582 segments (about 5 M
+triangles; ``--triangles`` scales it). Kernels are loaded before the first round; threads as
+``--threads`` (default every core).
 
 To compare two versions of the code, run this script alternately from each checkout
 (``PYTHONPATH=<checkout>``), in the same load conditions.
@@ -27,6 +30,8 @@ from raytrace.accel.accel import init_warp, padded_boxes
 from raytrace.accel.bvh_traverse import BVH_WIDTH
 from raytrace.parallel import using_threads, worker_count
 
+#: ``boxes``: the padded triangle boxes (``Accel``'s, before the build); the rest as ``timings`` of
+#: ``bvh_build.build`` and ``collapse_wide`` (``orders``: the code before the collapse made them).
 PHASES = ("boxes", "setup", "top", "subtrees", "nodes", "collapse", "orders")
 
 
@@ -56,8 +61,9 @@ def wide_sah(wide: bvh_build.WideBvh) -> float:
     return float(1.0 + (area * np.where(ch > 0, 1.0, 0.0)).sum() / root_area + (area * count).sum() / root_area)
 
 
-def one_round(tri: np.ndarray, extent: float) -> tuple[dict, dict]:
+def one_round(tri: np.ndarray, extent: float) -> tuple[dict, dict, float]:
     t = {}
+    c0 = time.process_time()
     t0 = time.perf_counter()
     lo, hi = padded_boxes(tri, extent)
     t["boxes"] = time.perf_counter() - t0
@@ -65,12 +71,12 @@ def one_round(tri: np.ndarray, extent: float) -> tuple[dict, dict]:
     wide = bvh_build.collapse_wide(built.nodes, timings=t)
     stats = dict(binary_nodes=built.node_count, depth=built.depth, wide_nodes=len(wide.child),
                  stack_need=wide.stack_need, sah=wide_sah(wide))
-    return t, stats
+    return t, stats, time.process_time() - c0
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mesh", choices=("sphere", "random"), default="sphere")
+    ap.add_argument("--mesh", choices=("sphere", "random"), default="random")
     ap.add_argument("--triangles", type=int, default=5_000_000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=None)
@@ -82,15 +88,16 @@ def main(argv=None):
         small = tri[:1000]
         one_round(small, extent)  # loads the kernels
         print(f"{args.mesh}: {len(tri):,} triangles, {worker_count()} threads")
-        print("round " + " ".join(f"{p:>8}" for p in PHASES) + "    total")
-        rows = []
+        print("round " + " ".join(f"{p:>8}" for p in PHASES) + "    total      cpu")
+        rows, cpus = [], []
         for r in range(args.repeat):
-            t, stats = one_round(tri, extent)
+            t, stats, cpu = one_round(tri, extent)
             rows.append(t)
-            print(f"{r:>5} " + " ".join(f"{t.get(p, 0.0):8.3f}" for p in PHASES) + f" {sum(t.values()):8.3f}")
+            cpus.append(cpu)
+            print(f"{r:>5} " + " ".join(f"{t.get(p, 0.0):8.3f}" for p in PHASES) + f" {sum(t.values()):8.3f} {cpu:8.3f}")
     med = {p: statistics.median(row.get(p, 0.0) for row in rows) for p in PHASES}
     print("  med " + " ".join(f"{med[p]:8.3f}" for p in PHASES)
-          + f" {statistics.median(sum(row.values()) for row in rows):8.3f}")
+          + f" {statistics.median(sum(row.values()) for row in rows):8.3f} {statistics.median(cpus):8.3f}")
     print("tree: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in stats.items()))
 
 

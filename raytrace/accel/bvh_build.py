@@ -20,6 +20,7 @@ import numpy as np
 import warp as wp
 
 from raytrace.accel import bvh_build_kernels as bk
+from raytrace.accel import collapse_kernels as ck
 from raytrace.accel.bvh_traverse import BVH_WIDTH, TRAVERSAL_STACK, WIDE_STACK, BvhNode, LeafTri, vec_wide, vec_wide_i
 from raytrace.parallel import launch_chunked, load_kernel, worker_count
 
@@ -29,6 +30,11 @@ LEAF_MAX = 4
 TRAVERSAL_COST = 1.0
 #: Below this depth the builder splits by SAH; from it on it halves ranges (depth ≤ this + log2 n).
 SAH_DEPTH_MAX = 32
+#: Wide nodes per core left waiting by the collapse's top, each then the root of one core's task.
+COLLAPSE_WAITING = 64
+#: Binary nodes from which the collapse runs on every core (below, on one thread it takes < 0.1 s,
+#: and the unused numbers of the subtrees' blocks would be a noticeable share of the nodes).
+COLLAPSE_PARALLEL_MIN = 200_000
 #: A wave of the build hands back the ranges below this fraction of its largest task's items.
 WAVE_SHRINK = 0.6
 
@@ -183,32 +189,45 @@ def collapse_wide(nodes: np.ndarray, timings: dict | None = None) -> WideBvh:
     tested before its subtrees are entered: any hit on the bench's random rays 1.17–1.24× faster on
     the Cornell box, 1.03–1.06× on the 100k mesh), each group from the farthest to the nearest by
     the projection on the octant's diagonal of the box corner its rays reach first (measured better
-    than the box centre on the Cornell box). The collapse runs on one thread, the orders on every
-    core (``wide_order_kernel``; numpy's sorts took 1.7 s for 284k nodes). ``timings`` as in
-    :func:`build` (``collapse``, ``orders``).
+    than the box centre on the Cornell box). The top of the wide tree is made breadth first on one
+    thread until ``COLLAPSE_WAITING`` nodes per core wait, then their subtrees depth first on every
+    core (:mod:`raytrace.accel.collapse_kernels`), each node with its orders. ``timings`` as in
+    :func:`build` (``collapse``).
     """
     t0 = time.perf_counter()
     d = "cpu"
     n = len(nodes)
     node_arr = wp.array(np.ascontiguousarray(nodes), dtype=BvhNode, device=d, copy=False)
-    queue, pending = _i32(n, d), _i32(n, d)
-    planes = wp.zeros(6 * n, dtype=vec_wide, device=d)
-    child = wp.zeros(n, dtype=vec_wide_i, device=d)
-    count = _i32(2, d)
-    load_kernel(bk.collapse_wide_kernel, d)
-    wp.launch(bk.collapse_wide_kernel, dim=1, inputs=[node_arr, queue, pending, planes, child, count], device=d)
-    m, need = (int(x) for x in count.numpy())
+    workers = worker_count()
+    parallel = workers > 1 and n >= COLLAPSE_PARALLEL_MIN
+    waiting_max = COLLAPSE_WAITING * workers if parallel else n + 1
+    # room for every node, and for the numbers each waiting subtree may leave unused
+    cap = n + (ck.ID_BLOCK * (waiting_max + BVH_WIDTH) if parallel else 0)
+    queue, pending = _i32(cap, d), _i32(cap, d)
+    planes = wp.zeros(6 * cap, dtype=vec_wide, device=d)
+    child = wp.zeros(cap, dtype=vec_wide_i, device=d)
+    words = _i32(8 * cap, d)
+    count = _i32(3, d)
+    load_kernel(ck.collapse_top_kernel, d)
+    wp.launch(ck.collapse_top_kernel, dim=1, inputs=[node_arr, waiting_max, queue, pending, planes, child, words, count],
+              device=d)
+    m, need, made = (int(x) for x in count.numpy())
+    if made < m:
+        counter = _i32(1, d, [m])
+        need_out = _i32(m - made, d)
+        launch_chunked(ck.collapse_subtree_kernel, m - made,
+                       lambda off, cnt: [node_arr, made, off, queue, pending, planes, child, words, counter, need_out],
+                       d, chunk=1)
+        m = int(counter.numpy()[0])
+        need = max(need, int(need_out.numpy().max()))
     if need > WIDE_STACK:
         raise RuntimeError(f"the {BVH_WIDTH}-wide BVH needs {need} traversal-stack slots, more than {WIDE_STACK}")
     pl = planes.numpy()[:6 * m]
     box = pl.reshape(m, 6, BVH_WIDTH)
     if not np.all(box[:, :3] <= box[:, 3:]):
         raise ValueError("a BVH box has lo > hi")
-    t0 = _lap(timings, "collapse", t0)
-    words = wp.zeros(8 * m, dtype=wp.int32, device=d)
-    launch_chunked(bk.wide_order_kernel, m, lambda off, cnt: [planes, child, m, off, words], d)
-    out = WideBvh(pl, child.numpy()[:m], words.numpy(), need)
-    _lap(timings, "orders", t0)
+    out = WideBvh(pl, child.numpy()[:m], words.numpy()[:8 * m], need)
+    _lap(timings, "collapse", t0)
     return out
 
 

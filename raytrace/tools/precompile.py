@@ -35,7 +35,7 @@ from raytrace.scene.model import shipped_scene
 #: The modules of fixed kernels (every module of ``raytrace`` and ``radiosity`` that defines a
 #: ``@wp.kernel``; the render kernels are made per effect set by
 #: :func:`raytrace.render.integrator.make_render_kernel`).
-KERNEL_MODULES = ("raytrace.accel.bvh_build_kernels", "raytrace.accel.query_kernels",
+KERNEL_MODULES = ("raytrace.accel.bvh_build_kernels", "raytrace.accel.collapse_kernels", "raytrace.accel.query_kernels",
                   "radiosity.ff_kernels", "radiosity.openness", "radiosity.hierarchy.link_kernels")
 
 #: Render and bake calls whose kernels are compiled: ``raytrace render``, ``radiosity bake

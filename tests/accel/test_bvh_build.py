@@ -7,6 +7,7 @@ import raytrace
 from raytrace.accel import bvh_build
 from raytrace.accel.accel import Accel, padded_boxes
 from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, TRAVERSAL_STACK, WIDE_STACK
+from raytrace.parallel import using_threads
 from raytrace.tools.embree_ref import EmbreeReference
 from raytrace.scene.model import shipped_scene
 from raytrace.tools.verify import camera_and_random_rays
@@ -196,3 +197,34 @@ def test_depth_cap_halves_ranges(monkeypatch):
     assert walk_binary(b, lo, hi) <= 2 + int(np.ceil(np.log2(len(tri))))
     wide = bvh_build.collapse_wide(b.nodes)
     assert walk_wide(wide, b.order, lo, hi) == wide.stack_need
+
+
+def test_collapse_on_every_core_makes_the_serial_tree(monkeypatch):
+    """The collapse's subtrees made depth first on two cores give, node for node from the root, the
+    wide nodes (boxes, leaves, inner slots) of the one-thread breadth-first collapse, with the same
+    stack need and order words; the numbers its blocks left unused are empty nodes nobody refers to."""
+    ico = trimesh.creation.icosphere(5)
+    tri = ico.vertices[ico.faces]
+    lo, hi = padded_boxes(tri, 2.0)
+    b = bvh_build.build(lo, hi)
+    with using_threads(1):
+        serial = bvh_build.collapse_wide(b.nodes)
+    monkeypatch.setattr(bvh_build, "COLLAPSE_PARALLEL_MIN", 0)
+    monkeypatch.setattr(bvh_build, "COLLAPSE_WAITING", 4)
+    with using_threads(2):
+        par = bvh_build.collapse_wide(b.nodes)
+    assert par.stack_need == serial.stack_need == walk_wide(par, b.order, lo, hi)
+    sp, pp = serial.planes.reshape(-1, 6, BVH_WIDTH), par.planes.reshape(-1, 6, BVH_WIDTH)
+    reached = np.zeros(len(par.child), bool)
+    pairs = [(0, 0)]
+    while pairs:
+        s, p = pairs.pop()
+        reached[p] = True
+        assert np.array_equal(sp[s], pp[p])
+        cs, cp = serial.child[s], par.child[p]
+        assert np.array_equal(cs > 0, cp > 0) and np.array_equal(cs[cs <= 0], cp[cp <= 0])
+        pairs += [(int(x), int(y)) for x, y in zip(cs[cs > 0], cp[cp > 0])]
+    assert reached.sum() == len(serial.child) < len(par.child)
+    assert not par.child[~reached].any()
+    assert np.array_equal(par.order.reshape(-1, 8)[reached], wide_order_reference(par)[reached])
+    assert len(np.unique(par.child[par.child > 0])) == len(serial.child) - 1

@@ -1,0 +1,236 @@
+"""Warp kernels of the collapse of our binary BVH into the ``BVH_WIDTH``-wide tree the ray queries
+traverse (host side: :func:`raytrace.accel.bvh_build.collapse_wide`).
+
+Each wide node takes a binary node's two children and keeps opening its inner child of largest
+area until it has ``BVH_WIDTH``. ``queue[k]`` is the binary node behind wide node k; child 0 marks
+an empty slot (node 0 is the root). Node k's box planes go to ``planes[6k … 6k + 5]`` (lox, loy,
+loz, hix, hiy, hiz of its children, the layout the queries read) and its child orders to
+``words[8k … 8k + 7]``. ``pending[k]`` is what the traversal stack may hold on arrival at node k
+(the sum of children − 1 over its ancestors).
+
+The top of the wide tree is made breadth first on one thread (``collapse_top_kernel``) until
+enough nodes wait; each of those then roots a subtree that one thread of a concurrent launch
+makes depth first (``collapse_subtree_kernel``), numbering the nodes it makes from blocks of
+``ID_BLOCK`` numbers it takes from a shared counter. The numbers left unused at the
+end of a thread's last block are empty nodes (every child 0) that no node refers to.
+"""
+import warp as wp
+
+from raytrace.accel.bvh_build_kernels import half_area
+from raytrace.accel.bvh_traverse import BVH_WIDTH, ORDER_BITS, WIDE_STACK, BvhNode, vec_wide, vec_wide_i
+from raytrace.accel.work_queue import fetch_add
+
+wp.set_module_options({"enable_backward": False})
+
+vec_wide_d = wp.types.vector(length=BVH_WIDTH, dtype=wp.float64)
+vec_dfs_i = wp.types.vector(length=WIDE_STACK, dtype=wp.int32)
+#: Node numbers a subtree's thread takes from the shared counter at a time: taking them one node
+#: at a time, the threads wrote neighbouring entries and two cores ran slower than one.
+ID_BLOCK = 64
+
+
+@wp.struct
+class WideNode:
+    """A wide node being made: its children's box planes, references and count."""
+    lx: vec_wide
+    ly: vec_wide
+    lz: vec_wide
+    ux: vec_wide
+    uy: vec_wide
+    uz: vec_wide
+    refs: vec_wide_i
+    m: int
+
+
+@wp.func
+def two_slots(a: float, b: float) -> vec_wide:
+    """A wide node's per-coordinate vector with its first two slots set (the rest 0: empty)."""
+    v = vec_wide()
+    v[0] = a
+    v[1] = b
+    return v
+
+
+@wp.func
+def open_node(nodes: wp.array(dtype=BvhNode), b: int) -> WideNode:
+    """The wide node of binary node b: its two children, inner children of largest area opened
+    until there are ``BVH_WIDTH`` (or only leaves are left)."""
+    nb = nodes[b]
+    refs = vec_wide_i()
+    refs[0] = nb.c0
+    refs[1] = nb.c1
+    sx = two_slots(nb.lo0[0], nb.lo1[0])
+    sy = two_slots(nb.lo0[1], nb.lo1[1])
+    sz = two_slots(nb.lo0[2], nb.lo1[2])
+    tx = two_slots(nb.hi0[0], nb.hi1[0])
+    ty = two_slots(nb.hi0[1], nb.hi1[1])
+    tz = two_slots(nb.hi0[2], nb.hi1[2])
+    m = int(2)
+    while m < BVH_WIDTH:
+        best = int(-1)
+        best_a = float(-1.0)
+        for q in range(m):
+            if refs[q] >= 0:
+                a = half_area(wp.vec3(sx[q], sy[q], sz[q]), wp.vec3(tx[q], ty[q], tz[q]))
+                if a > best_a:
+                    best_a = a
+                    best = q
+        if best < 0:
+            break
+        nc = nodes[refs[best]]
+        refs[best] = nc.c0
+        sx[best] = nc.lo0[0]
+        sy[best] = nc.lo0[1]
+        sz[best] = nc.lo0[2]
+        tx[best] = nc.hi0[0]
+        ty[best] = nc.hi0[1]
+        tz[best] = nc.hi0[2]
+        refs[m] = nc.c1
+        sx[m] = nc.lo1[0]
+        sy[m] = nc.lo1[1]
+        sz[m] = nc.lo1[2]
+        tx[m] = nc.hi1[0]
+        ty[m] = nc.hi1[1]
+        tz[m] = nc.hi1[2]
+        m += 1
+    w = WideNode()
+    w.lx = sx
+    w.ly = sy
+    w.lz = sz
+    w.ux = tx
+    w.uy = ty
+    w.uz = tz
+    w.refs = refs
+    w.m = m
+    return w
+
+
+@wp.func
+def store_node(w: WideNode, ch: vec_wide_i, k: int, planes: wp.array(dtype=vec_wide),
+               child: wp.array(dtype=vec_wide_i), words: wp.array(dtype=wp.int32)):
+    """Write wide node k (children ``ch``) and its ``WideBvh.order`` words: per ray octant its slots
+    by group (empty, inner, leaf), then farthest first by the corner key (in float64), ties by slot."""
+    planes[6 * k] = w.lx
+    planes[6 * k + 1] = w.ly
+    planes[6 * k + 2] = w.lz
+    planes[6 * k + 3] = w.ux
+    planes[6 * k + 4] = w.uy
+    planes[6 * k + 5] = w.uz
+    child[k] = ch
+    lx = w.lx
+    ly = w.ly
+    lz = w.lz
+    ux = w.ux
+    uy = w.uy
+    uz = w.uz
+    for octant in range(8):
+        key = vec_wide_d()
+        grp = vec_wide_i()
+        idx = vec_wide_i()
+        for q in range(BVH_WIDTH):
+            cx = wp.where(octant & 1 == 0, wp.float64(lx[q]), -wp.float64(ux[q]))
+            cy = wp.where(octant & 2 == 0, wp.float64(ly[q]), -wp.float64(uy[q]))
+            cz = wp.where(octant & 4 == 0, wp.float64(lz[q]), -wp.float64(uz[q]))
+            key[q] = cx + cy + cz
+            grp[q] = wp.where(ch[q] == 0, 0, wp.where(ch[q] > 0, 1, 2))
+            idx[q] = q
+        # stable insertion sort of the slots by (group ascending, key descending)
+        for a in range(1, BVH_WIDTH):
+            j = a
+            while j > 0:
+                p = idx[j - 1]
+                c = idx[j]
+                if grp[p] > grp[c] or (grp[p] == grp[c] and key[p] < key[c]):
+                    idx[j - 1] = c
+                    idx[j] = p
+                    j -= 1
+                else:
+                    j = 0
+        word = int(0)
+        for q in range(BVH_WIDTH):
+            word = word | (idx[q] << (ORDER_BITS * q))
+        words[8 * k + octant] = word
+
+
+@wp.kernel
+def collapse_top_kernel(nodes: wp.array(dtype=BvhNode), waiting_max: int,
+                        queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
+                        planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i),
+                        words: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+    """On one thread, breadth first from the root, until ``waiting_max`` numbered nodes wait to be
+    made (or none); ``count`` gets the nodes numbered, the most stack any visit needs (+ children),
+    and the nodes made (those from it to the first are waiting)."""
+    qn = int(1)
+    queue[0] = 0
+    pending[0] = 0
+    k = int(0)
+    need = int(0)
+    while k < qn and qn - k < waiting_max:
+        w = open_node(nodes, queue[k])
+        m = w.m
+        refs = w.refs
+        need = wp.max(need, pending[k] + m)
+        out = vec_wide_i()
+        for q in range(m):
+            r = refs[q]
+            if r >= 0:
+                queue[qn] = r
+                pending[qn] = pending[k] + m - 1
+                out[q] = qn
+                qn += 1
+            else:
+                out[q] = r
+        store_node(w, out, k, planes, child, words)
+        k += 1
+    count[0] = qn
+    count[1] = need
+    count[2] = k
+
+
+@wp.kernel
+def collapse_subtree_kernel(nodes: wp.array(dtype=BvhNode), first: int, offset: int,
+                            queue: wp.array(dtype=wp.int32), pending: wp.array(dtype=wp.int32),
+                            planes: wp.array(dtype=vec_wide), child: wp.array(dtype=vec_wide_i),
+                            words: wp.array(dtype=wp.int32), counter: wp.array(dtype=wp.int32),
+                            need_out: wp.array(dtype=wp.int32)):
+    """The subtree under waiting node ``first`` + tid + offset, depth first; ``need_out[tid + offset]``
+    gets the most stack a visit in it needs, ``WIDE_STACK`` + 1 where that exceeds the stack (the
+    subtree is then left unfinished: the host refuses the tree)."""
+    t = wp.tid() + offset
+    stack = vec_dfs_i()
+    stack[0] = first + t
+    sp = int(1)
+    need = int(0)
+    pool = int(0)
+    pool_end = int(0)
+    while sp > 0:
+        sp -= 1
+        k = stack[sp]
+        w = open_node(nodes, queue[k])
+        m = w.m
+        refs = w.refs
+        need = wp.max(need, pending[k] + m)
+        inner = int(0)
+        for q in range(m):
+            if refs[q] >= 0:
+                inner += 1
+        if need > WIDE_STACK or sp + inner > WIDE_STACK:
+            need_out[t] = WIDE_STACK + 1
+            return
+        out = vec_wide_i()
+        for q in range(m):
+            r = refs[q]
+            if r >= 0:
+                if pool == pool_end:
+                    pool = fetch_add(counter, ID_BLOCK)
+                    pool_end = pool + ID_BLOCK
+                queue[pool] = r
+                pending[pool] = pending[k] + m - 1
+                out[q] = pool
+                stack[sp] = pool
+                sp += 1
+                pool += 1
+            else:
+                out[q] = r
+        store_node(w, out, k, planes, child, words)
+    need_out[t] = need
