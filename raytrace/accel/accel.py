@@ -96,7 +96,7 @@ class Accel:
         slots = self.items[built.order]
         leaf = bvh_build.leaf_triangles(local.astype(np.float32)[faces[slots]], slots)
         self._arrays = dict(
-            nodes=wp.array(built.nodes, dtype=BvhNode, device=d),
+            nodes=wp.array(built.nodes, dtype=BvhNode, device=d, copy=d != "cpu"),
             wide_planes=wp.array(wide.planes, dtype=vec_wide, device=d),
             wide_order=wp.array(wide.order, dtype=wp.int32, device=d),
             wide_child=wp.array(wide.child, dtype=vec_wide_i, device=d),

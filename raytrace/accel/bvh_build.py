@@ -2,11 +2,14 @@
 the flat arrays the traversal of :mod:`raytrace.accel.intersect` reads (layout in
 :mod:`raytrace.accel.bvh_traverse`).
 
-The build runs the top of the tree on one thread until every open range holds at most
-``n / (8 · workers)`` items, then builds those subtrees on every core. It stops SAH splitting at
-depth ``SAH_DEPTH_MAX`` and halves ranges from there, so the depth stays below the traversal stack.
-:func:`collapse_wide` turns the binary tree into the ``BVH_WIDTH``-wide one the ray queries
-traverse (about a quarter of the binary build's time: 1.5 + 0.5 s against 5.6 s at 5.2 M triangles).
+The build first sorts the items along the Morton curve of their box centres (so its partitions
+read neighbouring memory whatever the input order), then builds in waves from the root: each wave
+runs its tasks on every core and hands back the ranges below ``WAVE_SHRINK`` of its largest task,
+until every range holds at most ``n / (8 · workers)`` items and a last wave builds those subtrees
+whole. Only the root's split runs on one thread. It stops SAH splitting at depth ``SAH_DEPTH_MAX``
+and halves ranges from there, so the depth stays below the traversal stack. :func:`collapse_wide`
+turns the binary tree into the ``BVH_WIDTH``-wide one the ray queries traverse, also on every core
+below its top. Phase times: ``benchmarks/bvh_build_bench.py`` (docs/performance.md).
 
 Measured (one thread, the 100k-triangle bench mesh and the Cornell box): leaf sizes 2, 4 and 8 and
 traversal costs 0.5, 1 and 2 were within the machine's noise of each other; 4 and 1 are kept.
@@ -145,8 +148,8 @@ def build(lowers: np.ndarray, uppers: np.ndarray, device: str = "cpu", leaf_max:
     node_count = depth = 0
     while len(tasks):
         biggest = int(tasks[:, 1].max())
-        if biggest <= final_emit:
-            emit = 0
+        if final_emit == 0 or biggest <= final_emit:
+            emit = 0  # one thread: one wave; else the last wave
         else:
             emit = max(final_emit, int(WAVE_SHRINK * biggest))
         k = len(tasks)
