@@ -29,49 +29,44 @@ vec_dfs_i = wp.types.vector(length=WIDE_STACK, dtype=wp.int32)
 ID_BLOCK = 64
 
 
+mat_planes = wp.types.matrix(shape=(6, BVH_WIDTH), dtype=wp.float32)
+
+
 @wp.struct
 class WideNode:
-    """A wide node being made: its children's box planes, references and count."""
-    lx: vec_wide
-    ly: vec_wide
-    lz: vec_wide
-    ux: vec_wide
-    uy: vec_wide
-    uz: vec_wide
+    """A wide node being made: its children's box planes (rows lox, loy, loz, hix, hiy, hiz, one
+    column per slot), references and count."""
+    planes: mat_planes
     refs: vec_wide_i
     m: int
 
 
 @wp.func
-def two_slots(a: float, b: float) -> vec_wide:
-    """A wide node's per-coordinate vector with its first two slots set (the rest 0: empty)."""
-    v = vec_wide()
-    v[0] = a
-    v[1] = b
-    return v
+def set_slot(p: mat_planes, q: int, lo: wp.vec3, hi: wp.vec3) -> mat_planes:
+    """``p`` with slot q's box set to (lo, hi)."""
+    r = p
+    for a in range(3):
+        r[a, q] = lo[a]
+        r[3 + a, q] = hi[a]
+    return r
 
 
 @wp.func
 def open_node(nodes: wp.array(dtype=BvhNode), b: int) -> WideNode:
     """The wide node of binary node b: its two children, inner children of largest area opened
-    until there are ``BVH_WIDTH`` (or only leaves are left)."""
+    until there are ``BVH_WIDTH`` (or only leaves are left; the other slots stay 0: empty)."""
     nb = nodes[b]
     refs = vec_wide_i()
     refs[0] = nb.c0
     refs[1] = nb.c1
-    sx = two_slots(nb.lo0[0], nb.lo1[0])
-    sy = two_slots(nb.lo0[1], nb.lo1[1])
-    sz = two_slots(nb.lo0[2], nb.lo1[2])
-    tx = two_slots(nb.hi0[0], nb.hi1[0])
-    ty = two_slots(nb.hi0[1], nb.hi1[1])
-    tz = two_slots(nb.hi0[2], nb.hi1[2])
+    p = set_slot(set_slot(mat_planes(), 0, nb.lo0, nb.hi0), 1, nb.lo1, nb.hi1)
     m = int(2)
     while m < BVH_WIDTH:
         best = int(-1)
         best_a = float(-1.0)
         for q in range(m):
             if refs[q] >= 0:
-                a = half_area(wp.vec3(sx[q], sy[q], sz[q]), wp.vec3(tx[q], ty[q], tz[q]))
+                a = half_area(wp.vec3(p[0, q], p[1, q], p[2, q]), wp.vec3(p[3, q], p[4, q], p[5, q]))
                 if a > best_a:
                     best_a = a
                     best = q
@@ -79,27 +74,11 @@ def open_node(nodes: wp.array(dtype=BvhNode), b: int) -> WideNode:
             break
         nc = nodes[refs[best]]
         refs[best] = nc.c0
-        sx[best] = nc.lo0[0]
-        sy[best] = nc.lo0[1]
-        sz[best] = nc.lo0[2]
-        tx[best] = nc.hi0[0]
-        ty[best] = nc.hi0[1]
-        tz[best] = nc.hi0[2]
         refs[m] = nc.c1
-        sx[m] = nc.lo1[0]
-        sy[m] = nc.lo1[1]
-        sz[m] = nc.lo1[2]
-        tx[m] = nc.hi1[0]
-        ty[m] = nc.hi1[1]
-        tz[m] = nc.hi1[2]
+        p = set_slot(set_slot(p, best, nc.lo0, nc.hi0), m, nc.lo1, nc.hi1)
         m += 1
     w = WideNode()
-    w.lx = sx
-    w.ly = sy
-    w.lz = sz
-    w.ux = tx
-    w.uy = ty
-    w.uz = tz
+    w.planes = p
     w.refs = refs
     w.m = m
     return w
@@ -110,27 +89,18 @@ def store_node(w: WideNode, ch: vec_wide_i, k: int, planes: wp.array(dtype=vec_w
                child: wp.array(dtype=vec_wide_i), words: wp.array(dtype=wp.int32)):
     """Write wide node k (children ``ch``) and its ``WideBvh.order`` words: per ray octant its slots
     by group (empty, inner, leaf), then farthest first by the corner key (in float64), ties by slot."""
-    planes[6 * k] = w.lx
-    planes[6 * k + 1] = w.ly
-    planes[6 * k + 2] = w.lz
-    planes[6 * k + 3] = w.ux
-    planes[6 * k + 4] = w.uy
-    planes[6 * k + 5] = w.uz
+    pl = w.planes
+    for r in range(6):
+        planes[6 * k + r] = pl[r]
     child[k] = ch
-    lx = w.lx
-    ly = w.ly
-    lz = w.lz
-    ux = w.ux
-    uy = w.uy
-    uz = w.uz
     for octant in range(8):
         key = vec_wide_d()
         grp = vec_wide_i()
         idx = vec_wide_i()
         for q in range(BVH_WIDTH):
-            cx = wp.where(octant & 1 == 0, wp.float64(lx[q]), -wp.float64(ux[q]))
-            cy = wp.where(octant & 2 == 0, wp.float64(ly[q]), -wp.float64(uy[q]))
-            cz = wp.where(octant & 4 == 0, wp.float64(lz[q]), -wp.float64(uz[q]))
+            cx = wp.where(octant & 1 == 0, wp.float64(pl[0, q]), -wp.float64(pl[3, q]))
+            cy = wp.where(octant & 2 == 0, wp.float64(pl[1, q]), -wp.float64(pl[4, q]))
+            cz = wp.where(octant & 4 == 0, wp.float64(pl[2, q]), -wp.float64(pl[5, q]))
             key[q] = cx + cy + cz
             grp[q] = wp.where(ch[q] == 0, 0, wp.where(ch[q] > 0, 1, 2))
             idx[q] = q
