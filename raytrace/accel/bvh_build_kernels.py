@@ -24,7 +24,9 @@ NBINS = 16
 #: Slots of the builder's task stack (a subtree's depth can grow by one per level).
 BUILD_STACK = 64
 
-vec_stack_i = wp.types.vector(length=BUILD_STACK, dtype=wp.int32)
+#: A stack entry: start, count, parent, side, depth, and 1 when its bounds are on the stack.
+vec_entry_i = wp.types.vector(length=6, dtype=wp.int32)
+mat_stack_i = wp.types.matrix(shape=(BUILD_STACK, 6), dtype=wp.int32)
 mat_stack_f = wp.types.matrix(shape=(BUILD_STACK, 3), dtype=wp.float32)
 vec_bins_i = wp.types.vector(length=3 * NBINS, dtype=wp.int32)
 vec_bins_f = wp.types.vector(length=3 * NBINS, dtype=wp.float32)
@@ -55,6 +57,34 @@ def bin_of(c: float, cmin: float, scale: float, nb: int) -> int:
 def centre(lo: wp.vec3, hi: wp.vec3) -> wp.vec3:
     """An item's box centre, the point the SAH bins and partitions it by."""
     return 0.5 * lo + 0.5 * hi
+
+
+@wp.struct
+class Bounds:
+    """The box (lo, hi) and the centre bounds (clo, chi) of a range of items."""
+    lo: wp.vec3
+    hi: wp.vec3
+    clo: wp.vec3
+    chi: wp.vec3
+
+
+@wp.func
+def range_bounds(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3), idx: wp.array(dtype=wp.int32),
+                 start: int, end: int) -> Bounds:
+    """Bounds of the items ``idx[start:end]``."""
+    r = Bounds()
+    r.lo = wp.vec3(BIG)
+    r.hi = wp.vec3(-BIG)
+    r.clo = wp.vec3(BIG)
+    r.chi = wp.vec3(-BIG)
+    for i in range(start, end):
+        lj = lo[idx[i]]
+        hj = hi[idx[i]]
+        r.lo = wp.min(r.lo, lj)
+        r.hi = wp.max(r.hi, hj)
+        r.clo = wp.min(r.clo, centre(lj, hj))
+        r.chi = wp.max(r.chi, centre(lj, hj))
+    return r
 
 
 @wp.func
@@ -111,33 +141,25 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
                  out_depth: wp.array(dtype=wp.int32), out_n: wp.array(dtype=wp.int32),
                  nodes: wp.array(dtype=BvhNode), nodes_used: wp.array(dtype=wp.int32), max_depth: wp.array(dtype=wp.int32)):
     tid = wp.tid() + offset
-    st_s = vec_stack_i()
-    st_c = vec_stack_i()
-    st_p = vec_stack_i()
-    st_side = vec_stack_i()
-    st_d = vec_stack_i()
-    # a pushed range's box and centre bounds, found while partitioning its parent (st_known 1)
-    st_known = vec_stack_i()
+    st = mat_stack_i()
+    # a pushed range's box and centre bounds, found while partitioning its parent
     st_bl = mat_stack_f()
     st_bh = mat_stack_f()
     st_cl = mat_stack_f()
     st_ch = mat_stack_f()
-    st_s[0] = task_start[tid]
-    st_c[0] = task_count[tid]
-    st_p[0] = task_parent[tid]
-    st_side[0] = task_side[tid]
-    st_d[0] = task_depth[tid]
+    st[0] = vec_entry_i(task_start[tid], task_count[tid], task_parent[tid], task_side[tid], task_depth[tid], 0)
     sp = int(1)
     node_next = task_node_base[tid]
     deepest = int(0)
     first = int(1)
     while sp > 0:
         sp -= 1
-        s = st_s[sp]
-        c = st_c[sp]
-        p = st_p[sp]
-        side = st_side[sp]
-        depth = st_d[sp]
+        e = st[sp]
+        s = e[0]
+        c = e[1]
+        p = e[2]
+        side = e[3]
+        depth = e[4]
         deepest = wp.max(deepest, depth)
         emit = p >= 0 and c <= emit_below and first == 0
         first = 0
@@ -160,21 +182,17 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         bhi_n = wp.vec3(-BIG)
         cmin = wp.vec3(BIG)
         cmax = wp.vec3(-BIG)
-        if st_known[sp] != 0:
+        if e[5] != 0:
             blo_n = st_bl[sp]
             bhi_n = st_bh[sp]
             cmin = st_cl[sp]
             cmax = st_ch[sp]
         else:
-            for i in range(s, s + c):
-                j = idx[i]
-                lj = lo[j]
-                hj = hi[j]
-                cj = centre(lj, hj)
-                blo_n = wp.min(blo_n, lj)
-                bhi_n = wp.max(bhi_n, hj)
-                cmin = wp.min(cmin, cj)
-                cmax = wp.max(cmax, cj)
+            bn = range_bounds(lo, hi, idx, s, s + c)
+            blo_n = bn.lo
+            bhi_n = bn.hi
+            cmin = bn.clo
+            cmax = bn.chi
         ext = cmax - cmin
         nb = wp.min(NBINS, wp.max(4, c))  # fewer bins for small ranges: their set-up dominates there
         scale = wp.vec3(0.0)
@@ -286,20 +304,16 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         else:
             # no SAH split (too deep, or every centroid equal): halve the range as it stands
             nl = c // 2
-            for i in range(s, s + nl):
-                lj = lo[idx[i]]
-                hj = hi[idx[i]]
-                l0 = wp.min(l0, lj)
-                h0 = wp.max(h0, hj)
-                k0 = wp.min(k0, centre(lj, hj))
-                m0 = wp.max(m0, centre(lj, hj))
-            for i in range(s + nl, s + c):
-                lj = lo[idx[i]]
-                hj = hi[idx[i]]
-                l1 = wp.min(l1, lj)
-                h1 = wp.max(h1, hj)
-                k1 = wp.min(k1, centre(lj, hj))
-                m1 = wp.max(m1, centre(lj, hj))
+            b0 = range_bounds(lo, hi, idx, s, s + nl)
+            b1 = range_bounds(lo, hi, idx, s + nl, s + c)
+            l0 = b0.lo
+            h0 = b0.hi
+            k0 = b0.clo
+            m0 = b0.chi
+            l1 = b1.lo
+            h1 = b1.hi
+            k1 = b1.clo
+            m1 = b1.chi
         n = node_next
         node_next += 1
         if p >= 0:
@@ -312,23 +326,13 @@ def build_kernel(lo: wp.array(dtype=wp.vec3), hi: wp.array(dtype=wp.vec3),
         nodes[n].lo1 = l1
         nodes[n].hi1 = h1
         # right below left, so the left subtree is built (and numbered) first
-        st_s[sp] = s + nl
-        st_c[sp] = c - nl
-        st_p[sp] = n
-        st_side[sp] = 1
-        st_d[sp] = depth + 1
-        st_known[sp] = 1
+        st[sp] = vec_entry_i(s + nl, c - nl, n, 1, depth + 1, 1)
         st_bl[sp] = l1
         st_bh[sp] = h1
         st_cl[sp] = k1
         st_ch[sp] = m1
         sp += 1
-        st_s[sp] = s
-        st_c[sp] = nl
-        st_p[sp] = n
-        st_side[sp] = 0
-        st_d[sp] = depth + 1
-        st_known[sp] = 1
+        st[sp] = vec_entry_i(s, nl, n, 0, depth + 1, 1)
         st_bl[sp] = l0
         st_bh[sp] = h0
         st_cl[sp] = k0
