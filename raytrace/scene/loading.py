@@ -250,10 +250,10 @@ def _material(name: str, t: Table, base_dir: str | None = None, textures: list |
     bump_scale = t.number("bump_scale", 1.0, lo=-1e6, hi=1e6) if "bump_texture" in tex else 1.0
     disp = load_texture(t, "displacement_texture", base_dir, srgb=False) if t.has("displacement_texture") else None
     if t.has("texture_filter"):
-        name = t.string("texture_filter", choices=tuple(FILTERS))
+        texture_filter = t.string("texture_filter", choices=tuple(FILTERS))
         for key in ("kd_texture", "ks_texture", "kr_texture", "bump_texture", "normal_texture"):
             if key in tex:
-                set_filter(textures[tex[key]], name)
+                set_filter(textures[tex[key]], texture_filter)
     for key in ("texture_wrap", "texture_scale", "texture_offset", "texture_rotation", "checker_squares",
                 "checker_colors", "texture_filter"):
         if t.has(key) and not tex and (disp is None or key == "texture_filter"):

@@ -8,6 +8,7 @@ from PIL import Image
 
 import raytrace
 from raytrace.numerics import srgb_decode
+from raytrace.render.effects import plan
 from raytrace.scene.textures import mip_levels
 
 LIGHT, DARK = 230, 26
@@ -70,6 +71,12 @@ def test_mip_levels_are_area_averages():
     levels = mip_levels(img)
     assert [lv.shape[:2] for lv in levels] == [(2, 3), (1, 1)]
     np.testing.assert_allclose(levels[0][0, 0], img[:2, :2].mean(axis=(0, 1)), rtol=1e-6)
+
+
+def test_the_filter_leaves_the_material_its_name(checker):
+    sc = raytrace.load_scene(floor_scene("trilinear"), base_dir=str(checker))
+    assert [m.name for m in sc.materials] == ["floor"]
+    assert "textured materials: floor" in plan(sc, 1, 1).decisions["textures"].reason
 
 
 def test_bad_filter_names_the_key(checker):
