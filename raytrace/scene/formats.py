@@ -27,7 +27,7 @@ import os
 import numpy as np
 import trimesh
 
-from raytrace.scene import gltf, obj, transforms
+from raytrace.scene import gltf, obj, transforms, vertex_colors
 from raytrace.scene.imported import Imported, make_mesh, mesh_arrays
 from raytrace.scene.schema import SceneError, Table
 
@@ -49,32 +49,33 @@ def read_file(path: str, camera=None, standalone: bool = True) -> Imported:
 
 
 def read_trimesh(mesh, camera=None) -> Imported:
-    """A trimesh.Trimesh or trimesh.Scene, through its GLB export."""
+    """A trimesh.Trimesh or trimesh.Scene, through its GLB export. Colour visuals are taken off
+    before the export and handed to the objects as ``colors`` or ``face_colors`` (trimesh holds
+    them as 8-bit sRGB, glTF's COLOR_0 is linear; face colours need scipy to export)."""
     scene = mesh if isinstance(mesh, trimesh.Scene) else trimesh.Scene(mesh)
     label = f"<trimesh.{type(mesh).__name__}>"
-    notes = []
+    geometry, taken = dict(scene.geometry), {}
+    for key, g in geometry.items():
+        if isinstance(getattr(g, "visual", None), trimesh.visual.ColorVisuals):
+            c, per_face = vertex_colors.trimesh_colors(g)
+            kw = {"vertex_normals": g._cache["vertex_normals"]} if "vertex_normals" in g._cache else {}
+            geometry[key] = trimesh.Trimesh(g.vertices, g.faces, process=False, **kw)
+            if c is not None:
+                taken[key] = ("face_colors" if per_face else "colors", c)
+    colours = {node: taken[scene.graph[node][1]] for node in scene.graph.nodes_geometry
+               if scene.graph[node][1] in taken}
+    if taken:   # the same graph (and camera) over the colourless geometry; the caller's scene is left as it is
+        scene = trimesh.Scene(geometry=geometry, graph=scene.graph.copy(), base_frame=scene.graph.base_frame,
+                              camera=scene.camera if scene.has_camera else None)
     try:
         data = scene.export(file_type="glb")
-    except Exception:  # colour visuals need optional trimesh dependencies to export: drop them
-        plain = trimesh.Scene()
-        for node in scene.graph.nodes_geometry:
-            transform, key = scene.graph[node]
-            g = scene.geometry[key]
-            if isinstance(getattr(g, "visual", None), trimesh.visual.ColorVisuals):
-                g = trimesh.Trimesh(g.vertices, g.faces, process=False)
-                notes.append("trimesh face/vertex colours")
-            plain.add_geometry(g, node_name=node, transform=transform)
-        scene = plain
-        try:
-            data = scene.export(file_type="glb")
-        except Exception as e:  # trimesh raises many kinds; the user needs one line
-            raise SceneError(f"{label}: cannot export to glTF: {e}".splitlines()[0]) from None
+    except Exception as e:  # trimesh raises many kinds; the user needs one line
+        raise SceneError(f"{label}: cannot export to glTF: {e}".splitlines()[0]) from None
     imp = gltf.read("", camera=camera, data=data, label=label)
-    if notes:
-        if imp.warnings and imp.warnings[0].startswith("not mapped: "):
-            imp.warnings[0] = f"not mapped: {notes[0]}, " + imp.warnings[0][len("not mapped: "):]
-        else:
-            imp.warnings.insert(0, f"not mapped: {notes[0]}")
+    for o in imp.data["objects"]:
+        if o.get("name") in colours:
+            k, c = colours[o["name"]]
+            o[k] = c
     return imp
 
 

@@ -37,17 +37,20 @@ def object_colors(t: Table, kind: str, mesh, n_vertices: int, n_faces: int, bake
         return _inline(t, key, n, "vertices" if key == "colors" else "faces"), key == "face_colors"
     if baked or mesh is None:
         return None, False
+    c, per_face = trimesh_colors(mesh)
+    if c is None or len(c) != (n_faces if per_face else n_vertices):
+        return None, False
+    return c, per_face
+
+
+def trimesh_colors(mesh):
+    """(colours (N, 3) linear or None, per_face) of a trimesh's colour visual: 8-bit sRGB, decoded."""
     visual = getattr(mesh, "visual", None)
     vkind = getattr(visual, "kind", None)
-    if vkind == "vertex":
-        c = np.asarray(visual.vertex_colors)
-        if len(c) == n_vertices:
-            return srgb_decode(c[:, :3].astype(np.float64) / 255.0), False
-    elif vkind == "face":
-        c = np.asarray(visual.face_colors)
-        if len(c) == n_faces:
-            return srgb_decode(c[:, :3].astype(np.float64) / 255.0), True
-    return None, False
+    if vkind not in ("vertex", "face"):
+        return None, False
+    c = np.asarray(visual.vertex_colors if vkind == "vertex" else visual.face_colors)
+    return srgb_decode(c[:, :3].astype(np.float64) / 255.0), vkind == "face"
 
 
 def _inline(t: Table, key: str, n: int, what: str) -> np.ndarray:

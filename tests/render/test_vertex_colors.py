@@ -152,3 +152,22 @@ def test_trimesh_face_colours():
     assert len(sc.objects[0].vertices) == 6          # each face on its own vertices
     np.testing.assert_allclose(pixel(at((0.8, 0.2), obj, kd=1.0)), [1, 0, 0], atol=1e-6)
     np.testing.assert_allclose(pixel(at((0.2, 0.8), obj, kd=1.0)), [0, 0, 1], atol=1e-6)
+
+
+@pytest.mark.parametrize("per_face", [False, True])
+def test_a_trimesh_loaded_whole_keeps_its_colours_srgb_decoded(per_face):
+    # load_scene(Trimesh) reads it through a glTF export: its 8-bit sRGB colours are decoded as in
+    # an object dict (not taken as glTF's linear COLOR_0), and face colours are not dropped
+    quad = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False)
+    if per_face:
+        quad.visual.face_colors = [[200, 50, 0, 255], [0, 50, 200, 255]]
+    else:
+        quad.visual.vertex_colors = [[200, 50, 0, 255]] * 4
+    sc = raytrace.load_scene(quad)
+    assert not any("colour" in w for w in sc.warnings)
+    o = sc.objects[0]
+    first = srgb_decode(np.array([200, 50, 0]) / 255.0)
+    np.testing.assert_allclose(o.colors[o.faces[0]], [first] * 3, rtol=1e-6)
+    if per_face:
+        np.testing.assert_allclose(o.colors[o.faces[1]], [srgb_decode(np.array([0, 50, 200]) / 255.0)] * 3, rtol=1e-6)
+    assert quad.visual.kind == ("face" if per_face else "vertex")   # the caller's mesh is left as it was

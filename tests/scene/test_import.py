@@ -116,11 +116,11 @@ def test_trimesh_objects_in_python(tmp_path):
         raytrace.load_scene(d)
 
 
-def test_trimesh_colours_are_warned_not_fatal():
+def test_trimesh_face_colours_need_no_scipy():
     b = trimesh.creation.box()
     b.visual.face_colors = [200, 50, 50, 255]
     sc = raytrace.load_scene(b)
-    assert sc.triangle_count == 12 and "colours" in sc.warnings[0]
+    assert sc.triangle_count == 12 and sc.objects[0].colors is not None
 
 
 def test_shipped_scene_names():
