@@ -7,7 +7,8 @@ height; default 1) and ``displacement_resolution`` n (default 8) makes every obj
 1. cut every triangle into n² (each edge into n parts; points on a shared edge are shared, so a
    closed mesh stays closed), positions, normals and UVs interpolated;
 2. move every vertex p to p + s·h(uv)·n̂, h sampled as the kernels sample textures (the material's
-   texture transform, wrap and bilinear filter: ``textures.sample``);
+   texture transform, wrap and bilinear filter: ``textures.sample``); the copies of one point with
+   one normal (a split UV seam, a pole) take the mean of their heights, so they stay together;
 3. recompute the vertex normals: area-weighted over the displaced faces that meet at a point with
    one normal before (a UV seam stays smooth, a crease stays a crease).
 
@@ -66,9 +67,12 @@ def displace(vertices, faces, normals, uvs, tex: Texture, scale: float, resoluti
     v, f, n, uv, colors = subdivide(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
                                     np.asarray(normals, np.float64), np.asarray(uvs, np.float64), int(resolution),
                                     None if colors is None else np.asarray(colors, np.float64))
-    h = sample(tex, uv)[:, 0]
-    moved = v + (scale * h)[:, None] * n
+    # copies of one point with one normal (a split UV seam, a pole's copies) read different heights
+    # where their UVs differ: each moves by their mean, so the surface stays closed
     point = unique_rows(np.concatenate([v, n], 1))[1]
+    h = sample(tex, uv)[:, 0]
+    mean = np.bincount(point, weights=h) / np.bincount(point)
+    moved = v + (scale * mean[point])[:, None] * n
     fn = face_normals(moved, f)
     acc = np.zeros((int(point.max()) + 1, 3))
     for k in range(3):

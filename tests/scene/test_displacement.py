@@ -58,6 +58,22 @@ def test_subdivision_keeps_a_closed_mesh_closed():
     assert len(v2) <= len(np.unique(v2, axis=0)) + len(v) * 3
 
 
+@pytest.mark.parametrize("kind", ["uv_sphere", "icosphere"])
+def test_displaced_sphere_stays_closed_at_its_poles_and_seam(tmp_path, kind):
+    # h = u (clamped): the copies of a pole (one per face, each with its own u) and the seam's two
+    # copies (u = 0 and u = 1) read different heights; they move by their mean, so no crack opens
+    import trimesh
+    d = ramp_scene(tmp_path, displacement_scale=0.2, displacement_resolution=2)
+    d["objects"] = [{"type": kind, "material": "m"}]
+    o = raytrace.load_scene(d, base_dir=str(tmp_path)).objects[0]
+    m = trimesh.Trimesh(o.vertices, o.faces, process=False)
+    m.merge_vertices(digits_vertex=9)
+    assert m.is_watertight
+    r = np.linalg.norm(o.vertices, axis=1)
+    top = np.abs(o.vertices[:, 2] - r) < 1e-12          # the north pole's copies
+    assert top.sum() > 1 and np.ptp(r[top]) < 1e-12
+
+
 @pytest.mark.parametrize("material, obj, message", [
     ({"displacement_scale": 2.0}, {}, r"materials\.m\.displacement_scale: only meaningful with displacement_texture"),
     ({"displacement_texture": "checker", "displacement_resolution": 0}, {},
