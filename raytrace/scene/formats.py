@@ -59,14 +59,14 @@ def read_trimesh(mesh, camera=None) -> Imported:
         if isinstance(getattr(g, "visual", None), trimesh.visual.ColorVisuals):
             c, per_face = vertex_colors.trimesh_colors(g)
             kw = {"vertex_normals": g._cache["vertex_normals"]} if "vertex_normals" in g._cache else {}
-            geometry[key] = trimesh.Trimesh(g.vertices, g.faces, process=False, **kw)
+            geometry[key] = trimesh.Trimesh(g.vertices, g.faces, process=False, metadata=dict(g.metadata), **kw)
             if c is not None:
                 taken[key] = ("face_colors" if per_face else "colors", c)
     colours = {node: taken[scene.graph[node][1]] for node in scene.graph.nodes_geometry
                if scene.graph[node][1] in taken}
     if taken:   # the same graph (and camera) over the colourless geometry; the caller's scene is left as it is
         scene = trimesh.Scene(geometry=geometry, graph=scene.graph.copy(), base_frame=scene.graph.base_frame,
-                              camera=scene.camera if scene.has_camera else None)
+                              camera=scene.camera if scene.has_camera else None, metadata=dict(scene.metadata))
     try:
         data = scene.export(file_type="glb")
     except Exception as e:  # trimesh raises many kinds; the user needs one line
