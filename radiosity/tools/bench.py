@@ -67,6 +67,11 @@ def add_bench_parser(sub):
 
 TARGET_RMSE, TARGET_RMSE_S = 0.013, 3.3   # the target: 1.3 % relative RMSE against a converged reference in 3.3 s
 REFERENCE_SPP = 16                       # our renders against the path-traced reference: box-filtered pixels
+#: The bake alone drawn for its error against the reference: its per-vertex colours are fixed, so
+#: what samples per pixel add is only a finer box filter, like the reference's 8192; at 16 spp the
+#: drawing's own pixel noise was 1.4 % of the hierarchical bake's 3.1 % (the same mesh at 256 spp:
+#: 2.75 %), so the figure measured the drawing as much as the bake.
+BAKE_DRAW_SPP = 256
 #: The final-gather render against the path-traced reference: camera samples per pixel, samples per
 #: area light at each, gather rays at each (docs/performance.md: the choice within 3.3 s).
 GATHER_RENDER = {"spp": 32, "light_samples": 8, "gather": 32}
@@ -84,7 +89,7 @@ def _against_path(scene, sol, ref, mask, device):
     size = ref.shape[0]
     err = lambda img: float(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2) / np.mean(ref[mask] ** 2)))  # noqa: E731
     ratio = lambda img: float(img[mask].mean() / ref[mask].mean())  # noqa: E731
-    bake = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=REFERENCE_SPP,
+    bake = raytrace.render(baked_scene(scene, sol, direct=False), width=size, height=size, spp=BAKE_DRAW_SPP,
                            device=device).image
     t0 = time.perf_counter()
     split = raytrace.render(baked_scene(scene, sol, split=True), width=size, height=size, spp=REFERENCE_SPP,
@@ -163,7 +168,7 @@ def hierarchical_rows(scene, errors, ref_img, path_ref, mask, device, out, sweep
                 f"vertex gather {s['vertex_gather_s']:.2f} s, "
                 f"bake {bake_s:.2f} s, rel. RMSE {rmse:.4f}")
         if path_ref is not None:
-            bake = _render_mesh(scene, sol, path_ref.shape[0], REFERENCE_SPP, device, mesh)
+            bake = _render_mesh(scene, sol, path_ref.shape[0], BAKE_DRAW_SPP, device, mesh)
             row["path_reference"] = {"rel_rmse_bake": float(np.sqrt(np.mean((bake[mask] - path_ref[mask]) ** 2)
                                                                     / np.mean(path_ref[mask] ** 2)))}
             line += f"; against path tracing, bake alone {row['path_reference']['rel_rmse_bake']:.4f}"
