@@ -242,10 +242,27 @@ def clipped_mean(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
     return total / float(s)
 
 
+#: Targets each sample point of a partly hidden pair aims at (``per_point_ff``): K·F of the pair's
+#: unoccluded F, within [LO, HI]. The error a pair's visible share leaves in a row goes as
+#: F/√(rays), so rays in proportion to F spend them where rows need them: with s targets per
+#: point at s = 4, rows of the closed cube rooms were 2.3–3.0e-3 off even with every pair
+#: per-point, 5e-4 with 32, and 8.6e-4 with K·F in [4, 32] at about a third of those rays.
+PER_POINT_LO = 4
+PER_POINT_HI = 32
+PER_POINT_K = 1e4
+
+
+@wp.func
+def per_point_targets(f: float) -> int:
+    """How many of the receiver's targets each sample point of a partly hidden pair aims at, for
+    the pair's unoccluded form factor f (``PER_POINT_K``)."""
+    return wp.min(wp.static(PER_POINT_HI), wp.max(wp.static(PER_POINT_LO), int(f * wp.static(PER_POINT_K))))
+
+
 @wp.func
 def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                 sizes: wp.array(dtype=float), i: int, j: int) -> float:
+                 sizes: wp.array(dtype=float), i: int, j: int, f_open: float) -> float:
     """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
     factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to s of
     j's targets (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
@@ -263,7 +280,15 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
     b = corners[j, 1]
     c = corners[j, 2]
     s = points.shape[1]
-    r = targets.shape[1] / s
+    nt = targets.shape[1]
+    f_all = f_open   # the unoccluded F_ij when the caller knows it, else < 0
+    if f_all < 0.0:
+        f_all = float(0.0)
+        for k in range(s):
+            p = points[i, k]
+            if wp.dot(p - a, nj) > 0.0:
+                f_all += wp.max(lambert_clipped(p, ni, a, b, c), 0.0) / float(s)
+    per = per_point_targets(f_all)
     total = float(0.0)
     for k in range(s):
         p = points[i, k]
@@ -274,17 +299,19 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
             continue
         w = float(0.0)
         wv = float(0.0)
-        base = (k % r) * s
-        for m in range(s):
-            t = targets[j, base + m]
+        base = (k * per) % nt
+        for m in range(per):
+            t = targets[j, (base + m) % nt]
             km = pair_kernel(p, ni, t, nj)
             if km > 0.0:
+                v = visible(g, p, ni, sizes[i], t, nj, sizes[j])
                 w += km
-                wv += km * visible(g, p, ni, sizes[i], t, nj, sizes[j])
+                wv += km * v
         if w > 0.0:
             total += f * (wv / w)
         else:
-            total += f * visible(g, p, ni, sizes[i], clipped_target(p, ni, a, b, c, targets[j, 0]), nj, sizes[j])
+            v = visible(g, p, ni, sizes[i], clipped_target(p, ni, a, b, c, targets[j, 0]), nj, sizes[j])
+            total += f * v
     return total
 
 
@@ -313,8 +340,8 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     buried part counted as seen (or its open part as hidden), and rows of a closed room with a
     cube standing in it were biased by about 1e-3 from the floor patches at the cube's foot."""
     if use_visibility != 0 and (partial[i] != 0 or partial[j] != 0):
-        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
-                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]),
+        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j, -1.0) / float(points.shape[1]),
+                       per_point_ff(g, points, targets, corners, normals, sizes, j, i, -1.0) / float(points.shape[1]),
                        float(PAIR_MIXED))
     ni = normals[i]
     nj = normals[j]
@@ -361,8 +388,8 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     if use_visibility != 0:
         if (v1 > 0.0 and v1 < w1) or (v2 > 0.0 and v2 < w2):
             # partly hidden: each sample point against every target of the other patch
-            fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j)
-            fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i)
+            fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j, fij / float(s))
+            fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i, fji / float(s))
             cls = PAIR_MIXED
         else:
             # a pair found all hidden keeps its unoccluded form factors here, for the host to weigh

@@ -5,7 +5,7 @@ agree it takes the pair as all seen or all hidden. A partly hidden pair whose vi
 does that with probability v^s + (1 − v)^s, and such pairs lie along the edges of shadows, beside
 pairs whose rays did disagree. :func:`suspect_pairs` finds the agreed pairs that have a
 neighbour (a patch sharing a corner with one of the two) whose pair found otherwise, and
-:func:`refine` casts s more rays each way for them, and per-point rays where those disagree
+:func:`refine` gives them per-point rays, as the kernel gives the pairs whose rays disagreed
 (:mod:`radiosity.ff_refine_kernels`).
 """
 from __future__ import annotations
@@ -70,12 +70,12 @@ def suspect_pairs(pt, cls: np.ndarray, device: str = "cpu") -> np.ndarray:
 
 def refine(pt, pts, targets, sizes, accel, pairs: np.ndarray, F: np.ndarray, cls: np.ndarray) -> np.ndarray:
     """F (P·P,) with the pairs all hidden set to 0 (the kernel left their unoccluded form factors),
-    and ``pairs`` (k, 2) looked at again (``ff_refine_kernels.per_point_kernel``: s more rays each
-    way, and per-point visibility where those disagree). ``sizes`` (P,): the patches' longest
+    and ``pairs`` (k, 2) looked at again (``ff_refine_kernels.per_point_kernel``: per-point
+    visibility, each sample point against its own targets on the other patch). ``sizes`` (P,): the patches' longest
     edges (``form_factors.patch_sizes``)."""
-    F = np.where(cls == PAIR_HIDDEN, 0.0, F)
+    hidden = cls == PAIR_HIDDEN
     if len(pairs) == 0:
-        return F
+        return np.where(hidden, 0.0, F)
     dev = accel.device
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     src = wp.array(pairs[:, 0].astype(np.int32), dtype=wp.int32, device=dev)
@@ -83,7 +83,10 @@ def refine(pt, pts, targets, sizes, accel, pairs: np.ndarray, F: np.ndarray, cls
     normals = wp.array(pt.normal.astype(np.float32), dtype=wp.vec3, device=dev)
     sizes = wp.array(np.asarray(sizes, np.float32), dtype=float, device=dev)
     Fw = wp.array(F.astype(np.float32), dtype=float, device=dev)
-    args = [accel.bvh, local(pt.corners), normals, local(pts), local(targets), sizes, src, dst,
-            wp.array(cls, dtype=wp.int8, device=dev), pt.count]
+    args = [accel.bvh, local(pt.corners), normals, local(pts), local(targets), sizes, src, dst, pt.count]
     launch_chunked(per_point_kernel, len(pairs), lambda off, cnt: args + [off, Fw], dev)
-    return Fw.numpy().astype(np.float64)
+    n = pt.count
+    hidden = hidden.copy()
+    hidden[pairs[:, 0] * n + pairs[:, 1]] = False   # rewritten: no longer the kernel's unoccluded F
+    hidden[pairs[:, 1] * n + pairs[:, 0]] = False
+    return np.where(hidden, 0.0, Fw.numpy().astype(np.float64))

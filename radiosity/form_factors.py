@@ -21,7 +21,7 @@ from raytrace.progress import Progress
 
 from radiosity import patches as patches_mod
 from radiosity import grouping
-from radiosity.ff_kernels import analytic_kernel
+from radiosity.ff_kernels import PER_POINT_HI, analytic_kernel
 from radiosity.ff_refine import refine, suspect_pairs
 from radiosity.patches import patch_sizes  # noqa: F401  (the offsets' patch size, used here and re-exported)
 from radiosity.shooting import MC_RAYS_PER_POINT, shoot_form_factors  # noqa: F401  (re-exported)
@@ -232,10 +232,10 @@ def target_rounds(pt: ScenePatches, targets: np.ndarray, seed: int = 0) -> np.nd
     whose first s are :func:`sample_points` (``ff_kernels.per_point_ff``: sample point k of a
     partly hidden pair aims at round k mod r, so the pair's rays reach r·s distinct targets)."""
     s = targets.shape[1]
-    r = max(1, min(s, TARGETS_PER_PATCH // s))
-    if r == 1:
+    count = min(s * PER_POINT_HI, max(TARGETS_PER_PATCH, PER_POINT_HI))
+    if count <= s:
         return targets
-    out = sample_points(pt, r * s, seed)
+    out = sample_points(pt, count, seed)
     out[:, :s] = targets
     return out
 

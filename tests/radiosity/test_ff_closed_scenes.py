@@ -80,13 +80,14 @@ def test_cube_in_a_closed_room_stays_closed(z):
 
 @pytest.mark.parametrize("z", [0.7, 0.0], ids=["floating", "standing"])
 def test_cube_in_a_closed_room_analytic_rows(z):
-    """At 16 samples every row within 1e-3 of 1 (measured at seed 0: floating 0.99916 … 1.00065,
-    standing 0.99936 … 1.00052; over seeds 0–4 the worst rows are 0.6–1.05e-3 and 0.45–0.87e-3).
-    They were 0.9985 … 1.0015 and 0.9975 … 1.0014: pairs partly hidden whose s rays all agreed
-    counted as all seen or all hidden (now looked at again where a neighbouring pair's rays
-    disagree), per-point rays shared one set of s targets, and floor patches the cube covers in
-    part counted as open when their s points were."""
-    sol = radiosity.solve(room_with_cube(z), max_patch_area=0.1, samples=16, solver="gauss-seidel", tol=1e-8)
+    """At the default 4 samples every row within 1e-3 of 1 (measured at seed 0: floating
+    0.99914 … 1.00068, standing 0.99921 … 1.00061; over seeds 0–2 the worst rows are 8.6e-4 and
+    7.9e-4). They were 0.9972 … 1.0026 and 0.9970 … 1.0023: agreed pairs beside a disagreeing one
+    were looked at again by 2s rays only, which a partly hidden pair passes with probability
+    v^2s + (1 − v)^2s, and each sample point of a partly hidden pair cast s rays (now K·F, 4 … 32).
+    At 16 samples they were 0.9985 … 1.0015 and 0.9975 … 1.0014 before the second look, distinct
+    targets per sample point and floor patches the cube covers in part found partly buried."""
+    sol = radiosity.solve(room_with_cube(z), max_patch_area=0.1, solver="gauss-seidel", tol=1e-8)
     s, live = sol.stats, sol.openness > 0
     assert s["closed"] and s["row_sum_error"] < 1e-3
     assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
@@ -99,9 +100,9 @@ def test_cube_standing_in_a_closed_room_analytic():
     s, live = sol.stats, sol.openness > 0
     assert s["closed"] and s["row_sum_error"] is not None
     assert np.asarray(s["power_escaped"]).max() <= 1e-4 * np.asarray(s["power_emitted"]).max()
-    # 4 samples: rows within 0.35 % (they fell to 0 on the cube's bottom; 0.9970 … 1.0023 measured,
-    # noise that falls to 6e-4 at 16 samples: test_cube_in_a_closed_room_analytic_rows)
-    assert np.abs(sol.row_sums[live] - 1).max() < 3.5e-3
+    # 4 samples: rows within 1e-3 (they fell to 0 on the cube's bottom; 0.9970 … 1.0023, then
+    # 0.9992 … 1.0006 measured: test_cube_in_a_closed_room_analytic_rows)
+    assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
     exact = np.pi * 0.3 / (1 - 0.9)
     assert abs(sol.B[live, 0].mean() / exact - 1) < 2e-2 and np.abs(sol.B[live, 0] / exact - 1).max() < 3e-2
 
@@ -133,17 +134,19 @@ def test_a_thin_gap_blocks_form_factor_rays(method):
     assert behind.any() and F[np.ix_(behind, room)].sum(axis=1).max() < 1e-3
 
 
-def test_thin_gap_room_balances():
-    sol = radiosity.solve(gap_room(), samples=16, solver="gauss-seidel", tol=1e-8)
+@pytest.mark.parametrize("samples", [4, 16])
+def test_thin_gap_room_balances(samples):
+    sol = radiosity.solve(gap_room(), samples=samples, solver="gauss-seidel", tol=1e-8)
     s, live = sol.stats, sol.openness > 0
-    wide = radiosity.solve(gap_room(2e-2), samples=16, solver="gauss-seidel", tol=1e-8).stats
+    wide = radiosity.solve(gap_room(2e-2), samples=samples, solver="gauss-seidel", tol=1e-8).stats
     assert s["closed"]
     # rows 0.833 … 1.017 before: reciprocal completion of the ceiling patches beside the housing
     # (with their whole area where part is buried; without giving back what the rest took); then
-    # 0.9990 … 1.0016, now 0.9999 … 1.0002 (seeds 0–4: within 6e-4; a housing point that sees the
-    # room only through the slit, row 0.01, is buried now)
+    # 0.9990 … 1.0016, now 0.9999 … 1.0002 at 16 samples, 0.9994 … 1.0005 at 4 (seeds 0–2: within
+    # 7e-4; a housing point that sees the room only through the slit, row 0.01, is buried now)
     assert np.abs(sol.row_sums[live] - 1).max() < 1e-3
-    assert s["energy_relative_error"] < 1e-3
+    # the energy balance: 6.7e-4 at 16 samples, 2.2e-3 at 4 (2.3e-3 before; its rows are within 1e-3)
+    assert s["energy_relative_error"] < (1e-3 if samples == 16 else 3e-3)
     # the 0.1 mm gap lights the room as a wide one does (it was 1.4–2.8 % too bright)
     assert s["objects"]["room"]["mean_B"][0] == pytest.approx(wide["objects"]["room"]["mean_B"][0], rel=3e-3)
 
@@ -164,9 +167,10 @@ def test_reciprocal_completion_keeps_each_row_sum():
 
 
 def test_classic_box_rows_do_not_exceed_one():
-    """The classic Cornell box is open (its front): no row may exceed 1 by more than 1e-3 at 16
-    samples. The largest was 1.0015 (1.0045 at 4 samples), now 1.0004 (1.0020)."""
-    sol = radiosity.solve(raytrace.scenes.path("cornell_box_classic"), samples=16)
+    """The classic Cornell box is open (its front): no row may exceed 1 by more than 1e-3 at the
+    default 4 samples. The largest was 1.0045 (1.0015 at 16 samples), then 1.0020 (1.0004), now
+    1.0005 (1.0002)."""
+    sol = radiosity.solve(raytrace.scenes.path("cornell_box_classic"))
     assert sol.row_sums[sol.openness > 0].max() < 1 + 1e-3
 
 
@@ -182,15 +186,15 @@ def box_patches():
 def test_target_rounds_continue_the_sample_points():
     from radiosity.form_factors import sample_points, target_rounds
     pt = box_patches()
-    for s, r in [(4, 4), (16, 16), (32, 8)]:
+    for s, count in [(4, 128), (16, 256), (32, 256)]:   # s · PER_POINT_HI, at most 256
         first = sample_points(pt, s, seed=3)
         t = target_rounds(pt, first, seed=3)
-        assert t.shape == (pt.count, r * s, 3)
+        assert t.shape == (pt.count, count, 3)
         np.testing.assert_array_equal(t[:, :s], first)
         # every target on its own patch's plane, and no two alike
         off = np.einsum("pkd,pd->pk", t - pt.corners[:, :1], pt.normal)
         assert np.abs(off).max() < 1e-9
-        assert all(len(np.unique(t[i].round(12), axis=0)) == r * s for i in range(0, pt.count, 37))
+        assert all(len(np.unique(t[i].round(12), axis=0)) == count for i in range(0, pt.count, 37))
 
 
 def test_patch_neighbours_are_the_patches_sharing_a_corner():
