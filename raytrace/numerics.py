@@ -71,7 +71,7 @@ RADIOSITY_OFFSET_REL = 2e-6
 
 
 def radiosity_offset_points(p, n, size):
-    """Host-side twin of ``radiosity.ff_kernels.radiosity_origin`` (numpy, float64): points p (k, 3)
+    """Host-side twin of ``radiosity.ff_visibility.radiosity_origin`` (numpy, float64): points p (k, 3)
     in the kernels' re-centred frame, moved along n (k, 3) by ``RADIOSITY_OFFSET_REL`` ×
     max(|p|_inf, size) (size: scalar or (k,), the patch's longest edge)."""
     m = np.maximum(np.abs(p).max(axis=1), size)

@@ -1,7 +1,7 @@
 """The link kernel of hierarchical radiosity: one thread per link (receiver r gathers from source s).
 
 For each of r's sample points p_k (on its open part: ``points``): the Lambert point-to-triangle
-form factor to s clipped to the half-space in front of r (``radiosity.ff_kernels.lambert_clipped``),
+form factor to s clipped to the half-space in front of r (``radiosity.ff_visibility.lambert_clipped``),
 times the visibility of one ray from p_k to s's k-th target point (``targets``, spread over all of
 s, so rays to a buried part of s are blocked and F_rs is the form factor to s's visible part; or
 to the centroid of s's part in front of r, ``clipped_target``; ``visible`` with the local ray
@@ -16,7 +16,7 @@ import warp as wp
 
 from raytrace.accel.intersect import Bvh
 
-from radiosity.ff_kernels import clipped_target, lambert_clipped, visible
+from radiosity.ff_visibility import clipped_target, lambert_clipped, visible
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
