@@ -83,10 +83,11 @@ def refine(pt, pts, targets, sizes, accel, pairs: np.ndarray, F: np.ndarray, cls
     normals = wp.array(pt.normal.astype(np.float32), dtype=wp.vec3, device=dev)
     sizes = wp.array(np.asarray(sizes, np.float32), dtype=float, device=dev)
     Fw = wp.array(F.astype(np.float32), dtype=float, device=dev)
-    args = [accel.bvh, local(pt.corners), normals, local(pts), local(targets), sizes, src, dst, pt.count]
+    args = [accel.bvh, local(pt.corners), normals, local(pts), local(targets), sizes, src, dst,
+            wp.array(cls, dtype=wp.int8, device=dev), pt.count]
     launch_chunked(per_point_kernel, len(pairs), lambda off, cnt: args + [off, Fw], dev)
     n = pt.count
     hidden = hidden.copy()
-    hidden[pairs[:, 0] * n + pairs[:, 1]] = False   # rewritten: no longer the kernel's unoccluded F
+    hidden[pairs[:, 0] * n + pairs[:, 1]] = False   # the kernel set these: 0, or rewritten
     hidden[pairs[:, 1] * n + pairs[:, 0]] = False
     return np.where(hidden, 0.0, Fw.numpy().astype(np.float64))
