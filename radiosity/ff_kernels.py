@@ -126,13 +126,14 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                  sizes: wp.array(dtype=float), i: int, j: int, f_open: float) -> float:
     """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
-    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to s of
-    j's targets (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
-    clipped part (``clipped_target``).
+    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to
+    ``per_point_targets(F)`` of j's targets (``pair_kernel``; F: ``f_open``, the pair's unoccluded
+    form factor, or computed here when it is < 0); a point whose rays all have kernel 0 takes one
+    ray to the clipped part (``clipped_target``).
 
-    ``targets`` holds r·s points per patch (r ≥ 1 rounds of s, one stratified sequence): point k
-    aims at round k mod r, so with r = s the s² rays of the pair reach s² distinct targets. With
-    the same s targets for every point (r = 1) their errors are shared by all the points, and the
+    ``targets`` holds T points per patch (one stratified sequence, ``form_factors.target_rounds``):
+    point k aims at the ``per`` from k·per on (mod T), so the pair's rays reach distinct targets.
+    With the same s targets for every point their errors are shared by all the points, and the
     pair's visible share is known no better than from s rays: rows of a closed room with a cube
     standing in it were off by up to 4.6e-3 at 4 samples, most of it from the floor patches the
     cube half covers."""

@@ -5,7 +5,8 @@ agree it takes the pair as all seen or all hidden. A partly hidden pair whose vi
 does that with probability v^s + (1 − v)^s, and such pairs lie along the edges of shadows, beside
 pairs whose rays did disagree. :func:`suspect_pairs` finds the agreed pairs that have a
 neighbour (a patch sharing a corner with one of the two) whose pair found otherwise, and
-:func:`refine` gives them per-point rays, as the kernel gives the pairs whose rays disagreed
+:func:`refine` checks them with more rays from each sample point (in proportion to the pair's
+form factor) and gives per-point rays to those whose rays then disagree
 (:mod:`radiosity.ff_refine_kernels`).
 """
 from __future__ import annotations
@@ -70,8 +71,8 @@ def suspect_pairs(pt, cls: np.ndarray, device: str = "cpu") -> np.ndarray:
 
 def refine(pt, pts, targets, sizes, accel, pairs: np.ndarray, F: np.ndarray, cls: np.ndarray) -> np.ndarray:
     """F (P·P,) with the pairs all hidden set to 0 (the kernel left their unoccluded form factors),
-    and ``pairs`` (k, 2) looked at again (``ff_refine_kernels.per_point_kernel``: per-point
-    visibility, each sample point against its own targets on the other patch). ``sizes`` (P,): the patches' longest
+    and ``pairs`` (k, 2) looked at again (``ff_refine_kernels.per_point_kernel``: CHECK_K·F more
+    rays from each sample point, and per-point visibility where those disagree). ``sizes`` (P,): the patches' longest
     edges (``form_factors.patch_sizes``)."""
     hidden = cls == PAIR_HIDDEN
     if len(pairs) == 0:

@@ -221,16 +221,17 @@ def compute_form_factors(scene, pt: ScenePatches, method: str = "analytic", samp
     return reciprocal_completion(F.reshape(n, n), weights, whole=whole)
 
 
-#: The analytic kernel's partly hidden pairs: each sample point aims its rays at its own round of
-#: s targets, up to this many targets per patch in all (rounds = min(s, this // s)).
+#: The analytic kernel's partly hidden pairs: each sample point aims its rays at its own targets,
+#: up to ``ff_kernels.PER_POINT_HI`` of them, from at most this many per patch (or s·PER_POINT_HI).
 TARGETS_PER_PATCH = 256
 
 
 def target_rounds(pt: ScenePatches, targets: np.ndarray, seed: int = 0) -> np.ndarray:
-    """(P, r·s, 3): ``targets`` (P, s, 3) followed by r − 1 more rounds of s points on each patch,
-    r = min(s, :data:`TARGETS_PER_PATCH` // s): the first r·s points of the stratified sequence
-    whose first s are :func:`sample_points` (``ff_kernels.per_point_ff``: sample point k of a
-    partly hidden pair aims at round k mod r, so the pair's rays reach r·s distinct targets)."""
+    """(P, T, 3): ``targets`` (P, s, 3) followed by more points on each patch, T =
+    min(s·PER_POINT_HI, max(:data:`TARGETS_PER_PATCH`, PER_POINT_HI)): the first T points of the
+    stratified sequence whose first s are :func:`sample_points` (``ff_kernels.per_point_ff``:
+    sample point k of a partly hidden pair aims at the next ``per`` of them from k·per, so up to
+    s·per distinct targets; ``ff_refine_kernels.rays_agree`` checks with those past the first s)."""
     s = targets.shape[1]
     count = min(s * PER_POINT_HI, max(TARGETS_PER_PATCH, PER_POINT_HI))
     if count <= s:
