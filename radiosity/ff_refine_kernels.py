@@ -4,7 +4,7 @@ import warp as wp
 
 from raytrace.accel.intersect import Bvh
 
-from radiosity.ff_kernels import PAIR_HIDDEN, PAIR_MIXED, PAIR_SEEN, per_point_ff
+from radiosity.ff_kernels import PAIR_HIDDEN, PAIR_MIXED, PAIR_SEEN, PER_POINT_HI, per_point_ff
 from radiosity.ff_visibility import pair_kernel, visible
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
@@ -13,7 +13,8 @@ wp.set_module_options({"enable_backward": False})
 
 
 #: The check of a pair looked at again: each sample point casts rays to CHECK_K·F of the other
-#: patch's targets (at least 1), F the pair's unoccluded form factor.
+#: patch's targets (1 … ``ff_kernels.PER_POINT_HI``), F the pair's unoccluded form factor. At
+#: 2500 rows of the cube rooms were 1.15e-3 off at 4 samples, at 5000 7.9–9.1e-4.
 CHECK_K = 5000.0
 
 
@@ -22,12 +23,13 @@ def rays_agree(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dt
                normals: wp.array(dtype=wp.vec3), sizes: wp.array(dtype=float), i: int, j: int, f: float,
                seen: bool) -> bool:
     """Do the rays from each of i's points p_k to its own CHECK_K·f of j's targets past the first
-    round (those with kernel > 0) all find j as ``seen`` says (unblocked, or blocked)?"""
+    s (at most PER_POINT_HI; those with kernel > 0) all find j as ``seen`` says (unblocked, or
+    blocked)?"""
     ni = normals[i]
     nj = normals[j]
     s = points.shape[1]
     nt = targets.shape[1]
-    per = wp.max(1, int(f * wp.static(CHECK_K)))
+    per = wp.min(wp.static(PER_POINT_HI), wp.max(1, int(f * wp.static(CHECK_K))))
     for k in range(s):
         p = points[i, k]
         for m in range(per):
