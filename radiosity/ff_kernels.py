@@ -5,22 +5,22 @@
   their mean is the unoccluded F_ij, and it is multiplied by the share of the pair's kernel
   cos θ cos θ'/r² that the visibility rays find unblocked (one ray p_k → q_k per sample; where those
   disagree, or a patch is partly buried, the pair is partly hidden and each p_k casts rays to its
-  own round of s targets on j: ``per_point_ff``). One thread computes both F_ij and F_ji: where
+  own K·F targets on j, 4 … 32: ``per_point_ff``). One thread computes both F_ij and F_ji: where
   both patches are all open, each ray serves both. It records what the rays found (``PAIR_*``),
-  and the host looks again at agreed pairs beside a disagreeing one (``radiosity.ff_refine``).
+  and the host gives per-point rays to the agreed pairs beside a disagreeing one
+  (``radiosity.ff_refine``).
 * The visibility ray of sample k aims at q_k, or, where q_k lies behind the source's plane, at the
-  centroid of the receiver's part in front of it (``clipped_target``), and starts off each patch by
-  a *local* offset (``radiosity_origin``: a fraction of max(|p|, patch size), not of the scene).
+  centroid of the receiver's part in front of it, and starts off each patch by a *local* offset
+  (:mod:`radiosity.ff_visibility`: ``clipped_target``, ``radiosity_origin``).
 * ``--form-factors montecarlo`` casts rays instead (``radiosity.form_factors.shoot_form_factors``).
 
 A receiver that faces away from p contributes 0 (one-sided patches).
 """
 import warp as wp
 
-from raytrace import numerics
-from raytrace.accel.intersect import Bvh, any_hit
+from raytrace.accel.intersect import Bvh
 
-from radiosity.ff_funcs import FF_R2_MIN, lambert_point_triangle
+from radiosity.ff_visibility import clipped_target, lambert_clipped, pair_kernel, visible
 
 # No kernel here is differentiated: without the adjoint code the module compiles several times
 # faster on a user's first run (docs/performance.md, Start-up).
@@ -33,129 +33,6 @@ PAIR_UNTESTED = wp.constant(0)
 PAIR_SEEN = wp.constant(1)
 PAIR_HIDDEN = wp.constant(2)
 PAIR_MIXED = wp.constant(3)
-
-
-@wp.func
-def cut(u: wp.vec3, v: wp.vec3, du: float, dv: float) -> wp.vec3:
-    """The point of segment u→v on the plane where the signed distance goes du → dv."""
-    return u + (du / (du - dv)) * (v - u)
-
-
-@wp.func
-def lambert_clipped(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> float:
-    """Point-to-triangle form factor of the part of (a, b, c) in front of the plane (p, n)."""
-    da = wp.dot(a - p, n)
-    db = wp.dot(b - p, n)
-    dc = wp.dot(c - p, n)
-    if da >= 0.0 and db >= 0.0 and dc >= 0.0:
-        return lambert_point_triangle(p, n, a, b, c)
-    if da <= 0.0 and db <= 0.0 and dc <= 0.0:
-        return 0.0
-    # rotate (a, b, c) cyclically so that v0 is the odd one out (alone on its side): the one in
-    # front when only one is, else the one behind
-    one_in_front = int(da > 0.0) + int(db > 0.0) + int(dc > 0.0) == 1
-    odd = 0
-    if one_in_front:
-        if db > 0.0:
-            odd = 1
-        elif dc > 0.0:
-            odd = 2
-    elif db <= 0.0:
-        odd = 1
-    elif dc <= 0.0:
-        odd = 2
-    v0 = a
-    v1 = b
-    v2 = c
-    d0 = da
-    d1 = db
-    d2 = dc
-    if odd == 1:
-        v0 = b
-        v1 = c
-        v2 = a
-        d0 = db
-        d1 = dc
-        d2 = da
-    elif odd == 2:
-        v0 = c
-        v1 = a
-        v2 = b
-        d0 = dc
-        d1 = da
-        d2 = db
-    if one_in_front:
-        return lambert_point_triangle(p, n, v0, cut(v0, v1, d0, d1), cut(v2, v0, d2, d0))
-    c01 = cut(v0, v1, d0, d1)
-    c20 = cut(v2, v0, d2, d0)
-    return lambert_point_triangle(p, n, c01, v1, v2) + lambert_point_triangle(p, n, c01, v2, c20)
-
-
-@wp.func
-def radiosity_origin(p: wp.vec3, n: wp.vec3, size: float) -> wp.vec3:
-    """p moved off its patch along n by ``numerics.RADIOSITY_OFFSET_REL`` × max(|p|_inf, size),
-    size being the patch's longest edge: local, so thin gaps far larger than the rounding of p
-    still block (host twin: ``numerics.radiosity_offset_points``)."""
-    m = wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.max(wp.abs(p[2]), size))
-    return p + wp.static(numerics.RADIOSITY_OFFSET_REL) * m * n
-
-
-@wp.func
-def visible(g: Bvh, p: wp.vec3, n_p: wp.vec3, size_p: float, q: wp.vec3, n_q: wp.vec3, size_q: float) -> float:
-    """1 when the segment between the two surface points is unobstructed, else 0.
-
-    Both ends are moved off their surfaces by the local offset, and the whole segment between
-    them is tested: no ``SHADOW_END_REL`` shortening (1e-4 of the length, 0.26 mm over 2.6 m),
-    which let a ray aimed at a lamp housing stop short of the panel 0.1 mm in front of it."""
-    po = radiosity_origin(p, n_p, size_p)
-    qo = radiosity_origin(q, n_q, size_q)
-    d = qo - po
-    dist = wp.length(d)
-    if dist <= 0.0:
-        return 1.0
-    if any_hit(g, po, d / dist, dist):
-        return 0.0
-    return 1.0
-
-
-@wp.func
-def clipped_target(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3, q: wp.vec3) -> wp.vec3:
-    """Where the visibility ray from p to receiver (a, b, c) aims: its sample point q when q lies in
-    front of the plane (p, n), else the centroid of the part of the receiver in front of it (the
-    part the clipped Lambert integral counts). A ray to a q behind p's plane passes behind p's own
-    surface (into the cube a floor patch reaches under), so it was blocked though the counted part
-    is in plain view: rows of a closed room with a cube in it fell to 0.87."""
-    e = wp.static(1e-4)
-    da = wp.dot(a - p, n)
-    db = wp.dot(b - p, n)
-    dc = wp.dot(c - p, n)
-    dmax = wp.max(wp.max(da, db), dc)
-    if wp.dot(q - p, n) > e * dmax:
-        return q
-    # the clipped polygon's vertices: the corners in front, and the cuts of the edges that cross
-    s = wp.vec3(0.0, 0.0, 0.0)
-    k = float(0.0)
-    if da > 0.0:
-        s += a
-        k += 1.0
-    if db > 0.0:
-        s += b
-        k += 1.0
-    if dc > 0.0:
-        s += c
-        k += 1.0
-    if (da > 0.0) != (db > 0.0):
-        s += cut(a, b, da, db)
-        k += 1.0
-    if (db > 0.0) != (dc > 0.0):
-        s += cut(b, c, db, dc)
-        k += 1.0
-    if (dc > 0.0) != (da > 0.0):
-        s += cut(c, a, dc, da)
-        k += 1.0
-    if k == 0.0:
-        return q
-    return s / k
 
 
 @wp.func
@@ -203,21 +80,6 @@ def point_polygon_ff(g: Bvh, src_points: wp.array2d(dtype=wp.vec3), src_normals:
 
 
 @wp.func
-def pair_kernel(p: wp.vec3, n_p: wp.vec3, q: wp.vec3, n_q: wp.vec3) -> float:
-    """cos θ_p cos θ_q / r² of the two surface points (the form factor's integrand, times π), 0 when
-    either faces away from the other or they coincide: the weight of the visibility ray p → q."""
-    d = q - p
-    r2 = wp.dot(d, d)
-    w = float(0.0)
-    if r2 > FF_R2_MIN:
-        cp = wp.dot(n_p, d)
-        cq = -wp.dot(n_q, d)
-        if cp > 0.0 and cq > 0.0:
-            w = (cp / r2) * (cq / r2)
-    return w
-
-
-@wp.func
 def clipped_mean(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
                  sizes: wp.array(dtype=float), i: int, j: int) -> float:
@@ -242,18 +104,36 @@ def clipped_mean(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
     return total / float(s)
 
 
+#: Targets each sample point of a partly hidden pair aims at (``per_point_ff``): K·F of the pair's
+#: unoccluded F, within [LO, HI]. The error a pair's visible share leaves in a row goes as
+#: F/√(rays), so rays in proportion to F spend them where rows need them: with s targets per
+#: point at s = 4, rows of the closed cube rooms were 2.3–3.0e-3 off even with every pair
+#: per-point, 5e-4 with 32, and 8.6e-4 with K·F in [4, 32] at about a third of those rays.
+PER_POINT_LO = 4
+PER_POINT_HI = 32
+PER_POINT_K = 1e4
+
+
+@wp.func
+def per_point_targets(f: float) -> int:
+    """How many of the receiver's targets each sample point of a partly hidden pair aims at, for
+    the pair's unoccluded form factor f (``PER_POINT_K``)."""
+    return wp.min(wp.static(PER_POINT_HI), wp.max(wp.static(PER_POINT_LO), int(f * wp.static(PER_POINT_K))))
+
+
 @wp.func
 def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(dtype=wp.vec3),
                  corners: wp.array2d(dtype=wp.vec3), normals: wp.array(dtype=wp.vec3),
-                 sizes: wp.array(dtype=float), i: int, j: int) -> float:
+                 sizes: wp.array(dtype=float), i: int, j: int, f_open: float) -> float:
     """s·F_ij for a partly hidden pair: the sum over i's points p_k of the clipped Lambert form
-    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to s of
-    j's targets (``pair_kernel``); a point whose rays all have kernel 0 takes one ray to the
-    clipped part (``clipped_target``).
+    factor to j times the visible share of p_k's kernel to j, Σ_m K·V / Σ_m K over rays to
+    ``per_point_targets(F)`` of j's targets (``pair_kernel``; F: ``f_open``, the pair's unoccluded
+    form factor, or computed here when it is < 0); a point whose rays all have kernel 0 takes one
+    ray to the clipped part (``clipped_target``).
 
-    ``targets`` holds r·s points per patch (r ≥ 1 rounds of s, one stratified sequence): point k
-    aims at round k mod r, so with r = s the s² rays of the pair reach s² distinct targets. With
-    the same s targets for every point (r = 1) their errors are shared by all the points, and the
+    ``targets`` holds T points per patch (one stratified sequence, ``form_factors.target_rounds``):
+    point k aims at the ``per`` from k·per on (mod T), so the pair's rays reach distinct targets.
+    With the same s targets for every point their errors are shared by all the points, and the
     pair's visible share is known no better than from s rays: rows of a closed room with a cube
     standing in it were off by up to 4.6e-3 at 4 samples, most of it from the floor patches the
     cube half covers."""
@@ -263,7 +143,15 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
     b = corners[j, 1]
     c = corners[j, 2]
     s = points.shape[1]
-    r = targets.shape[1] / s
+    nt = targets.shape[1]
+    f_all = f_open   # the unoccluded F_ij when the caller knows it, else < 0
+    if f_all < 0.0:
+        f_all = float(0.0)
+        for k in range(s):
+            p = points[i, k]
+            if wp.dot(p - a, nj) > 0.0:
+                f_all += wp.max(lambert_clipped(p, ni, a, b, c), 0.0) / float(s)
+    per = per_point_targets(f_all)
     total = float(0.0)
     for k in range(s):
         p = points[i, k]
@@ -274,17 +162,19 @@ def per_point_ff(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp.array2d(
             continue
         w = float(0.0)
         wv = float(0.0)
-        base = (k % r) * s
-        for m in range(s):
-            t = targets[j, base + m]
+        base = (k * per) % nt
+        for m in range(per):
+            t = targets[j, (base + m) % nt]
             km = pair_kernel(p, ni, t, nj)
             if km > 0.0:
+                v = visible(g, p, ni, sizes[i], t, nj, sizes[j])
                 w += km
-                wv += km * visible(g, p, ni, sizes[i], t, nj, sizes[j])
+                wv += km * v
         if w > 0.0:
             total += f * (wv / w)
         else:
-            total += f * visible(g, p, ni, sizes[i], clipped_target(p, ni, a, b, c, targets[j, 0]), nj, sizes[j])
+            v = visible(g, p, ni, sizes[i], clipped_target(p, ni, a, b, c, targets[j, 0]), nj, sizes[j])
+            total += f * v
     return total
 
 
@@ -313,8 +203,8 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     buried part counted as seen (or its open part as hidden), and rows of a closed room with a
     cube standing in it were biased by about 1e-3 from the floor patches at the cube's foot."""
     if use_visibility != 0 and (partial[i] != 0 or partial[j] != 0):
-        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j) / float(points.shape[1]),
-                       per_point_ff(g, points, targets, corners, normals, sizes, j, i) / float(points.shape[1]),
+        return wp.vec3(per_point_ff(g, points, targets, corners, normals, sizes, i, j, -1.0) / float(points.shape[1]),
+                       per_point_ff(g, points, targets, corners, normals, sizes, j, i, -1.0) / float(points.shape[1]),
                        float(PAIR_MIXED))
     ni = normals[i]
     nj = normals[j]
@@ -361,8 +251,8 @@ def point_polygon_ff_both(g: Bvh, points: wp.array2d(dtype=wp.vec3), targets: wp
     if use_visibility != 0:
         if (v1 > 0.0 and v1 < w1) or (v2 > 0.0 and v2 < w2):
             # partly hidden: each sample point against every target of the other patch
-            fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j)
-            fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i)
+            fij = per_point_ff(g, points, targets, corners, normals, sizes, i, j, fij / float(s))
+            fji = per_point_ff(g, points, targets, corners, normals, sizes, j, i, fji / float(s))
             cls = PAIR_MIXED
         else:
             # a pair found all hidden keeps its unoccluded form factors here, for the host to weigh
