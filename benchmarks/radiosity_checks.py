@@ -14,6 +14,7 @@ import pathlib
 import sys
 import tempfile
 import time
+from dataclasses import replace
 
 import numpy as np
 import trimesh
@@ -25,7 +26,7 @@ import radiosity  # noqa: E402
 import raytrace  # noqa: E402
 from radiosity import analytic, balance, two_pass  # noqa: E402
 from radiosity.form_factors import scene_patches  # noqa: E402
-from radiosity.solver import solve as solve_matrix  # noqa: E402
+from radiosity.solver import METHODS, solve as solve_matrix  # noqa: E402
 from radiosity_scenes import CAM, gap_room, mesh, object_ff, plates, quad, room_with_cube  # noqa: E402
 from raytrace.accel.accel import Accel  # noqa: E402
 from raytrace.scene.loading import load_scene  # noqa: E402
@@ -95,15 +96,17 @@ def radiosity_on_darker(size=256, spp=16):
 def bake_preview_exposure(size=64):
     """The bake preview against the two-pass render with ``--gather 0`` at the scene's exposure:
     the exposure the bake used and the ratio of the two PNGs' means in stops."""
-    for name in ("cornell_box_classic.toml", "cornell_box.toml"):
-        scene = load_scene(str(SCENES / name))
+    classic = load_scene(str(SCENES / "cornell_box_classic.toml"))
+    darker = replace(classic, render={**classic.render, "exposure": -1.5})
+    for name, scene in (("cornell_box_classic.toml", classic), ("classic, [render] exposure = −1.5", darker),
+                        ("cornell_box.toml", load_scene(str(SCENES / "cornell_box.toml")))):
         with tempfile.TemporaryDirectory() as tmp:
             st = radiosity.bake(scene, f"{tmp}/b.glb", preview=f"{tmp}/p.png", preview_size=size)
             two_pass.render(scene, width=size, height=size, spp=4, gather=0, out=f"{tmp}/r.png")
             p = np.asarray(Image.open(f"{tmp}/p.png").convert("RGB"), np.float64).mean()
             r = np.asarray(Image.open(f"{tmp}/r.png").convert("RGB"), np.float64).mean()
         row("bake preview exposure", f"{name}: preview exposure / scene's; PNG means in stops",
-            "0 / −1.5 (1.5 stops)" if "classic" in name else "—",
+            "0 / −1.5 (1.5 stops)" if name == "cornell_box_classic.toml" else "—",
             f"{st['exposure']:g} / {scene.render['exposure']:g}; {math.log2(p / r):+.3f} stops")
 
 
@@ -143,20 +146,21 @@ def spheres_no_emitter():
 def montecarlo_near_field():
     """Closed unit box: Monte Carlo rows and the furnace B = E/(1 − ρ); the near-field square; the
     perpendicular plates at 16 samples."""
+    pt, F, _ = radiosity.form_factors(inward_box(kd=0.5, emission=0.3), max_patch_area=0.05, method="montecarlo")
+    row("Monte Carlo near field", f"closed box ({pt.count} patches) rows: max \\|row − 1\\|", "0.35–0.47",
+        f"{np.abs(F.sum(axis=1) - 1).max():.1e}")
     for rho, before in ((0.5, "23.5 %"), (0.9, "63 %")):
-        sol = radiosity.solve(inward_box(kd=rho, emission=0.3), form_factors="montecarlo", max_patch_area=0.05,
-                              solver="gauss-seidel", tol=1e-8)
         exact = np.pi * 0.3 / (1 - rho)
-        err = np.abs(sol.B / exact - 1).max()
-        if rho == 0.5:
-            rows = sol.row_sums
-            row("Monte Carlo near field", "closed box rows: max \\|row − 1\\|", "0.35–0.47",
-                f"{np.abs(rows - 1).max():.1e}")
-        row("Monte Carlo near field", f"furnace ρ = {rho}: max \\|B/exact − 1\\|", before, f"{100 * err:.2e} %")
+        R, E = np.full((pt.count, 3), rho), np.full((pt.count, 3), np.pi * 0.3)
+        errs = {m: np.abs(solve_matrix(F, R, E, method=m, tol=1e-8, max_iters=100000, areas=pt.area).B / exact - 1)
+                .max() for m in METHODS}
+        row("Monte Carlo near field", f"furnace ρ = {rho}: max \\|B/exact − 1\\| by solver",
+            before + " (every solver)",
+            ", ".join(f"{m} {100 * e:.1e} %" for m, e in errs.items()))
     small = quad("s", [{"rotate": [1, 0, 0], "degrees": 180}, {"translate": [0.1, 0.2, 0.001]}], size=(0.01, 0.01))
     pt, F, _ = radiosity.form_factors(plates(quad("a", []), small), method="montecarlo", samples=16)
     row("Monte Carlo near field", "0.01² square 0.001 above a unit square: F (exact 0.999997)", "0.0072",
-        f"{object_ff(pt, F, 1, 0):.6f}")
+        f"{object_ff(pt, F, 1, 0):.7f}")
     b = quad("b", [{"rotate": [1, 0, 0], "degrees": -90}, {"translate": [0, -0.5, 0.5]}])
     pt, F, _ = radiosity.form_factors(plates(quad("a", []), b), max_patch_area=0.005, method="montecarlo", samples=16)
     exact = analytic.perpendicular_rectangles(1, 1, 1)
