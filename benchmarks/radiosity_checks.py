@@ -20,7 +20,11 @@ import numpy as np
 import trimesh
 from PIL import Image, ImageDraw
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests"))
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+# the test scenes (tests/radiosity_scenes.py), then this checkout's own packages before them: the
+# folder tests/radiosity would otherwise stand in for the package where it is installed editable
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
 
 import radiosity  # noqa: E402
 import raytrace  # noqa: E402

@@ -12,8 +12,8 @@ from radiosity.openness import in_contact
 
 
 #: a solve whose energy balance (``stats["energy_relative_error"]``) is off by more than this
-#: share of the emitted power, or, in a closed scene, a form-factor row sum differs from 1 by more,
-#: says so in ``stats["warnings"]`` and one line on stderr. Sound bakes stay well inside: the
+#: share of the emitted power, or, in a closed scene, a form-factor row sum of a patch not even partly
+#: buried differs from 1 by more, says so in ``stats["warnings"]`` and one line on stderr. Sound bakes stay well inside: the
 #: default Cornell box 0.4 %, its coarsest settings (136 patches, 1 sample) 2.7 %; a closed box with
 #: a block inside at 204 patches and 1 sample 1.5 % (rows 3.4 %). (Single rows of an open scene
 #: are not judged: Monte Carlo form factors with 1 sample reach 1.09 on the Cornell box while its
@@ -25,7 +25,12 @@ def balance_warnings(stats: dict, rows: np.ndarray, share: np.ndarray) -> list[s
     """The warnings for an energy balance or form-factor row sums off by more than
     :data:`BALANCE_TOLERANCE` (see there); at most one line."""
     tol = BALANCE_TOLERANCE
-    seen = rows[share > 0]          # buried patches take no part (their rows are 0)
+    # rows judged: the patches wholly open. Buried ones take no part (their rows are 0), and a
+    # partly buried one's row is what its open sliver sees, which may be mostly the back of a
+    # one-sided surface it nearly touches: the underside of a lamp housing 5 mm above a one-sided
+    # panel, open through the slit for 1/18 … 1/9 of it, summed 0.30 in a closed room whose energy
+    # balance was within 2.2e-3.
+    seen = rows[share >= 1.0]
     problems = []
     emitted = np.asarray(stats["power_emitted"])
     kept = np.asarray(stats["power_absorbed"]) + np.asarray(stats["power_escaped"])

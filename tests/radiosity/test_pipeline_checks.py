@@ -14,6 +14,8 @@ from radiosity.tools.cli import main
 from raytrace.accel.accel import Accel
 from raytrace.scene.loading import load_scene
 
+from radiosity_scenes import gap_room
+
 #: this checkout's scenes (``shipped_scene`` may find an installed copy of another version)
 SCENES = pathlib.Path(__file__).resolve().parents[2] / "scenes"
 
@@ -189,6 +191,16 @@ def test_sound_bakes_have_no_warning(scene, kw, capsys):
     sol = radiosity.solve(scene, **kw)
     assert sol.stats["warnings"] == [] and sol.stats["energy_relative_error"] < balance.BALANCE_TOLERANCE
     assert "warning" not in capsys.readouterr().err
+
+
+def test_a_patch_open_only_through_a_slit_is_not_judged_by_its_row(capsys):
+    """A lamp housing 5 mm above a one-sided panel in a closed room: the housing's underside is
+    open only through the slit, and its open part sees mostly the panel's back, so its row sums far
+    below 1 (0.30) while the room's energy balance is within 3e-3. Such a row is not a wrong form
+    factor: no warning (one said "rows sum to 0.296 … 1.000")."""
+    s = radiosity.solve(gap_room(5e-3), solver="gauss-seidel", tol=1e-8).stats
+    assert s["closed"] and s["partly_buried_patches"] > 0 and s["energy_relative_error"] < 5e-3
+    assert s["warnings"] == [] and "warning" not in capsys.readouterr().err
 
 
 def test_open_scene_energy_off_is_one_warning_line(monkeypatch):
