@@ -163,9 +163,10 @@ def check_output_paths(*paths) -> None:
             raise ValueError(f"{target}: cannot make its folder: {existing} is a file")
         try:
             if existing == folder:
-                fd, probe = tempfile.mkstemp(prefix=".tmp-", dir=folder)
-                os.close(fd)
-                os.unlink(probe)
+                with _signals_held():   # a Ctrl-C between making and removing it would leave it
+                    fd, probe = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+                    os.close(fd)
+                    os.unlink(probe)
             elif not os.access(existing, os.W_OK | os.X_OK):
                 raise PermissionError(f"{existing} is not writable")
         except OSError as e:
