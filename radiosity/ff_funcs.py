@@ -6,10 +6,6 @@ Occlusion is not handled here: callers multiply by their own visibility.
 
 * ``lambert_point_triangle`` -- differential area (point ``p``, normal ``n``)
   to triangle, by Lambert's contour formula; returns ``|F|``.
-* ``point_to_point_kernel`` -- the Monte Carlo area-to-area estimator term with Wallace's disk
-  approximation, ``cos_i cos_j A_j / (pi r^2 + A_j)``, zero when either side faces away. No kernel
-  uses it any more: it is biased in the near field (``--form-factors montecarlo`` now shoots rays,
-  ``radiosity.form_factors.shoot_form_factors``); kept as the reference its tests describe.
 """
 
 import warp as wp
@@ -60,25 +56,3 @@ def lambert_point_triangle(p: wp.vec3, n: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp
     rc = wp.vec3d(c) - pd
     s = _lambert_edge(nd, ra, rb) + _lambert_edge(nd, rb, rc) + _lambert_edge(nd, rc, ra)
     return float(wp.abs(s) * wp.float64(0.15915494309189535))
-
-
-@wp.func
-def point_to_point_kernel(p_i: wp.vec3, n_i: wp.vec3, p_j: wp.vec3, n_j: wp.vec3, area_j: float) -> float:
-    """``cos_i cos_j area_j / (pi r^2 + area_j)``, or 0 if back-facing or coincident.
-
-    ``n_i``, ``n_j`` are unit normals; ``r`` is the distance from ``p_i`` to
-    ``p_j``. Averaging this over uniform sample pairs estimates ``F_ij``.
-    """
-    d = p_j - p_i
-    r2 = wp.dot(d, d)
-    f = float(0.0)
-    if r2 > FF_R2_MIN:
-        # cos_i * cos_j / r^2 = (n_i . d)(-n_j . d) / r^4
-        ci = wp.dot(n_i, d)
-        cj = -wp.dot(n_j, d)
-        if ci > 0.0 and cj > 0.0:
-            # Wallace's disk approximation, cos_i·cos_j·A_j/(π r² + A_j): the point-to-disk form
-            # factor of a disk of area A_j. It equals cos·cos·A_j/(π r²) far away and stays ≤ 1
-            # as r → 0, so touching patches no longer give unbounded estimates.
-            f = (ci * cj / r2) * area_j / (wp.pi * r2 + area_j)
-    return f

@@ -5,7 +5,8 @@ import pytest
 import warp as wp
 
 from radiosity.analytic import point_to_polygon
-from radiosity.ff_funcs import lambert_point_triangle, point_to_point_kernel
+from radiosity.ff_funcs import lambert_point_triangle
+from radiosity.ff_visibility import pair_kernel
 
 
 @wp.kernel
@@ -15,16 +16,15 @@ def _eval_kernel(
     tri: wp.array(dtype=wp.vec3),
     pj: wp.array(dtype=wp.vec3),
     nj: wp.array(dtype=wp.vec3),
-    area_j: float,
     out_tri: wp.array(dtype=float),
     out_pp: wp.array(dtype=float),
 ):
     i = wp.tid()
     out_tri[i] = lambert_point_triangle(p[i], n[i], tri[0], tri[1], tri[2])
-    out_pp[i] = point_to_point_kernel(p[i], n[i], pj[i], nj[i], area_j)
+    out_pp[i] = pair_kernel(p[i], n[i], pj[i], nj[i])
 
 
-def _run(p, n, tri, pj=None, nj=None, area_j=1.0):
+def _run(p, n, tri, pj=None, nj=None):
     p = np.asarray(p, np.float32).reshape(-1, 3)
     n = np.asarray(n, np.float32).reshape(-1, 3)
     pj = p + 1.0 if pj is None else np.asarray(pj, np.float32).reshape(-1, 3)
@@ -33,7 +33,7 @@ def _run(p, n, tri, pj=None, nj=None, area_j=1.0):
     out_tri = wp.zeros(k, dtype=float, device="cpu")
     out_pp = wp.zeros(k, dtype=float, device="cpu")
     arrs = [wp.array(x, dtype=wp.vec3, device="cpu") for x in (p, n, np.asarray(tri, np.float32), pj, nj)]
-    wp.launch(_eval_kernel, dim=k, inputs=[*arrs, float(area_j)], outputs=[out_tri, out_pp], device="cpu")
+    wp.launch(_eval_kernel, dim=k, inputs=arrs, outputs=[out_tri, out_pp], device="cpu")
     return out_tri.numpy().astype(np.float64), out_pp.numpy().astype(np.float64)
 
 
@@ -72,24 +72,14 @@ def test_finite_on_vertices_and_edges():
             assert np.all((f >= 0.0) & (f <= 1.0 + 1e-6)), (nrm, f)
 
 
-def test_point_to_point_hand_value():
-    # p_i at origin facing +z; p_j at (0, 3, 4) facing straight back at p_i.
+def test_pair_kernel_hand_value():
+    # p at origin facing +z; q at (0, 3, 4) facing straight back at p: cos_p = 4/5, cos_q = 1, r² = 25
     d = np.array([0.0, 3.0, 4.0])
-    r = 5.0
-    nj = -d / r
-    # cos_i = 4/5, cos_j = 1, area 0.5: F = 0.8 * 1 * 0.5 / (pi * 25 + 0.5) (disk approximation)
-    expected = 0.8 * 0.5 / (np.pi * 25.0 + 0.5)
-    _, f = _run([(0, 0, 0)], [(0, 0, 1)], TRIS[0], pj=[d], nj=[nj], area_j=0.5)
-    assert f[0] == pytest.approx(expected, rel=1e-6)
+    _, f = _run([(0, 0, 0)], [(0, 0, 1)], TRIS[0], pj=[d], nj=[-d / 5.0])
+    assert f[0] == pytest.approx(0.8 * 1.0 / 25.0, rel=1e-6)
 
 
-def test_point_to_point_stays_bounded_for_touching_points():
-    # facing points 1e-4 apart with a receiver of area 1: cos·cos·A/(π r²) would be 3e7
-    _, f = _run([(0, 0, 0)], [(0, 0, 1)], TRIS[0], pj=[(0, 0, 1e-4)], nj=[(0, 0, -1)], area_j=1.0)
-    assert 0.99 < f[0] <= 1.0
-
-
-def test_point_to_point_back_facing_and_coincident_are_zero():
+def test_pair_kernel_back_facing_and_coincident_are_zero():
     p = [(0, 0, 0), (0, 0, 0), (0, 0, 0)]
     n = [(0, 0, 1)] * 3
     pj = [(0, 0, 1), (0, 0, -1), (0, 0, 0)]
