@@ -178,11 +178,13 @@ def _members(pt):
     return start, order
 
 
-def sample_points(pt, n: int, rng) -> np.ndarray:
+def sample_points(pt, n: int, rng, elements: bool = False):
     """(P, n, 3) points uniform by area over each merged patch's elements: the R2 sequence with a
     random rotation per patch (as ``radiosity.patches.Patches.sample_points``), its first
     coordinate choosing the element by the patch's cumulative area and then reused, rescaled, on
-    that element (so a patch of one element gets the points that function gives)."""
+    that element (so a patch of one element gets the points that function gives). With
+    ``elements``, ``(points, ids)``: also the (P, n) element each point was drawn on, which
+    :func:`point_elements` would otherwise search for."""
     start, members = _members(pt)
     el = pt.elements
     base = np.arange(int(n))[:, None] * _R2_ALPHA
@@ -196,8 +198,10 @@ def sample_points(pt, n: int, rng) -> np.ndarray:
     r0 = np.clip((pick - (cum[k] - a[k])) / np.maximum(a[k], 1e-300), 0.0, 1.0)
     s = np.sqrt(r0)
     u, v = 1.0 - s, r[..., 1] * s
-    c = el.corners[members[k]]                                            # (P, n, 3, 3)
-    return u[..., None] * c[..., 0, :] + v[..., None] * c[..., 1, :] + (1.0 - u - v)[..., None] * c[..., 2, :]
+    ids = members[k]
+    c = el.corners[ids]                                                   # (P, n, 3, 3)
+    pts = u[..., None] * c[..., 0, :] + v[..., None] * c[..., 1, :] + (1.0 - u - v)[..., None] * c[..., 2, :]
+    return (pts, ids) if elements else pts
 
 
 def point_elements(pt, points: np.ndarray) -> np.ndarray:

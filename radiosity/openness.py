@@ -198,8 +198,8 @@ def open_points(scene, accel, pt, points: np.ndarray, sizes, seed: int = 0, roun
         """``n`` points on each patch ``idx`` and their normals: a merged patch's spread over its
         triangles by area, each with its triangle's normal."""
         if merged:
-            pts = grouping.sample_points(pt, n, rng)
-            return pts[idx], grouping.point_normals(pt, pts)[idx]
+            pts, ids = grouping.sample_points(pt, n, rng, elements=True)
+            return pts[idx], pt.elements.normal[ids[idx]]
         sub = patches_mod.Patches(corners=pt.corners[idx], parent_face=pt.triangle[idx], area=pt.area[idx],
                                   normal=pt.normal[idx], centroid=pt.centroid[idx])
         return sub.sample_points(n, rng), pt.normal[idx]
