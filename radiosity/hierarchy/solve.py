@@ -77,6 +77,7 @@ class HierarchicalSolution:
     openness: np.ndarray          # (leaves,) share of each leaf not buried (radiosity.openness)
     stats: dict = field(default_factory=dict)
     element_B: np.ndarray | None = None   # (elements, 3) B of every element, inner ones included
+    targets: np.ndarray | None = None     # (elements, samples, 3) the points the links' rays aim at
     F = None
 
     @property
@@ -233,7 +234,7 @@ def solve_hierarchical(scene, max_patch_area: float | None = None, error: float 
     stats["total_s"] = time.perf_counter() - t_start
     stats["buried_elements"] = int((share[leaf] == 0).sum())
     return HierarchicalSolution(pt, B[leaf], rho[leaf], E_root[el.root[leaf]], H[leaf], rows, el, links, leaf,
-                                share[leaf], stats, B)
+                                share[leaf], stats, B, tgts)
 
 
 def _open(scene, accel, el: Elements, ids: np.ndarray, points: np.ndarray, parent_share=None):

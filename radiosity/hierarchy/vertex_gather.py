@@ -78,8 +78,7 @@ def gather_vertices(scene, sol, vertices: np.ndarray, faces: np.ndarray, face_le
         sol.stats.update(vertex_gather_s=time.perf_counter() - t0, vertex_gather_pairs=0)
         return out
     owner, link = _chain_links(sol, elem[ids])
-    samples = int(sol.stats.get("samples", 8))
-    tgts = el.sample_points(np.arange(el.count), samples, 0)
+    tgts = sol.targets   # the sources' points the solve's links aimed at
     dev = accel.device
     local = lambda x: wp.array(accel.to_local(x), dtype=wp.vec3, device=dev)  # noqa: E731
     vert = wp.array(owner.astype(np.int32), dtype=wp.int32, device=dev)
